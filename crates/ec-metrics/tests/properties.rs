@@ -1,0 +1,138 @@
+//! Properties that hold for every scan: scale invariance, rotation equivariance, bounds,
+//! and finite output for any `f32` input.
+
+use ec_metrics::{
+    EcConfig, Neighbourhood, ScanView, Topology, features_from_points, features_from_scan,
+    metrics_per_beam,
+};
+use proptest::prelude::*;
+
+/// Odd neighbourhood sizes 1..=9.
+fn neighbourhood() -> impl Strategy<Value = Neighbourhood> {
+    (0_usize..5).prop_map(|half| Neighbourhood::new(2 * half + 1).unwrap())
+}
+
+/// Ranges of a full-turn scan with 9..=120 beams, between 0.1 and 10.
+fn ranges() -> impl Strategy<Value = Vec<f32>> {
+    prop::collection::vec(0.1_f32..10.0, 9..120)
+}
+
+fn per_beam(scan: &ScanView<'_>, neighbourhood: Neighbourhood) -> (Vec<f32>, Vec<f32>) {
+    let beams = scan.ranges.len();
+    let (mut rates, mut entropies) = (vec![0.0; beams], vec![0.0; beams]);
+    metrics_per_beam(scan, neighbourhood, &mut rates, &mut entropies).unwrap();
+    (rates, entropies)
+}
+
+fn near(a: f32, b: f32) -> bool {
+    (a - b).abs() <= 1e-4 * a.abs().max(b.abs()) + 1e-6
+}
+
+proptest! {
+    #[test]
+    fn scaling_all_ranges_changes_nothing(
+        ranges in ranges(),
+        neighbourhood in neighbourhood(),
+        scale in 0.1_f32..10.0,
+        partial in any::<bool>(),
+    ) {
+        let scaled: Vec<f32> = ranges.iter().map(|r| r * scale).collect();
+        let step = if partial { 0.01 } else { core::f32::consts::TAU / ranges.len() as f32 };
+        // range_max stays far above every range, so no return turns invalid.
+        let view = |ranges| ScanView { ranges, angle_min: 0.3, angle_increment: step, range_max: 1000.0 };
+        let (v, h) = per_beam(&view(&ranges), neighbourhood);
+        let (v_scaled, h_scaled) = per_beam(&view(&scaled), neighbourhood);
+        for beam in 0..ranges.len() {
+            prop_assert!(near(v[beam], v_scaled[beam]), "v_{}: {} vs {}", beam, v[beam], v_scaled[beam]);
+            prop_assert!(near(h[beam], h_scaled[beam]), "h_{}: {} vs {}", beam, h[beam], h_scaled[beam]);
+        }
+    }
+
+    #[test]
+    fn scaling_points_changes_nothing(
+        ranges in ranges(),
+        scale in 0.01_f32..100.0,
+    ) {
+        let points: Vec<[f32; 3]> = ranges
+            .iter()
+            .enumerate()
+            .map(|(j, &r)| [r * (j as f32).cos(), r * (j as f32).sin(), 0.1 * r])
+            .collect();
+        let scaled: Vec<[f32; 3]> = points.iter().map(|p| p.map(|c| c * scale)).collect();
+        let config = EcConfig::new(9, 7).unwrap();
+        let (mut a, mut b) = ([0.0_f32; 18], [0.0_f32; 18]);
+        features_from_points(&points, Topology::Closed, &config, &mut a).unwrap();
+        features_from_points(&scaled, Topology::Closed, &config, &mut b).unwrap();
+        for index in 0..18 {
+            prop_assert!(near(a[index], b[index]), "feature {}: {} vs {}", index, a[index], b[index]);
+        }
+    }
+
+    #[test]
+    fn rotating_by_whole_beams_shifts_the_metrics(
+        ranges in ranges(),
+        neighbourhood in neighbourhood(),
+        shift in 0_usize..1000,
+    ) {
+        let beams = ranges.len();
+        let shift = shift % beams;
+        let mut rotated = ranges.clone();
+        rotated.rotate_right(shift);
+        let (v, h) = per_beam(&ScanView::full_turn(&ranges, 25.0), neighbourhood);
+        let (v_rot, h_rot) = per_beam(&ScanView::full_turn(&rotated, 25.0), neighbourhood);
+        for beam in 0..beams {
+            let moved = (beam + shift) % beams;
+            prop_assert_eq!(v[beam], v_rot[moved], "v of beam {}", beam);
+            prop_assert_eq!(h[beam], h_rot[moved], "h of beam {}", beam);
+        }
+    }
+
+    #[test]
+    fn metrics_stay_within_their_bounds(
+        ranges in prop::collection::vec(prop_oneof![0.001_f32..30.0, Just(f32::NAN), Just(0.0)], 9..120),
+        neighbourhood in neighbourhood(),
+        partial in any::<bool>(),
+    ) {
+        let step = if partial { -0.02 } else { core::f32::consts::TAU / ranges.len() as f32 };
+        let scan = ScanView { ranges: &ranges, angle_min: 0.0, angle_increment: step, range_max: 25.0 };
+        let (v, h) = per_beam(&scan, neighbourhood);
+        for beam in 0..ranges.len() {
+            let size = neighbourhood.size() as f32;
+            prop_assert!(v[beam] >= 0.0 && v[beam].is_finite(), "v_{} = {}", beam, v[beam]);
+            prop_assert!(h[beam] >= 0.0 && h[beam] <= size.log2() + 1e-6, "h_{} = {}", beam, h[beam]);
+        }
+    }
+
+    #[test]
+    fn any_f32_input_gives_finite_features_or_an_error(
+        ranges in prop::collection::vec(any::<f32>(), 1..80),
+        range_max in any::<f32>(),
+        angle_min in any::<f32>(),
+        angle_increment in any::<f32>(),
+        directions in 1_usize..12,
+        half_width in 0_usize..5,
+    ) {
+        let config = EcConfig::new(directions, 2 * half_width + 1).unwrap();
+        let scan = ScanView { ranges: &ranges, angle_min, angle_increment, range_max };
+        let mut out = vec![0.0_f32; config.feature_len()];
+        if features_from_scan(&scan, &config, &mut out).is_ok() {
+            prop_assert!(out.iter().all(|x| x.is_finite()), "{:?}", out);
+        }
+        let points: Vec<[f32; 2]> = ranges.chunks(2).map(|c| [c[0], *c.last().unwrap()]).collect();
+        if features_from_points(&points, Topology::Open, &config, &mut out).is_ok() {
+            prop_assert!(out.iter().all(|x| x.is_finite()), "{:?}", out);
+        }
+    }
+
+    #[test]
+    fn any_valid_range_max_gives_finite_features(
+        ranges in prop::collection::vec(any::<f32>(), 9..80),
+        range_max in prop_oneof![1e-30_f32..1e30, Just(f32::MAX), Just(f32::MIN_POSITIVE)],
+    ) {
+        let scan = ScanView::full_turn(&ranges, range_max);
+        let config = EcConfig::new(9, 7).unwrap();
+        let mut out = [0.0_f32; 18];
+        features_from_scan(&scan, &config, &mut out).unwrap();
+        prop_assert!(out.iter().all(|x| x.is_finite()), "{:?}", out);
+    }
+}
