@@ -54,7 +54,13 @@ impl OccupancyGrid {
         resolution: f32,
         origin: [f32; 2],
     ) -> Result<Self, GridError> {
-        Self::from_cells(width, height, resolution, origin, vec![false; width * height])
+        Self::from_cells(
+            width,
+            height,
+            resolution,
+            origin,
+            vec![false; width * height],
+        )
     }
 
     /// A grid from row-major cells (`occupied[iy * width + ix]`, row 0 at the bottom).

@@ -1,0 +1,16 @@
+//! bench: evaluation of navigation controllers.
+//!
+//! What it is for: the dynamic window approach (DWA) baseline, statistics of test runs
+//! (success, collision and timeout rates with Wilson intervals, path length, time to goal)
+//! their Markdown, CSV and JSON-lines tables, and trajectory figures (SVG text). What it is not for: learning, terminals
+//! or files; the CLI reads and writes files and draws progress bars.
+
+pub mod dwa;
+pub mod dwa_controller;
+pub mod figure;
+pub mod navsim;
+pub mod protocol;
+pub mod runner;
+pub mod scenario;
+pub mod stats;
+pub mod table;

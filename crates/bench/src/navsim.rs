@@ -1,0 +1,149 @@
+//! The nav-sim scenarios as [`TestScenario`]s, and nav-sim observations as DWA input.
+
+use crate::dwa::{DwaInput, ScanView};
+use crate::dwa_controller::ScanObservation;
+use crate::protocol::Protocol;
+use crate::runner::{Action, EvalEnv, StepReport};
+use crate::scenario::{ScenarioLayout, TestScenario};
+use nav_sim::config::{CrashProtocol, EnvConfig};
+use nav_sim::env::{EnvError, EnvSource, NavEnv, Observation};
+use nav_sim::lidar::LaserScan;
+use nav_sim::scenario::{Scenario, ScenarioError};
+use nav_sim::walls::{WallBox, merge_wall_boxes};
+use std::path::Path;
+use std::sync::Arc;
+
+impl ScanObservation for Observation {
+    fn dwa_input(&self) -> DwaInput<'_> {
+        DwaInput {
+            scan: ScanView {
+                ranges: &self.scan.ranges,
+                angle_min: self.scan.angle_min,
+                angle_increment: self.scan.angle_increment,
+                range_max: self.scan.range_max,
+            },
+            goal_distance: self.goal[0],
+            goal_angle: self.goal[1],
+            v: self.velocity[0],
+            w: self.velocity[1],
+        }
+    }
+}
+
+/// The crash rule of nav-sim that implements `protocol`.
+pub fn crash_protocol(protocol: Protocol) -> CrashProtocol {
+    match protocol {
+        Protocol::Paper => CrashProtocol::RestorePose,
+        Protocol::Strict => CrashProtocol::EndEpisode,
+    }
+}
+
+/// A loaded nav-sim scenario with the environment settings its runs use.
+#[derive(Debug, Clone)]
+pub struct NavScenario {
+    scenario: Arc<Scenario>,
+    config: EnvConfig,
+    walls: Vec<WallBox>,
+}
+
+impl NavScenario {
+    /// Loads the scenario file `file` (and its map) under `config`; the crash rule of `config`
+    /// is replaced per evaluation by the protocol's.
+    pub fn load(file: &Path, config: EnvConfig) -> Result<Self, ScenarioError> {
+        let scenario = Scenario::load(file, &config)?;
+        let walls = merge_wall_boxes(&scenario.world.grid);
+        Ok(Self {
+            scenario: Arc::new(scenario),
+            config,
+            walls,
+        })
+    }
+
+    /// The scenario as loaded.
+    pub fn scenario(&self) -> &Scenario {
+        &self.scenario
+    }
+}
+
+impl TestScenario for NavScenario {
+    type Env = ScenarioEnv;
+    type Error = EnvError;
+
+    fn make_env(&self, protocol: Protocol) -> Result<ScenarioEnv, EnvError> {
+        let config = EnvConfig {
+            crash: crash_protocol(protocol),
+            ..self.config.clone()
+        };
+        let beams = config.lidar.beams;
+        let range_max = config.lidar.range_max;
+        Ok(ScenarioEnv {
+            env: NavEnv::new(config, EnvSource::Scenario(self.scenario.clone()))?,
+            observation: Observation {
+                scan: LaserScan::empty(beams, range_max),
+                velocity: [0.0; 2],
+                goal: [0.0; 2],
+            },
+        })
+    }
+
+    fn layout(&self) -> ScenarioLayout<'_> {
+        let grid = &self.scenario.world.grid;
+        let (origin, extent) = (grid.origin(), grid.extent());
+        ScenarioLayout {
+            walls: &self.walls,
+            extent: [origin, [origin[0] + extent[0], origin[1] + extent[1]]],
+            start: self.scenario.start,
+            goal: self.scenario.goal,
+            goal_radius: self.scenario.goal_radius,
+        }
+    }
+}
+
+/// A nav-sim environment seen through [`EvalEnv`].
+#[derive(Debug)]
+pub struct ScenarioEnv {
+    env: NavEnv,
+    observation: Observation,
+}
+
+impl ScenarioEnv {
+    /// The wrapped environment (pedestrians, noise level, ...).
+    pub fn env(&self) -> &NavEnv {
+        &self.env
+    }
+}
+
+impl EvalEnv for ScenarioEnv {
+    type Observation = Observation;
+    type Error = EnvError;
+
+    fn reset(&mut self, seed: u64) -> Result<(), EnvError> {
+        self.observation = self.env.reset(seed)?;
+        Ok(())
+    }
+
+    fn observation(&self) -> &Observation {
+        &self.observation
+    }
+
+    fn step(&mut self, action: Action) -> Result<StepReport, EnvError> {
+        let step = self.env.step([action.v, action.w])?;
+        self.observation = step.observation;
+        Ok(StepReport {
+            crashed: step.info.crashed,
+            reached_goal: step.info.reached_goal,
+            done: step.terminated || step.truncated,
+        })
+    }
+
+    fn robot_pose(&self) -> [f32; 3] {
+        self.env.robot_pose().unwrap_or([0.0; 3])
+    }
+
+    fn dt(&self) -> f32 {
+        self.env.config().dt
+    }
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,244 @@
+//! Paired test runs of a controller in a simulator, in parallel over runs.
+//!
+//! Run `k` of an evaluation starts its episode from [`episode_seed`]`(seed, k)`, whatever the
+//! method, so every method meets the same pedestrians and the same sensor noise in run `k`
+//! (provided the simulator draws all of an episode's randomness from its reset seed). Runs are
+//! independent, so their results do not depend on the number of threads.
+
+use crate::protocol::Protocol;
+use crate::stats::RunOutcome;
+use rayon::prelude::*;
+
+/// A velocity command: linear speed `v` (m/s) and angular speed `w` (rad/s).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Action {
+    /// Linear speed in m/s.
+    pub v: f32,
+    /// Angular speed in rad/s, counter-clockwise positive.
+    pub w: f32,
+}
+
+/// A navigation method that turns observations into velocity commands.
+pub trait Controller<O: ?Sized> {
+    /// Prepares for a new run; `run_seed` seeds any randomness the controller has.
+    fn reset(&mut self, run_seed: u64);
+    /// The command for the current observation.
+    fn act(&mut self, observation: &O) -> Action;
+}
+
+/// Makes fresh controllers of one method, one per run (shared by the worker threads).
+pub trait ControllerFactory<O: ?Sized>: Sync {
+    /// A new controller.
+    fn make(&self) -> Box<dyn Controller<O>>;
+}
+
+/// What one simulator step reports to the runner.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct StepReport {
+    /// The robot crashed during this step.
+    pub crashed: bool,
+    /// The robot reached the goal during this step.
+    pub reached_goal: bool,
+    /// The episode ended for any reason (goal, crash under the strict protocol, step limit).
+    pub done: bool,
+}
+
+/// What the runner needs from a simulator.
+pub trait EvalEnv {
+    /// What controllers see.
+    type Observation: ?Sized;
+    /// Why a reset or a step failed.
+    type Error: std::error::Error + Send + Sync + 'static;
+    /// Starts the episode drawn from `seed`; every random draw of the episode must follow from
+    /// it.
+    fn reset(&mut self, seed: u64) -> Result<(), Self::Error>;
+    /// The current observation.
+    fn observation(&self) -> &Self::Observation;
+    /// Applies `action` for one control period.
+    fn step(&mut self, action: Action) -> Result<StepReport, Self::Error>;
+    /// The robot's pose `(x, y, heading)` in the world frame.
+    fn robot_pose(&self) -> [f32; 3];
+    /// Control period in seconds.
+    fn dt(&self) -> f32;
+}
+
+/// Settings of one evaluation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EvalConfig {
+    /// Number of runs.
+    pub runs: usize,
+    /// Base seed; run `k` uses [`episode_seed`]`(seed, k)`.
+    pub seed: u64,
+    /// Crash protocol. Under [`Protocol::Strict`] the runner ends a run at its first crash even
+    /// if the simulator would go on.
+    pub protocol: Protocol,
+    /// Safety cap on steps per run, on top of the simulator's own limit; a run that hits it
+    /// counts as timed out.
+    pub max_steps: u32,
+}
+
+/// One finished run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunRecord {
+    /// Index of the run.
+    pub run: usize,
+    /// The episode seed it used.
+    pub seed: u64,
+    /// What happened.
+    pub outcome: RunOutcome,
+    /// Robot poses `(x, y, heading)`: the start, then one per step.
+    pub poses: Vec<[f32; 3]>,
+    /// Robot positions at which a crash was reported.
+    pub crash_points: Vec<[f32; 2]>,
+}
+
+/// An evaluation that could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum EvalError {
+    /// The simulator could not be built.
+    #[error("cannot build the simulator: {0}")]
+    Build(#[source] Box<dyn std::error::Error + Send + Sync>),
+    /// An episode could not start.
+    #[error("run {run} (seed {seed}) could not start: {source}")]
+    Reset {
+        /// Index of the run.
+        run: usize,
+        /// Its episode seed.
+        seed: u64,
+        /// What went wrong.
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync>,
+    },
+    /// A step failed.
+    #[error("run {run} (seed {seed}) failed at step {step}: {source}")]
+    Step {
+        /// Index of the run.
+        run: usize,
+        /// Its episode seed.
+        seed: u64,
+        /// The step that failed (1 for the first).
+        step: u32,
+        /// What went wrong.
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync>,
+    },
+    /// The settings are unusable.
+    #[error("evaluation settings: {0}")]
+    Config(&'static str),
+}
+
+/// The episode seed of run `run` under base seed `seed`: a SplitMix64 mix of both, so nearby
+/// base seeds give unrelated episodes.
+pub fn episode_seed(seed: u64, run: usize) -> u64 {
+    let mut z = seed
+        ^ (run as u64)
+            .wrapping_add(1)
+            .wrapping_mul(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// Runs `config.runs` paired runs of the controllers of `factory`, in parallel on the current
+/// rayon pool, each worker with its own simulator from `make_env`. `on_run_done` is called
+/// once per finished run (from worker threads), e.g. to advance a progress bar. Records come
+/// back in run order.
+pub fn evaluate<E, B>(
+    make_env: &(dyn Fn() -> Result<E, B> + Sync),
+    factory: &dyn ControllerFactory<E::Observation>,
+    config: &EvalConfig,
+    on_run_done: &(dyn Fn() + Sync),
+) -> Result<Vec<RunRecord>, EvalError>
+where
+    E: EvalEnv,
+    B: std::error::Error + Send + Sync + 'static,
+{
+    if config.runs == 0 {
+        return Err(EvalError::Config("the number of runs must be at least 1"));
+    }
+    if config.max_steps == 0 {
+        return Err(EvalError::Config("max_steps must be at least 1"));
+    }
+    (0..config.runs)
+        .into_par_iter()
+        .map_init(
+            || make_env().map_err(|e| EvalError::Build(Box::new(e))),
+            |env, run| {
+                let env = match env {
+                    Ok(env) => env,
+                    Err(e) => return Err(EvalError::Build(e.to_string().into())),
+                };
+                let mut controller = factory.make();
+                let record = run_one(env, controller.as_mut(), config, run);
+                on_run_done();
+                record
+            },
+        )
+        .collect()
+}
+
+/// One run from reset to the end of its episode.
+fn run_one<E: EvalEnv>(
+    env: &mut E,
+    controller: &mut dyn Controller<E::Observation>,
+    config: &EvalConfig,
+    run: usize,
+) -> Result<RunRecord, EvalError> {
+    let seed = episode_seed(config.seed, run);
+    env.reset(seed).map_err(|e| EvalError::Reset {
+        run,
+        seed,
+        source: Box::new(e),
+    })?;
+    controller.reset(seed);
+    let dt = f64::from(env.dt());
+    let mut poses = vec![env.robot_pose()];
+    let mut crash_points = Vec::new();
+    let mut path_length_m = 0.0f64;
+    let (mut success, mut crashes, mut steps) = (false, 0u32, 0u32);
+    let mut done = false;
+    while !done && steps < config.max_steps {
+        let action = controller.act(env.observation());
+        steps += 1;
+        let report = env.step(action).map_err(|e| EvalError::Step {
+            run,
+            seed,
+            step: steps,
+            source: Box::new(e),
+        })?;
+        let pose = env.robot_pose();
+        let last = poses[poses.len() - 1];
+        path_length_m += f64::from((pose[0] - last[0]).hypot(pose[1] - last[1]));
+        poses.push(pose);
+        if report.crashed {
+            crashes += 1;
+            crash_points.push([pose[0], pose[1]]);
+        }
+        let crash_ends_run = report.crashed && config.protocol.ends_at_first_crash();
+        success = report.reached_goal && !crash_ends_run;
+        done = report.done || report.reached_goal || crash_ends_run;
+    }
+    let ended_by_crash = crashes > 0 && config.protocol.ends_at_first_crash();
+    Ok(RunRecord {
+        run,
+        seed,
+        outcome: RunOutcome {
+            success,
+            crashes,
+            timed_out: !success && !ended_by_crash,
+            path_length_m,
+            time_to_goal_s: success.then_some(f64::from(steps) * dt),
+            steps,
+        },
+        poses,
+        crash_points,
+    })
+}
+
+/// The outcomes of the records, in order.
+pub fn outcomes(records: &[RunRecord]) -> Vec<RunOutcome> {
+    records.iter().map(|r| r.outcome).collect()
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,183 @@
+//! Summaries as Markdown tables (the paper's layout), CSV and JSON lines.
+
+use crate::stats::{Rate, Summary};
+use std::fmt::Write;
+
+/// A Markdown table of the summaries, one row per summary, in the paper's layout:
+/// `Method | Success | Collision | Path length | Timeout | Time to goal`.
+///
+/// Rates are percentages with their Wilson 95 % interval; path length is shown as the mean
+/// over successful runs, then the mean over all runs; time to goal is the mean over
+/// successful runs. A value that does not exist (no successful run) is `n/a`.
+pub fn markdown(summaries: &[Summary]) -> String {
+    let mut out = String::from(
+        "| Method | Success | Collision | Path length (success / all) | Timeout | Time to goal |\n\
+         |---|---|---|---|---|---|\n",
+    );
+    for s in summaries {
+        let _ = writeln!(
+            out,
+            "| {} | {} | {} | {} / {:.2} m | {} | {} |",
+            s.method,
+            percent(&s.success),
+            percent(&s.collision),
+            s.path_length_m
+                .map_or("n/a".to_string(), |p| format!("{p:.2} m")),
+            s.path_length_all_m,
+            percent(&s.timeout),
+            s.time_to_goal_s
+                .map_or("n/a".to_string(), |t| format!("{t:.1} s")),
+        );
+    }
+    out
+}
+
+fn percent(r: &Rate) -> String {
+    format!(
+        "{:.2} % [{:.1}, {:.1}]",
+        100.0 * r.rate,
+        100.0 * r.low,
+        100.0 * r.high
+    )
+}
+
+/// Column names of [`csv`].
+pub const CSV_HEADER: &str = "method,scenario,protocol,runs,success_rate,success_low,\
+success_high,collision_rate,collision_low,collision_high,timeout_rate,timeout_low,timeout_high,\
+path_length_m,path_length_all_m,time_to_goal_s,crashes_per_run";
+
+/// The summaries as CSV with a header line; rates in `[0, 1]`, missing values empty.
+pub fn csv(summaries: &[Summary]) -> String {
+    let mut out = format!("{CSV_HEADER}\n");
+    let opt = |x: Option<f64>| x.map_or(String::new(), |x| x.to_string());
+    for s in summaries {
+        let _ = writeln!(
+            out,
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            csv_field(&s.method),
+            csv_field(&s.scenario),
+            s.protocol,
+            s.runs,
+            s.success.rate,
+            s.success.low,
+            s.success.high,
+            s.collision.rate,
+            s.collision.low,
+            s.collision.high,
+            s.timeout.rate,
+            s.timeout.low,
+            s.timeout.high,
+            opt(s.path_length_m),
+            s.path_length_all_m,
+            opt(s.time_to_goal_s),
+            s.crashes_per_run,
+        );
+    }
+    out
+}
+
+/// A CSV field, quoted when it holds a comma, a quote or a line break.
+fn csv_field(s: &str) -> String {
+    if s.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
+}
+
+/// The summaries as JSON lines: one object per (method, scenario, protocol) with the fields
+/// of [`Summary`] (`success_rate`, `collision_rate`, `timeout_rate`, `path_length_m`, ...).
+pub fn json_lines(summaries: &[Summary]) -> String {
+    let mut out = String::new();
+    for s in summaries {
+        // A Summary holds only strings, numbers and options: serialisation cannot fail.
+        out.push_str(&serde_json::to_string(s).unwrap_or_default());
+        out.push('\n');
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::protocol::Protocol;
+    use crate::stats::{RunOutcome, summarize};
+
+    fn summaries() -> Vec<Summary> {
+        let ok = RunOutcome {
+            success: true,
+            crashes: 1,
+            timed_out: false,
+            path_length_m: 43.0,
+            time_to_goal_s: Some(90.0),
+            steps: 450,
+        };
+        let stuck = RunOutcome {
+            success: false,
+            crashes: 0,
+            timed_out: true,
+            path_length_m: 5.0,
+            time_to_goal_s: None,
+            steps: 1000,
+        };
+        vec![
+            summarize("DWA", "corridor", Protocol::Paper, &[ok, stuck]).unwrap(),
+            summarize("EC-HRL, tuned", "corridor", Protocol::Paper, &[stuck]).unwrap(),
+        ]
+    }
+
+    #[test]
+    fn markdown_has_the_paper_columns_and_one_row_per_method() {
+        let md = markdown(&summaries());
+        let lines: Vec<&str> = md.lines().collect();
+        assert_eq!(lines.len(), 4);
+        assert!(lines[0].starts_with("| Method | Success | Collision | Path length"));
+        assert_eq!(
+            lines[2],
+            "| DWA | 50.00 % [9.5, 90.5] | 50.00 % [9.5, 90.5] | 43.00 m / 24.00 m \
+             | 50.00 % [9.5, 90.5] | 90.0 s |"
+        );
+        assert!(lines[3].contains("| n/a / 5.00 m |"), "{}", lines[3]);
+    }
+
+    #[test]
+    fn csv_quotes_names_and_leaves_missing_values_empty() {
+        let text = csv(&summaries());
+        let lines: Vec<&str> = text.lines().collect();
+        assert_eq!(lines[0], CSV_HEADER);
+        let columns = CSV_HEADER.split(',').count();
+        assert_eq!(lines[1].split(',').count(), columns);
+        assert!(lines[1].starts_with("DWA,corridor,paper,2,0.5,"));
+        assert!(lines[2].starts_with("\"EC-HRL, tuned\",corridor,paper,1,0,"));
+        assert!(lines[2].contains(",,5,,0"), "{}", lines[2]);
+    }
+
+    #[test]
+    fn json_lines_hold_one_object_per_summary_with_the_named_fields() {
+        let text = json_lines(&summaries());
+        let objects: Vec<serde_json::Value> = text
+            .lines()
+            .map(|l| serde_json::from_str(l).unwrap())
+            .collect();
+        assert_eq!(objects.len(), 2);
+        let o = &objects[0];
+        for key in [
+            "method",
+            "scenario",
+            "protocol",
+            "runs",
+            "success_rate",
+            "collision_rate",
+            "timeout_rate",
+            "path_length_m",
+            "path_length_all_m",
+            "time_to_goal_s",
+        ] {
+            assert!(o.get(key).is_some(), "missing {key}");
+        }
+        assert_eq!(o["success_rate"], 0.5);
+        assert_eq!(o["path_length_m"], 43.0);
+        let back: Summary = serde_json::from_str(text.lines().next().unwrap()).unwrap();
+        assert_eq!(back, summaries()[0]);
+    }
+}

@@ -1,0 +1,106 @@
+//! One scenario evaluated for every chosen method and protocol, with its figures.
+
+use crate::methods::Selected;
+use crate::output::write_atomic;
+use crate::progress::RunProgress;
+use anyhow::{Context, Result};
+use bench::dwa_controller::ScanObservation;
+use bench::figure::{DrawnPath, TrajectoryFigure, trajectory_svg};
+use bench::protocol::Protocol;
+use bench::runner::{EvalConfig, EvalEnv, RunRecord, evaluate, outcomes};
+use bench::scenario::TestScenario;
+use bench::stats::{Summary, summarize};
+use std::path::Path;
+
+/// The observation type of a scenario's simulator.
+pub type ObservationOf<S> = <<S as TestScenario>::Env as EvalEnv>::Observation;
+
+/// How much to evaluate.
+#[derive(Debug, Clone)]
+pub struct EvalPlan<'a> {
+    /// Runs per method, scenario and protocol.
+    pub runs: usize,
+    /// Base seed of the paired runs.
+    pub seed: u64,
+    /// Protocols, each evaluated separately.
+    pub protocols: &'a [Protocol],
+    /// How many runs per method to draw on the map.
+    pub figure_runs: usize,
+    /// Folder for figures.
+    pub out: &'a Path,
+}
+
+/// Evaluates every method of `methods` on `scenario` (named `name`) under every protocol of
+/// the plan, draws the first runs of each on the map, and returns one summary per method and
+/// protocol, protocols outermost.
+pub fn evaluate_scenario<S>(
+    name: &str,
+    scenario: &S,
+    methods: &Selected<ObservationOf<S>>,
+    plan: &EvalPlan<'_>,
+) -> Result<Vec<Summary>>
+where
+    S: TestScenario,
+    ObservationOf<S>: ScanObservation + 'static,
+{
+    let mut summaries = Vec::new();
+    for &protocol in plan.protocols {
+        let config = EvalConfig {
+            runs: plan.runs,
+            seed: plan.seed,
+            protocol,
+            max_steps: 100_000,
+        };
+        for (method, factory) in methods {
+            let label = format!("{} {name} {protocol}", method.label());
+            let progress = RunProgress::start(&label, plan.runs);
+            let make_env = || scenario.make_env(protocol);
+            let records = evaluate(&make_env, factory.as_ref(), &config, &|| progress.tick())
+                .with_context(|| format!("evaluating {label}"))?;
+            let summary = summarize(method.label(), name, protocol, &outcomes(&records))?;
+            progress.finish(&format!(
+                "success {:.0} %, collision {:.0} %, timeout {:.0} %",
+                100.0 * summary.success_rate,
+                100.0 * summary.collision_rate,
+                100.0 * summary.timeout_rate
+            ));
+            if plan.figure_runs > 0 {
+                let file = format!("{name}-{protocol}-{}.svg", method.label().to_lowercase());
+                let svg = figure(
+                    &label,
+                    scenario,
+                    &records[..plan.figure_runs.min(records.len())],
+                );
+                write_atomic(&plan.out.join(file), svg.as_bytes())?;
+            }
+            summaries.push(summary);
+        }
+    }
+    Ok(summaries)
+}
+
+/// The first runs drawn on the scenario's map.
+fn figure<S: TestScenario>(title: &str, scenario: &S, records: &[RunRecord]) -> String {
+    let layout = scenario.layout();
+    let points: Vec<Vec<[f32; 2]>> = records
+        .iter()
+        .map(|r| r.poses.iter().map(|p| [p[0], p[1]]).collect())
+        .collect();
+    let paths: Vec<DrawnPath<'_>> = records
+        .iter()
+        .zip(&points)
+        .map(|(r, pts)| DrawnPath {
+            points: pts,
+            success: r.outcome.success,
+            crashes: &r.crash_points,
+        })
+        .collect();
+    trajectory_svg(&TrajectoryFigure {
+        title,
+        walls: layout.walls,
+        view: layout.extent,
+        start: layout.start,
+        goal: (layout.goal, layout.goal_radius),
+        paths: &paths,
+    })
+}

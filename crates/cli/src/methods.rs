@@ -1,0 +1,197 @@
+//! The registry of navigation methods `nav-eval` knows, and how each one is loaded.
+//!
+//! To add a learned method, give its loader in [`Method::load`]; the model file name is
+//! [`Method::model_file`] inside the models folder.
+
+use bench::dwa::{DwaConfig, DwaConfigError};
+use bench::dwa_controller::{DwaFactory, ScanObservation};
+use bench::runner::ControllerFactory;
+use clap::ValueEnum;
+use std::path::{Path, PathBuf};
+
+/// A navigation method of the paper's comparison.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, ValueEnum)]
+pub enum Method {
+    /// EC-HRL, the paper's method (needs a trained model).
+    #[value(name = "ec-hrl")]
+    EcHrl,
+    /// HRL (Lee et al. 2023), the hierarchical baseline (needs a trained model).
+    #[value(name = "hrl")]
+    Hrl,
+    /// The dynamic window approach (no model).
+    #[value(name = "dwa")]
+    Dwa,
+    /// LONG (Long et al. 2018), a learned end-to-end baseline (needs a trained model).
+    #[value(name = "long")]
+    Long,
+    /// GRING (Guldenring et al.), a learned end-to-end baseline (needs a trained model).
+    #[value(name = "gring")]
+    Gring,
+}
+
+/// Why a method cannot be evaluated.
+#[derive(Debug, thiserror::Error)]
+pub enum MethodError {
+    /// Its model file does not exist.
+    #[error("{method}: model file {} not found", path.display())]
+    ModelMissing {
+        /// Display name of the method.
+        method: &'static str,
+        /// Where the model was looked for.
+        path: PathBuf,
+    },
+    /// The method's settings are unusable.
+    #[error("{method}: {source}")]
+    Settings {
+        /// Display name of the method.
+        method: &'static str,
+        /// What is wrong.
+        #[source]
+        source: DwaConfigError,
+    },
+    /// The model exists but this build cannot load that kind of policy yet.
+    #[error("{method}: loading {} is not supported by this build of nav-eval", path.display())]
+    LoaderMissing {
+        /// Display name of the method.
+        method: &'static str,
+        /// The model file.
+        path: PathBuf,
+    },
+}
+
+impl Method {
+    /// Every method, in the order of the paper's tables.
+    pub const ALL: [Method; 5] = [
+        Method::Gring,
+        Method::Long,
+        Method::Dwa,
+        Method::Hrl,
+        Method::EcHrl,
+    ];
+
+    /// The name used in tables.
+    pub fn label(self) -> &'static str {
+        match self {
+            Method::EcHrl => "EC-HRL",
+            Method::Hrl => "HRL",
+            Method::Dwa => "DWA",
+            Method::Long => "LONG",
+            Method::Gring => "GRING",
+        }
+    }
+
+    /// The file name of its trained model inside the models folder, if it needs one.
+    pub fn model_file(self) -> Option<&'static str> {
+        match self {
+            Method::EcHrl => Some("ec-hrl.bpk"),
+            Method::Hrl => Some("hrl.bpk"),
+            Method::Long => Some("long.bpk"),
+            Method::Gring => Some("gring.bpk"),
+            Method::Dwa => None,
+        }
+    }
+
+    /// A factory of this method's controllers, reading its model from `models` if it has one.
+    pub fn load<O: ScanObservation + ?Sized + 'static>(
+        self,
+        models: &Path,
+    ) -> Result<Box<dyn ControllerFactory<O>>, MethodError> {
+        let Some(file) = self.model_file() else {
+            let factory =
+                DwaFactory::new(DwaConfig::default()).map_err(|source| MethodError::Settings {
+                    method: self.label(),
+                    source,
+                })?;
+            return Ok(Box::new(factory));
+        };
+        let path = models.join(file);
+        if !path.is_file() {
+            return Err(MethodError::ModelMissing {
+                method: self.label(),
+                path,
+            });
+        }
+        Err(MethodError::LoaderMissing {
+            method: self.label(),
+            path,
+        })
+    }
+}
+
+/// Methods chosen for an evaluation, each with its controller factory.
+pub type Selected<O> = Vec<(Method, Box<dyn ControllerFactory<O>>)>;
+
+/// The methods to evaluate: those named, each of which must load, or, when none is named,
+/// every method that loads; the others are returned as warnings.
+pub fn select<O: ScanObservation + ?Sized + 'static>(
+    named: &[Method],
+    models: &Path,
+) -> Result<(Selected<O>, Vec<MethodError>), MethodError> {
+    let mut chosen = Vec::new();
+    let mut skipped = Vec::new();
+    if named.is_empty() {
+        for m in Method::ALL {
+            match m.load(models) {
+                Ok(f) => chosen.push((m, f)),
+                Err(e) => skipped.push(e),
+            }
+        }
+    } else {
+        let mut unique = named.to_vec();
+        unique.sort_by_key(|m| Method::ALL.iter().position(|a| a == m));
+        unique.dedup();
+        for m in unique {
+            chosen.push((m, m.load(models)?));
+        }
+    }
+    Ok((chosen, skipped))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use bench::dwa::{DwaInput, ScanView};
+
+    /// An observation with an empty scan.
+    struct Empty;
+
+    impl ScanObservation for Empty {
+        fn dwa_input(&self) -> DwaInput<'_> {
+            DwaInput {
+                scan: ScanView {
+                    ranges: &[],
+                    angle_min: 0.0,
+                    angle_increment: 0.0,
+                    range_max: 1.0,
+                },
+                goal_distance: 1.0,
+                goal_angle: 0.0,
+                v: 0.0,
+                w: 0.0,
+            }
+        }
+    }
+
+    #[test]
+    fn unnamed_methods_without_models_are_skipped_named_ones_fail() {
+        let models = Path::new("no-such-models-folder");
+        let (chosen, skipped) = select::<Empty>(&[], models).unwrap();
+        assert_eq!(chosen.len(), 1);
+        assert_eq!(chosen[0].0, Method::Dwa);
+        assert_eq!(skipped.len(), 4);
+        let err = select::<Empty>(&[Method::Dwa, Method::EcHrl], models)
+            .err()
+            .unwrap();
+        let text = err.to_string();
+        assert!(
+            text.contains("EC-HRL") && text.contains("ec-hrl.bpk"),
+            "{text}"
+        );
+    }
+
+    #[test]
+    fn named_methods_come_in_table_order_once() {
+        let (chosen, _) = select::<Empty>(&[Method::Dwa, Method::Dwa], Path::new(".")).unwrap();
+        assert_eq!(chosen.len(), 1);
+    }
+}

@@ -1,0 +1,96 @@
+//! nav-eval rejects bad options with a clear message and a non-zero exit status.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn nav_eval(args: &[&str]) -> Output {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    Command::new(env!("CARGO_BIN_EXE_nav-eval"))
+        .args(args)
+        .current_dir(root)
+        .output()
+        .expect("nav-eval runs")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+#[test]
+fn unknown_scenario_names_the_file_and_the_known_ones() {
+    let o = nav_eval(&["--scenario", "atlantis", "--runs", "1"]);
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(
+        e.contains("unknown scenario `atlantis`") && e.contains("corridor"),
+        "{e}"
+    );
+    assert!(!e.contains("panicked"), "{e}");
+}
+
+#[test]
+fn unknown_method_is_rejected() {
+    let o = nav_eval(&["--method", "teleport"]);
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(e.contains("teleport") && e.contains("dwa"), "{e}");
+}
+
+#[test]
+fn zero_or_bad_runs_are_rejected() {
+    for bad in ["0", "1.5", "many"] {
+        let o = nav_eval(&["--runs", bad]);
+        assert!(!o.status.success(), "--runs {bad} accepted");
+        assert!(stderr(&o).contains("--runs"), "{}", stderr(&o));
+    }
+}
+
+#[test]
+fn a_named_method_without_its_model_is_an_error_naming_the_file() {
+    let o = nav_eval(&[
+        "--method",
+        "ec-hrl",
+        "--models",
+        "no-such-folder",
+        "--runs",
+        "1",
+    ]);
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(
+        e.contains("no-such-folder") && e.contains("ec-hrl.bpk"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_tiny_evaluation_writes_tables_and_figures() {
+    let out = std::env::temp_dir().join(format!("nav-eval-test-{}", std::process::id()));
+    let out_s = out.to_string_lossy().into_owned();
+    let o = nav_eval(&[
+        "--scenario",
+        "corridor",
+        "--method",
+        "dwa",
+        "--runs",
+        "2",
+        "--protocol",
+        "strict",
+        "--format",
+        "json",
+        "--figure-runs",
+        "2",
+        "--out",
+        &out_s,
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    let line = stdout.lines().next().expect("one JSON line");
+    assert!(
+        line.contains("\"method\":\"DWA\"") && line.contains("\"protocol\":\"strict\""),
+        "{line}"
+    );
+    assert!(out.join("summary.md").is_file() && out.join("summary.csv").is_file());
+    assert!(out.join("corridor-strict-dwa.svg").is_file());
+    std::fs::remove_dir_all(&out).unwrap();
+}

@@ -1,0 +1,236 @@
+//! Simulator benchmarks, one JSON line per figure.
+//!
+//! ```text
+//! simbench lidar --map maps/keti4floor.yaml --factor 1.5 --poses FILE [--caster grid|rapier]
+//! simbench env-step [--steps 20000] [--seed 0]
+//! simbench vec-env --threads 2 [--worlds 8] [--steps 2000] [--source corridor|training]
+//! ```
+//!
+//! `env-step` runs one thread with random actions, 512 beams, on 50 x 50 m indoor training
+//! maps with 15 pedestrians (a new map per episode, resets timed too) and on the corridor
+//! scenario. `vec-env` times the vectorised env on one thread and on `--threads` threads.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use nav_sim::collision::StaticWalls;
+use nav_sim::config::EnvConfig;
+use nav_sim::env::{EnvSource, NavEnv};
+use nav_sim::lidar::{GridRayCaster, LaserScan, beam_directions};
+use nav_sim::ros_map::{MapFrame, load_ros_map};
+use nav_sim::scenario::Scenario;
+use nav_sim::vec_env::VecEnv;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let result = match args.first().map(String::as_str) {
+        Some("lidar") => lidar(&args[1..]),
+        Some("env-step") => env_step(&args[1..]),
+        Some("vec-env") => vec_env(&args[1..]),
+        _ => Err("usage: simbench lidar|env-step|vec-env [options]".to_string()),
+    };
+    if let Err(e) = result {
+        eprintln!("simbench: {e}");
+        std::process::exit(2);
+    }
+}
+
+/// The value after `--name`, if given.
+fn option<'a>(args: &'a [String], name: &str) -> Option<&'a str> {
+    args.iter()
+        .position(|a| a == name)
+        .and_then(|i| args.get(i + 1))
+        .map(String::as_str)
+}
+
+fn parse<T: std::str::FromStr>(args: &[String], name: &str, default: T) -> Result<T, String> {
+    match option(args, name) {
+        None => Ok(default),
+        Some(v) => v.parse().map_err(|_| format!("{name}: cannot parse `{v}`")),
+    }
+}
+
+fn read_poses(path: &str) -> Result<Vec<[f32; 3]>, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{path}: {e}"))?;
+    text.lines()
+        .filter(|l| !l.trim().is_empty())
+        .enumerate()
+        .map(|(n, line)| {
+            let v: Vec<f32> = line
+                .split(',')
+                .map(|t| t.trim().parse::<f32>())
+                .collect::<Result<_, _>>()
+                .map_err(|e| format!("{path}: line {}: {e}", n + 1))?;
+            match v[..] {
+                [x, y, h] => Ok([x, y, h]),
+                _ => Err(format!("{path}: line {}: expected x,y,heading", n + 1)),
+            }
+        })
+        .collect()
+}
+
+fn lidar(args: &[String]) -> Result<(), String> {
+    let map = option(args, "--map").ok_or("lidar: --map is required")?;
+    let factor: f32 = parse(args, "--factor", 1.0)?;
+    let poses = read_poses(option(args, "--poses").ok_or("lidar: --poses is required")?)?;
+    let caster_name = option(args, "--caster").unwrap_or("grid");
+    let rounds: usize = parse(args, "--rounds", 5)?;
+    let frame = MapFrame {
+        resolution_factor: factor,
+        origin_at_zero: true,
+        unknown_is_occupied: true,
+    };
+    let grid = load_ros_map(&PathBuf::from(map), &frame).map_err(|e| e.to_string())?;
+    let beams = 512;
+    let range_max = 25.0;
+    let dirs = beam_directions(beams);
+    let mut scan = LaserScan::empty(beams, range_max);
+    let build = Instant::now();
+    let cast_all: Box<dyn Fn(&mut LaserScan) -> f64> = match caster_name {
+        "grid" => {
+            let caster = GridRayCaster::new(&grid);
+            Box::new(move |scan: &mut LaserScan| {
+                let mut sum = 0.0f64;
+                for &pose in &poses {
+                    caster.scan_into(pose, &dirs, range_max, &mut scan.ranges);
+                    sum += scan.ranges.iter().map(|&r| f64::from(r)).sum::<f64>();
+                }
+                sum
+            })
+        }
+        "rapier" => {
+            let walls = StaticWalls::new(&grid);
+            Box::new(move |scan: &mut LaserScan| {
+                let mut sum = 0.0f64;
+                for &pose in &poses {
+                    let (s, c) = pose[2].sin_cos();
+                    for (r, d) in scan.ranges.iter_mut().zip(&dirs) {
+                        let dir = [c * d[0] - s * d[1], s * d[0] + c * d[1]];
+                        *r = walls.cast_ray([pose[0], pose[1]], dir, range_max);
+                    }
+                    sum += scan.ranges.iter().map(|&r| f64::from(r)).sum::<f64>();
+                }
+                sum
+            })
+        }
+        other => return Err(format!("--caster: `{other}` is not grid or rapier")),
+    };
+    let build_s = build.elapsed().as_secs_f64();
+    let scans = read_poses(option(args, "--poses").unwrap_or_default())?.len();
+    let mut best = f64::INFINITY;
+    let mut sum = 0.0;
+    for _ in 0..rounds.max(1) {
+        let t = Instant::now();
+        sum = std::hint::black_box(cast_all(&mut scan));
+        best = best.min(t.elapsed().as_secs_f64());
+    }
+    let rays = (scans * beams) as f64;
+    println!(
+        "{{\"bench\":\"lidar\",\"caster\":\"{caster_name}\",\"map\":\"{map}\",\"factor\":{factor},\"beams\":{beams},\"scans\":{scans},\"build_ms\":{:.1},\"us_per_scan\":{:.2},\"rays_per_s\":{:.0},\"mean_range_m\":{:.3}}}",
+        build_s * 1e3,
+        best / scans as f64 * 1e6,
+        rays / best,
+        sum / rays
+    );
+    Ok(())
+}
+
+/// The benchmark's training maps: indoor only, 15 pedestrians.
+fn bench_config() -> EnvConfig {
+    let mut cfg = EnvConfig::default();
+    cfg.training_maps.indoor_ratio = 1.0;
+    cfg.training_maps.pedestrians = [15, 15];
+    cfg
+}
+
+fn corridor(cfg: &EnvConfig) -> Result<EnvSource, String> {
+    let path = PathBuf::from("configs/scenarios/corridor.toml");
+    let s = Scenario::load(&path, cfg).map_err(|e| e.to_string())?;
+    Ok(EnvSource::Scenario(std::sync::Arc::new(s)))
+}
+
+fn random_action(rng: &mut ChaCha8Rng) -> [f32; 2] {
+    [rng.random_range(0.0..0.5), rng.random_range(-0.64..0.64)]
+}
+
+fn env_step(args: &[String]) -> Result<(), String> {
+    let steps: usize = parse(args, "--steps", 20_000)?;
+    let seed: u64 = parse(args, "--seed", 0)?;
+    let cfg = bench_config();
+    for (name, source) in [
+        ("training-indoor-50m-15ped", EnvSource::TrainingMaps),
+        ("corridor", corridor(&cfg)?),
+    ] {
+        let mut env = NavEnv::new(cfg.clone(), source).map_err(|e| e.to_string())?;
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut episode = 0u64;
+        let mut reset_time = 0.0f64;
+        let t0 = Instant::now();
+        env.reset(seed).map_err(|e| e.to_string())?;
+        reset_time += t0.elapsed().as_secs_f64();
+        let (mut crashes, mut pedestrians) = (0usize, env.pedestrians().len());
+        for _ in 0..steps {
+            let step = env
+                .step(random_action(&mut rng))
+                .map_err(|e| e.to_string())?;
+            crashes += usize::from(step.info.crashed);
+            if step.terminated || step.truncated {
+                episode += 1;
+                let t = Instant::now();
+                env.reset(seed.wrapping_add(episode))
+                    .map_err(|e| e.to_string())?;
+                reset_time += t.elapsed().as_secs_f64();
+                pedestrians = pedestrians.max(env.pedestrians().len());
+            }
+        }
+        let total = t0.elapsed().as_secs_f64();
+        println!(
+            "{{\"bench\":\"env-step\",\"source\":\"{name}\",\"threads\":1,\"beams\":{},\"pedestrians\":{pedestrians},\"steps\":{steps},\"episodes_reset\":{episode},\"crashes\":{crashes},\"reset_share\":{:.3},\"us_per_step\":{:.2},\"steps_per_s\":{:.0}}}",
+            cfg.lidar.beams,
+            reset_time / total,
+            total / steps as f64 * 1e6,
+            steps as f64 / total
+        );
+    }
+    Ok(())
+}
+
+fn vec_env(args: &[String]) -> Result<(), String> {
+    let threads: usize = parse(args, "--threads", 2)?;
+    let worlds: usize = parse(args, "--worlds", 8)?;
+    let steps: usize = parse(args, "--steps", 2000)?;
+    let cfg = bench_config();
+    let source = match option(args, "--source").unwrap_or("corridor") {
+        "corridor" => corridor(&cfg)?,
+        "training" => EnvSource::TrainingMaps,
+        other => return Err(format!("--source: `{other}` is not corridor or training")),
+    };
+    let mut rates = Vec::new();
+    for n in [1, threads] {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .map_err(|e| e.to_string())?;
+        let mut venv = VecEnv::new(&cfg, &source, worlds, 0).map_err(|e| e.to_string())?;
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        let rate = pool.install(|| -> Result<f64, String> {
+            venv.reset().map_err(|e| e.to_string())?;
+            let t = Instant::now();
+            for _ in 0..steps {
+                let actions: Vec<[f32; 2]> = (0..worlds).map(|_| random_action(&mut rng)).collect();
+                venv.step(&actions).map_err(|e| e.to_string())?;
+            }
+            Ok((steps * worlds) as f64 / t.elapsed().as_secs_f64())
+        })?;
+        rates.push(rate);
+    }
+    println!(
+        "{{\"bench\":\"vec-env\",\"worlds\":{worlds},\"threads\":{threads},\"steps_per_s_1_thread\":{:.0},\"steps_per_s\":{:.0},\"speedup\":{:.2}}}",
+        rates[0],
+        rates[1],
+        rates[1] / rates[0]
+    );
+    Ok(())
+}

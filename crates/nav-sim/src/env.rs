@@ -1,0 +1,400 @@
+//! The Gymnasium-like environment: `reset(seed)` and `step(action)`.
+//!
+//! An episode's randomness comes only from its reset seed, split into three independent
+//! ChaCha8 streams: the episode set-up (training map, pedestrian speeds and routes, the noise
+//! level), the pedestrians' later random choices, and the range noise. Two runs with the same
+//! seed therefore see the same pedestrians and noise level whatever the robot does, which
+//! lets an evaluation pair its runs across methods.
+
+use std::sync::Arc;
+
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use crate::collision::MovingBodies;
+use crate::config::{ConfigError, CrashProtocol, EnvConfig};
+use crate::crowd::{Crowd, CrowdError, Pedestrian};
+use crate::lidar::{Disc, LaserScan, add_discs, add_noise, beam_directions};
+use crate::mapgen::{MapGenError, generate};
+use crate::reward::{RewardTerms, StepOutcome, reward_terms};
+use crate::robot::{goal_in_robot_frame, unicycle_step};
+use crate::scenario::Scenario;
+use crate::world::StaticWorld;
+
+/// Where episodes come from.
+#[derive(Debug, Clone)]
+pub enum EnvSource {
+    /// A fixed scenario: its map, start, goal and pedestrian routes; pedestrian speeds and
+    /// sensor noise are drawn per episode.
+    Scenario(Arc<Scenario>),
+    /// A new randomised training map per episode (`mapgen::generate`).
+    TrainingMaps,
+}
+
+/// What the robot observes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Observation {
+    /// The LiDAR scan (noisy), in the robot frame.
+    pub scan: LaserScan,
+    /// The applied (clipped) action: forward speed v (m/s) and turn rate w (rad/s).
+    pub velocity: [f32; 2],
+    /// The goal in the robot frame: distance (m) and angle (rad, in [-pi, pi), 0 ahead,
+    /// positive to the left).
+    pub goal: [f32; 2],
+}
+
+/// Facts about the step for logging and evaluation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepInfo {
+    /// The robot crashed in this step.
+    pub crashed: bool,
+    /// The robot reached the goal in this step.
+    pub reached_goal: bool,
+    /// Crashes so far in this episode.
+    pub crashes: usize,
+    /// Distance driven so far (m).
+    pub path_length: f32,
+    /// Steps so far in this episode.
+    pub steps: usize,
+}
+
+/// The result of one step.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Step {
+    /// The observation after the step.
+    pub observation: Observation,
+    /// The raw reward terms (unweighted).
+    pub reward: RewardTerms,
+    /// The episode ended: goal reached, or a crash under [`CrashProtocol::EndEpisode`].
+    pub terminated: bool,
+    /// The episode hit its step limit without terminating.
+    pub truncated: bool,
+    /// Step facts.
+    pub info: StepInfo,
+}
+
+/// Why an environment call failed.
+#[derive(Debug, thiserror::Error)]
+pub enum EnvError {
+    /// The configuration is invalid.
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    /// No training map could be generated.
+    #[error("training map: {0}")]
+    MapGen(#[from] MapGenError),
+    /// The pedestrians could not be set up.
+    #[error("pedestrians: {0}")]
+    Crowd(#[from] CrowdError),
+    /// `step` was called before `reset`.
+    #[error("step called before reset")]
+    NotReset,
+    /// `step` was called after the episode ended.
+    #[error("step called after the episode ended; call reset")]
+    EpisodeOver,
+}
+
+/// Per-beam geometry of the robot against which ranges are judged.
+#[derive(Debug, Clone)]
+struct BeamGeometry {
+    /// Beam directions in the robot frame.
+    dirs: Vec<[f32; 2]>,
+    /// Distance to the footprint boundary per beam.
+    crash: Vec<f32>,
+    /// Distance to the safety zone boundary per beam.
+    discomfort: Vec<f32>,
+}
+
+/// One running episode.
+#[derive(Debug)]
+struct Episode {
+    world: Arc<StaticWorld>,
+    crowd: Crowd,
+    bodies: MovingBodies,
+    pose: [f32; 3],
+    velocity: [f32; 2],
+    goal: [f32; 2],
+    goal_radius: f32,
+    max_steps: usize,
+    steps: usize,
+    crashes: usize,
+    path_length: f32,
+    noise_sigma: f32,
+    crowd_rng: ChaCha8Rng,
+    noise_rng: ChaCha8Rng,
+    discs: Vec<Disc>,
+    scan: LaserScan,
+    done: bool,
+}
+
+/// The navigation environment.
+#[derive(Debug)]
+pub struct NavEnv {
+    config: EnvConfig,
+    source: EnvSource,
+    beams: BeamGeometry,
+    episode: Option<Episode>,
+}
+
+/// Stream numbers of the three random streams of an episode.
+const SETUP_STREAM: u64 = 0;
+const CROWD_STREAM: u64 = 1;
+const NOISE_STREAM: u64 = 2;
+
+fn stream(seed: u64, stream: u64) -> ChaCha8Rng {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(stream);
+    rng
+}
+
+impl NavEnv {
+    /// An environment over `source`; the config is validated here.
+    pub fn new(config: EnvConfig, source: EnvSource) -> Result<Self, EnvError> {
+        config.validate()?;
+        let dirs = beam_directions(config.lidar.beams);
+        let crash = dirs
+            .iter()
+            .map(|&d| config.footprint.reach(d, 0.0))
+            .collect();
+        let discomfort = dirs
+            .iter()
+            .map(|&d| config.footprint.reach(d, config.reward.safety_margin))
+            .collect();
+        Ok(Self {
+            config,
+            source,
+            beams: BeamGeometry {
+                dirs,
+                crash,
+                discomfort,
+            },
+            episode: None,
+        })
+    }
+
+    /// The settings.
+    pub fn config(&self) -> &EnvConfig {
+        &self.config
+    }
+
+    /// Starts an episode whose randomness comes only from `seed`; returns its first
+    /// observation.
+    pub fn reset(&mut self, seed: u64) -> Result<Observation, EnvError> {
+        let mut setup = stream(seed, SETUP_STREAM);
+        let cfg = &self.config;
+        let noise_sigma = cfg.lidar.noise_sigma_max * setup.random::<f32>();
+        let (world, start, goal, goal_radius, max_steps, crowd) = match &self.source {
+            EnvSource::Scenario(s) => {
+                let crowd = Crowd::on_routes(
+                    &s.world.planner,
+                    &s.routes,
+                    &cfg.crowd,
+                    cfg.route_end,
+                    &mut setup,
+                )?;
+                let start = [s.start[0], s.start[1], s.start_heading];
+                (
+                    s.world.clone(),
+                    start,
+                    s.goal,
+                    s.goal_radius,
+                    s.max_steps,
+                    crowd,
+                )
+            }
+            EnvSource::TrainingMaps => {
+                let map = generate(&cfg.training_maps, &mut setup)?;
+                let world = Arc::new(StaticWorld::new(map.grid, &cfg.planner));
+                let keep = cfg.pedestrian_keep_clear;
+                let crowd = Crowd::wandering(
+                    &world.planner,
+                    map.pedestrians,
+                    &[(map.start, keep), (map.goal, keep)],
+                    &cfg.crowd,
+                    &mut setup,
+                )?;
+                let start = [map.start[0], map.start[1], map.start_heading];
+                (
+                    world,
+                    start,
+                    map.goal,
+                    cfg.goal_radius,
+                    cfg.max_steps,
+                    crowd,
+                )
+            }
+        };
+        let radii: Vec<f32> = crowd.pedestrians().iter().map(|p| p.radius).collect();
+        let mut bodies = MovingBodies::new(&cfg.footprint, &radii);
+        bodies.set_robot(start);
+        bodies.set_pedestrians(crowd.pedestrians().iter().map(|p| p.position));
+        let mut episode = Episode {
+            world,
+            crowd,
+            bodies,
+            pose: start,
+            velocity: [0.0, 0.0],
+            goal,
+            goal_radius,
+            max_steps,
+            steps: 0,
+            crashes: 0,
+            path_length: 0.0,
+            noise_sigma,
+            crowd_rng: stream(seed, CROWD_STREAM),
+            noise_rng: stream(seed, NOISE_STREAM),
+            discs: Vec::with_capacity(radii.len()),
+            scan: LaserScan::empty(cfg.lidar.beams, cfg.lidar.range_max),
+            done: false,
+        };
+        episode.sense(&self.beams, cfg.lidar.range_max);
+        let obs = episode.observation();
+        self.episode = Some(episode);
+        Ok(obs)
+    }
+
+    /// Applies `action = [v, w]` (clipped to the robot's limits; non-finite values count as 0)
+    /// for one control period.
+    pub fn step(&mut self, action: [f32; 2]) -> Result<Step, EnvError> {
+        let cfg = &self.config;
+        let ep = self.episode.as_mut().ok_or(EnvError::NotReset)?;
+        if ep.done {
+            return Err(EnvError::EpisodeOver);
+        }
+        let finite = |a: f32| if a.is_finite() { a } else { 0.0 };
+        let v = finite(action[0]).clamp(0.0, cfg.robot.v_max);
+        let w = finite(action[1]).clamp(-cfg.robot.w_max, cfg.robot.w_max);
+        let previous_goal_distance = distance(ep.pose, ep.goal);
+
+        let robot_disc = ([ep.pose[0], ep.pose[1]], cfg.footprint.bounding_radius());
+        let world = &*ep.world;
+        ep.crowd.step(
+            cfg.dt,
+            &world.grid,
+            &world.planner,
+            robot_disc,
+            &mut ep.crowd_rng,
+        );
+        let moved = unicycle_step(ep.pose, v, w, cfg.dt);
+        ep.bodies.set_robot(moved);
+        ep.bodies
+            .set_pedestrians(ep.crowd.pedestrians().iter().map(|p| p.position));
+        let crashed = ep.bodies.robot_hits_walls(&world.walls) || ep.bodies.robot_hits_pedestrian();
+        if crashed {
+            ep.crashes += 1;
+        }
+        if crashed && cfg.crash == CrashProtocol::RestorePose {
+            ep.bodies.set_robot(ep.pose);
+        } else {
+            ep.path_length += distance(ep.pose, [moved[0], moved[1]]);
+            ep.pose = moved;
+        }
+        ep.velocity = [v, w];
+        ep.steps += 1;
+        ep.sense(&self.beams, cfg.lidar.range_max);
+
+        let goal_distance = distance(ep.pose, ep.goal);
+        let reached_goal = !crashed && goal_distance <= ep.goal_radius;
+        let outcome = StepOutcome {
+            reached_goal,
+            crashed,
+            previous_goal_distance,
+            goal_distance,
+            v,
+            w,
+        };
+        let reward = reward_terms(
+            &outcome,
+            &ep.scan.ranges,
+            &self.beams.crash,
+            &self.beams.discomfort,
+            cfg.reward.scale,
+        );
+        let terminated = reached_goal || (crashed && cfg.crash == CrashProtocol::EndEpisode);
+        let truncated = !terminated && ep.steps >= ep.max_steps;
+        ep.done = terminated || truncated;
+        Ok(Step {
+            observation: ep.observation(),
+            reward,
+            terminated,
+            truncated,
+            info: StepInfo {
+                crashed,
+                reached_goal,
+                crashes: ep.crashes,
+                path_length: ep.path_length,
+                steps: ep.steps,
+            },
+        })
+    }
+
+    /// The robot's pose (x, y, heading) in the map frame; `None` before the first reset.
+    pub fn robot_pose(&self) -> Option<[f32; 3]> {
+        self.episode.as_ref().map(|e| e.pose)
+    }
+
+    /// The goal of the current episode.
+    pub fn goal(&self) -> Option<[f32; 2]> {
+        self.episode.as_ref().map(|e| e.goal)
+    }
+
+    /// The goal radius of the current episode.
+    pub fn goal_radius(&self) -> Option<f32> {
+        self.episode.as_ref().map(|e| e.goal_radius)
+    }
+
+    /// The pedestrians of the current episode (empty before the first reset).
+    pub fn pedestrians(&self) -> &[Pedestrian] {
+        self.episode.as_ref().map_or(&[], |e| e.crowd.pedestrians())
+    }
+
+    /// The current episode's map (`None` before the first reset).
+    pub fn world(&self) -> Option<&StaticWorld> {
+        self.episode.as_ref().map(|e| &*e.world)
+    }
+
+    /// The range noise standard deviation drawn for this episode (m).
+    pub fn noise_sigma(&self) -> Option<f32> {
+        self.episode.as_ref().map(|e| e.noise_sigma)
+    }
+
+    /// Beam distances from the sensor to the footprint boundary (the crash threshold).
+    pub fn crash_thresholds(&self) -> &[f32] {
+        &self.beams.crash
+    }
+
+    /// Beam distances from the sensor to the safety zone boundary (the discomfort
+    /// threshold).
+    pub fn discomfort_thresholds(&self) -> &[f32] {
+        &self.beams.discomfort
+    }
+}
+
+impl Episode {
+    /// Casts the scan at the current pose: walls, pedestrians, noise.
+    fn sense(&mut self, beams: &BeamGeometry, range_max: f32) {
+        let ranges = &mut self.scan.ranges;
+        self.world
+            .caster
+            .scan_into(self.pose, &beams.dirs, range_max, ranges);
+        self.discs.clear();
+        self.discs
+            .extend(self.crowd.pedestrians().iter().map(|p| Disc {
+                center: p.position,
+                radius: p.radius,
+            }));
+        add_discs(self.pose, self.scan.angle_min, &self.discs, ranges);
+        add_noise(ranges, self.noise_sigma, range_max, &mut self.noise_rng);
+    }
+
+    fn observation(&self) -> Observation {
+        Observation {
+            scan: self.scan.clone(),
+            velocity: self.velocity,
+            goal: goal_in_robot_frame(self.pose, self.goal),
+        }
+    }
+}
+
+fn distance(pose: [f32; 3], p: [f32; 2]) -> f32 {
+    (p[0] - pose[0]).hypot(p[1] - pose[1])
+}

@@ -1,0 +1,573 @@
+//! The 2-D LiDAR: a fast ray caster over the static occupancy grid, moving discs added
+//! analytically, and Gaussian range noise.
+//!
+//! The static caster walks each ray through free regions it precomputed per cell: the
+//! clearance disc (a lower bound of the distance to the nearest wall cell) and the run of
+//! free cells along the ray's row or column (its faster axis). Each step moves the ray to the
+//! farther of the two exits, so a ray crosses open space in a few long steps and slides along
+//! a wall row by row, never cell by cell. Every step lands in free space or exactly on a cell
+//! face, so the returned range is the distance to the first occupied cell, as a ray cast
+//! against the cell boxes gives it (up to float rounding). Several rays are in flight at
+//! once so that their memory accesses overlap.
+
+use rand::Rng;
+use rand_distr::{Distribution, StandardNormal};
+use serde::{Deserialize, Serialize};
+
+use crate::grid::OccupancyGrid;
+
+/// LiDAR settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LidarConfig {
+    /// Number of beams spread evenly over 360 degrees.
+    pub beams: usize,
+    /// Maximum range in metres (beams that hit nothing report it).
+    pub range_max: f32,
+    /// The noise standard deviation is drawn per episode from U[0, noise_sigma_max] metres.
+    pub noise_sigma_max: f32,
+}
+
+impl Default for LidarConfig {
+    fn default() -> Self {
+        Self {
+            beams: 512,
+            range_max: 25.0,
+            noise_sigma_max: 0.05,
+        }
+    }
+}
+
+/// A scan in the robot frame, laid out like ROS `sensor_msgs/LaserScan`: beam `i` points at
+/// `angle_min + i * angle_increment` radians, counter-clockwise from the robot's heading.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LaserScan {
+    /// Angle of beam 0 in the robot frame (`-pi`: beam `beams / 2` looks straight ahead).
+    pub angle_min: f32,
+    /// Angle between neighbouring beams.
+    pub angle_increment: f32,
+    /// Range reported by beams that hit nothing.
+    pub range_max: f32,
+    /// Ranges in metres, in `[0, range_max]`.
+    pub ranges: Vec<f32>,
+}
+
+impl LaserScan {
+    /// A scan of `beams` beams over 360 degrees, all at `range_max`.
+    pub fn empty(beams: usize, range_max: f32) -> Self {
+        Self {
+            angle_min: -std::f32::consts::PI,
+            angle_increment: std::f32::consts::TAU / beams.max(1) as f32,
+            range_max,
+            ranges: vec![range_max; beams],
+        }
+    }
+
+    /// Robot-frame angle of beam `i`.
+    pub fn angle(&self, i: usize) -> f32 {
+        self.angle_min + i as f32 * self.angle_increment
+    }
+}
+
+/// A disc (pedestrian) the scan should see, in the world frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Disc {
+    /// Centre in metres.
+    pub center: [f32; 2],
+    /// Radius in metres.
+    pub radius: f32,
+}
+
+/// What the caster stores per cell of the padded grid, in cells and saturating at 255:
+/// `[clearance + 1 (0 marks a wall cell), run +x, run -x, run +y, run -y]`. The clearance is a
+/// lower bound of the distance from any point of the cell to the nearest wall cell; the run
+/// in a direction counts the free cells from this one (included) to the next wall cell.
+type CellInfo = [u8; 5];
+
+/// Byte of [`CellInfo`] that holds the clearance.
+const CLEARANCE: usize = 0;
+
+/// Ray caster over a static occupancy grid (see the module docs).
+#[derive(Debug, Clone)]
+pub struct GridRayCaster {
+    /// Padded width: one wall cell is added on every side.
+    width: usize,
+    /// Padded height.
+    height: usize,
+    /// Per padded cell, row-major from the bottom row.
+    cells: Vec<CellInfo>,
+    /// Metric position of the padded grid's corner.
+    origin: [f32; 2],
+    resolution: f32,
+}
+
+/// Rays cast together by [`GridRayCaster::scan_into`], so that the processor overlaps the
+/// memory accesses of independent rays.
+const LANES: usize = 8;
+
+impl GridRayCaster {
+    /// Precomputes the clearance field and the free runs of `grid` (linear in the number of
+    /// cells).
+    pub fn new(grid: &OccupancyGrid) -> Self {
+        let (w, h) = (grid.width() + 2, grid.height() + 2);
+        let mut wall = vec![true; w * h];
+        for iy in 0..grid.height() {
+            let src = &grid.cells()[iy * grid.width()..(iy + 1) * grid.width()];
+            wall[(iy + 1) * w + 1..(iy + 1) * w + 1 + grid.width()].copy_from_slice(src);
+        }
+        let squared = squared_distance_transform(&wall, w, h);
+        let mut cells: Vec<CellInfo> = squared
+            .iter()
+            .zip(&wall)
+            .map(|(&d2, &is_wall)| {
+                let clearance = if is_wall {
+                    0
+                } else {
+                    // Saturating float-to-int casts: 1 + floor(clamp(d - sqrt 2, 0, 254)).
+                    1 + (d2.sqrt() - std::f64::consts::SQRT_2).clamp(0.0, 254.0) as u8
+                };
+                [clearance, 0, 0, 0, 0]
+            })
+            .collect();
+        count_runs(&mut cells, &wall, w, h);
+        let r = grid.resolution();
+        Self {
+            width: w,
+            height: h,
+            cells,
+            origin: [grid.origin()[0] - r, grid.origin()[1] - r],
+            resolution: r,
+        }
+    }
+
+    /// Side of one cell in metres.
+    pub fn resolution(&self) -> f32 {
+        self.resolution
+    }
+
+    /// `from` in padded cell units, if it lies inside the padded grid.
+    #[inline]
+    fn to_cells(&self, from: [f32; 2]) -> Option<[f32; 2]> {
+        let inv = 1.0 / self.resolution;
+        let x = (from[0] - self.origin[0]) * inv;
+        let y = (from[1] - self.origin[1]) * inv;
+        let inside = x >= 0.0 && y >= 0.0 && x < self.width as f32 && y < self.height as f32;
+        inside.then_some([x, y])
+    }
+
+    /// Casts one ray from `from` along the unit vector `dir`; returns the distance to the first
+    /// wall, or `max_range` if there is none that close. A start inside a wall gives 0.
+    pub fn cast(&self, from: [f32; 2], dir: [f32; 2], max_range: f32) -> f32 {
+        let Some(start) = self.to_cells(from) else {
+            return 0.0;
+        };
+        let max_t = max_range / self.resolution;
+        let mut ray = Ray::new(start, dir, self.width, 0);
+        loop {
+            if let Some(t) = self.advance(&mut ray, max_t) {
+                return t * self.resolution;
+            }
+        }
+    }
+
+    /// Fills `ranges` with the static scan of a sensor at `pose` (x, y, heading): beam `i` at
+    /// `heading + angle_min + i * 2 pi / ranges.len()`. `dirs` holds the beam directions in
+    /// the sensor frame (see [`beam_directions`]).
+    pub fn scan_into(&self, pose: [f32; 3], dirs: &[[f32; 2]], max_range: f32, ranges: &mut [f32]) {
+        let Some(start) = self.to_cells([pose[0], pose[1]]) else {
+            ranges.fill(0.0);
+            return;
+        };
+        let (s, c) = pose[2].sin_cos();
+        let ray = |beam: usize| {
+            let d = dirs[beam];
+            let dir = [c * d[0] - s * d[1], s * d[0] + c * d[1]];
+            Ray::new(start, dir, self.width, beam)
+        };
+        let max_t = max_range / self.resolution;
+        let beams = ranges.len().min(dirs.len());
+        // A pool of rays in flight: a finished ray's lane takes the next beam.
+        let mut lanes = [Ray::default(); LANES];
+        let mut live = beams.min(LANES);
+        for (beam, lane) in lanes.iter_mut().enumerate().take(live) {
+            *lane = ray(beam);
+        }
+        let mut next = live;
+        while live > 0 {
+            let mut i = 0;
+            while i < live {
+                let Some(t) = self.advance(&mut lanes[i], max_t) else {
+                    i += 1;
+                    continue;
+                };
+                ranges[lanes[i].beam] = t * self.resolution;
+                if next < beams {
+                    lanes[i] = ray(next);
+                    next += 1;
+                    i += 1;
+                } else {
+                    live -= 1;
+                    lanes[i] = lanes[live];
+                }
+            }
+        }
+    }
+
+    /// One step of `ray`: `Some(range in cells)` when it ends (a wall or `max_t`), else it
+    /// moves to the end of the free region it can see from its cell: the clearance disc, or
+    /// the run of free cells in its row (column) up to where it leaves that row.
+    #[inline(always)]
+    fn advance(&self, ray: &mut Ray, max_t: f32) -> Option<f32> {
+        let cell = self
+            .cells
+            .get(ray.major * ray.stride_major + ray.minor * ray.stride_minor)
+            .copied()
+            .unwrap_or_default();
+        if cell[CLEARANCE] == 0 {
+            return Some(ray.t.min(max_t));
+        }
+        let clearance = f32::from(cell[CLEARANCE] - 1);
+        let run = cell[ray.run_byte];
+        // Where the run ends along the major axis, and when the ray leaves the row.
+        let run_face =
+            ray.major as f32 + ray.face_major + ray.sign_major * (f32::from(run) - 1.0);
+        let t_run = (run_face - ray.origin_major) * ray.inv_major;
+        let t_row = (ray.minor as f32 + ray.face_minor - ray.origin_minor) * ray.inv_minor;
+        let t_free = ray.t + clearance;
+        let by_disc = t_free > t_run.min(t_row);
+        let by_row = !by_disc && t_row <= t_run;
+        let t = if by_disc {
+            t_free
+        } else {
+            t_run.min(t_row).max(ray.t)
+        };
+        if t >= max_t {
+            return Some(max_t);
+        }
+        let major_at = (ray.origin_major + t * ray.dir_major) as usize;
+        let minor_at = (ray.origin_minor + t * ray.dir_minor) as usize;
+        let past_run = ray.major.wrapping_add_signed(ray.step_major * isize::from(run));
+        ray.major = if by_disc || by_row { major_at } else { past_run };
+        ray.minor = if by_disc {
+            minor_at
+        } else if by_row {
+            ray.minor.wrapping_add_signed(ray.step_minor)
+        } else {
+            ray.minor
+        };
+        ray.t = t;
+        None
+    }
+}
+
+/// One ray in flight, in a frame whose major axis is the one the ray moves along faster (so
+/// that its inverse speed there is at most sqrt 2). Positions are in padded cells.
+#[derive(Debug, Clone, Copy, Default)]
+struct Ray {
+    /// Beam index, for writing the result.
+    beam: usize,
+    /// Distance travelled so far (cells).
+    t: f32,
+    /// Current cell along the major and the minor axis.
+    major: usize,
+    minor: usize,
+    /// Index strides of the two axes in the padded grid.
+    stride_major: usize,
+    stride_minor: usize,
+    /// Start point.
+    origin_major: f32,
+    origin_minor: f32,
+    /// Unit direction.
+    dir_major: f32,
+    dir_minor: f32,
+    /// Inverse direction (infinite for a zero minor component).
+    inv_major: f32,
+    inv_minor: f32,
+    /// 1 when moving towards +axis, else 0: the face ahead of cell `i` lies at `i + face`.
+    face_major: f32,
+    face_minor: f32,
+    /// +1 or -1 along the major axis.
+    sign_major: f32,
+    step_major: isize,
+    step_minor: isize,
+    /// Byte of [`CellInfo`] with the run along the ray's major direction.
+    run_byte: usize,
+}
+
+impl Ray {
+    /// A ray from `start` (padded cells, inside the grid) along the unit vector `dir`.
+    #[inline(always)]
+    fn new(start: [f32; 2], dir: [f32; 2], width: usize, beam: usize) -> Self {
+        let x_major = dir[0].abs() >= dir[1].abs();
+        let (a, b) = if x_major { (0, 1) } else { (1, 0) };
+        let (dm, dn) = (dir[a], dir[b]);
+        let forward = dm > 0.0;
+        let up = dn >= 0.0;
+        let run_byte = 1 + 2 * usize::from(!x_major) + usize::from(!forward);
+        let (stride_major, stride_minor) = if x_major { (1, width) } else { (width, 1) };
+        Self {
+            beam,
+            t: 0.0,
+            major: start[a] as usize,
+            minor: start[b] as usize,
+            stride_major,
+            stride_minor,
+            origin_major: start[a],
+            origin_minor: start[b],
+            dir_major: dm,
+            dir_minor: dn,
+            inv_major: if dm == 0.0 { f32::INFINITY } else { 1.0 / dm },
+            inv_minor: if dn == 0.0 { f32::INFINITY } else { 1.0 / dn },
+            face_major: if forward { 1.0 } else { 0.0 },
+            face_minor: if up { 1.0 } else { 0.0 },
+            sign_major: if forward { 1.0 } else { -1.0 },
+            step_major: if forward { 1 } else { -1 },
+            step_minor: if up { 1 } else { -1 },
+            run_byte,
+        }
+    }
+}
+
+/// Fills the run bytes of `cells`: free cells from each cell (included) to the next wall,
+/// in +x, -x, +y and -y, saturating at 255.
+fn count_runs(cells: &mut [CellInfo], wall: &[bool], w: usize, h: usize) {
+    let mut sweep = |range: &mut dyn Iterator<Item = usize>, byte: usize| {
+        let mut run = 0u8;
+        for i in range {
+            run = if wall[i] { 0 } else { run.saturating_add(1) };
+            cells[i][byte] = run;
+        }
+    };
+    for y in 0..h {
+        let row = y * w..(y + 1) * w;
+        sweep(&mut row.clone().rev(), 1);
+        sweep(&mut row.clone(), 2);
+    }
+    for x in 0..w {
+        sweep(&mut (0..h).rev().map(|y| y * w + x), 3);
+        sweep(&mut (0..h).map(|y| y * w + x), 4);
+    }
+}
+
+/// Unit direction vectors of `beams` beams over 360 degrees starting at `-pi`, in the sensor
+/// frame.
+pub fn beam_directions(beams: usize) -> Vec<[f32; 2]> {
+    let scan = LaserScan::empty(beams, 0.0);
+    (0..beams)
+        .map(|i| {
+            // Angles in f64 so that the table is exact to f32 precision.
+            let a = f64::from(scan.angle_min) + i as f64 * std::f64::consts::TAU / beams as f64;
+            [a.cos() as f32, a.sin() as f32]
+        })
+        .collect()
+}
+
+/// Shortens the beams of `ranges` that hit one of `discs` before anything else. Only the beams
+/// inside each disc's angular interval are tested. A sensor inside a disc sees 0 everywhere.
+pub fn add_discs(pose: [f32; 3], angle_min: f32, discs: &[Disc], ranges: &mut [f32]) {
+    let n = ranges.len();
+    if n == 0 {
+        return;
+    }
+    let inc = std::f32::consts::TAU / n as f32;
+    for disc in discs {
+        let cx = disc.center[0] - pose[0];
+        let cy = disc.center[1] - pose[1];
+        let d2 = cx * cx + cy * cy;
+        let r2 = disc.radius * disc.radius;
+        if d2 <= r2 {
+            ranges.fill(0.0);
+            return;
+        }
+        let d = d2.sqrt();
+        let half = (disc.radius / d).asin();
+        let bearing = cy.atan2(cx) - pose[2] - angle_min;
+        let first = ((bearing - half) / inc).ceil() as i64;
+        let last = ((bearing + half) / inc).floor() as i64;
+        for k in first..=last {
+            let i = k.rem_euclid(n as i64) as usize;
+            let a = pose[2] + angle_min + k as f32 * inc;
+            let (s, c) = a.sin_cos();
+            let along = c * cx + s * cy;
+            let across2 = d2 - along * along;
+            if across2 <= r2 && along > 0.0 {
+                let t = along - (r2 - across2).sqrt();
+                if t < ranges[i] {
+                    ranges[i] = t.max(0.0);
+                }
+            }
+        }
+    }
+}
+
+/// Adds Gaussian noise of standard deviation `sigma` to the beams that hit something
+/// (shorter than `range_max`), keeping every range in `[0, range_max]`.
+pub fn add_noise<R: Rng + ?Sized>(ranges: &mut [f32], sigma: f32, range_max: f32, rng: &mut R) {
+    if sigma <= 0.0 {
+        return;
+    }
+    for r in ranges.iter_mut().filter(|r| **r < range_max) {
+        let n: f32 = StandardNormal.sample(rng);
+        *r = (*r + sigma * n).clamp(0.0, range_max);
+    }
+}
+
+/// Squared Euclidean distance (in cells) from every cell to the nearest `site` cell
+/// (Felzenszwalb and Huttenlocher's two-pass lower-envelope transform).
+fn squared_distance_transform(site: &[bool], w: usize, h: usize) -> Vec<f64> {
+    const FAR: f64 = 1e20;
+    let mut out: Vec<f64> = site.iter().map(|&s| if s { 0.0 } else { FAR }).collect();
+    let mut f = vec![0.0f64; w.max(h)];
+    let mut d = vec![0.0f64; w.max(h)];
+    let mut v = vec![0usize; w.max(h)];
+    let mut z = vec![0.0f64; w.max(h) + 1];
+    for x in 0..w {
+        for y in 0..h {
+            f[y] = out[y * w + x];
+        }
+        transform_1d(&f[..h], &mut d[..h], &mut v, &mut z);
+        for y in 0..h {
+            out[y * w + x] = d[y];
+        }
+    }
+    for y in 0..h {
+        f[..w].copy_from_slice(&out[y * w..(y + 1) * w]);
+        transform_1d(&f[..w], &mut d[..w], &mut v, &mut z);
+        out[y * w..(y + 1) * w].copy_from_slice(&d[..w]);
+    }
+    out
+}
+
+/// One-dimensional squared distance transform of the sampled function `f` into `d`.
+fn transform_1d(f: &[f64], d: &mut [f64], v: &mut [usize], z: &mut [f64]) {
+    let n = f.len();
+    let mut k = 0usize;
+    v[0] = 0;
+    z[0] = f64::NEG_INFINITY;
+    z[1] = f64::INFINITY;
+    let parabola = |q: usize, p: usize| -> f64 {
+        let (qf, pf) = (q as f64, p as f64);
+        ((f[q] + qf * qf) - (f[p] + pf * pf)) / (2.0 * qf - 2.0 * pf)
+    };
+    for q in 1..n {
+        let mut s = parabola(q, v[k]);
+        while s <= z[k] {
+            k -= 1;
+            s = parabola(q, v[k]);
+        }
+        k += 1;
+        v[k] = q;
+        z[k] = s;
+        z[k + 1] = f64::INFINITY;
+    }
+    k = 0;
+    for (q, dq) in d.iter_mut().enumerate().take(n) {
+        while z[k + 1] < q as f64 {
+            k += 1;
+        }
+        let diff = q as f64 - v[k] as f64;
+        *dq = diff * diff + f[v[k]];
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// Distance along `dir` from `from` to the first occupied cell box of `grid`, by an f64
+    /// cell-by-cell walk (Amanatides and Woo), or `max_range`.
+    fn reference_cast(grid: &OccupancyGrid, from: [f32; 2], dir: [f32; 2], max_range: f32) -> f32 {
+        let r = f64::from(grid.resolution());
+        let x = (f64::from(from[0]) - f64::from(grid.origin()[0])) / r;
+        let y = (f64::from(from[1]) - f64::from(grid.origin()[1])) / r;
+        let (dx, dy) = (f64::from(dir[0]), f64::from(dir[1]));
+        let (mut ix, mut iy) = (x.floor() as i64, y.floor() as i64);
+        let step = |d: f64| if d > 0.0 { 1 } else { -1 };
+        let first = |p: f64, i: i64, d: f64| {
+            if d > 0.0 {
+                (i as f64 + 1.0 - p) / d
+            } else if d < 0.0 {
+                (i as f64 - p) / d
+            } else {
+                f64::INFINITY
+            }
+        };
+        let (mut tx, mut ty) = (first(x, ix, dx), first(y, iy, dy));
+        let (delta_x, delta_y) = (1.0 / dx.abs(), 1.0 / dy.abs());
+        let mut t = 0.0;
+        let max_t = f64::from(max_range) / r;
+        while t < max_t {
+            if grid.is_occupied(ix, iy) {
+                return (t * r) as f32;
+            }
+            if tx < ty {
+                t = tx;
+                tx += delta_x;
+                ix += step(dx);
+            } else {
+                t = ty;
+                ty += delta_y;
+                iy += step(dy);
+            }
+        }
+        max_range
+    }
+
+    #[test]
+    fn scans_match_a_cell_by_cell_walk_on_random_maps() {
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let (w, h) = (90, 70);
+        let mut grid = OccupancyGrid::new_free(w, h, 0.05, [-1.0, 2.0]).unwrap();
+        // Scattered cells and thin lines, including diagonal one-cell walls.
+        for _ in 0..300 {
+            grid.set_occupied(rng.random_range(0..w as i64), rng.random_range(0..h as i64), true);
+        }
+        for i in 0..40 {
+            grid.set_occupied(20 + i, 10 + i, true);
+            grid.set_occupied(60, 5 + i, true);
+            grid.set_occupied(5 + i, 55, true);
+        }
+        let caster = GridRayCaster::new(&grid);
+        let dirs = beam_directions(512);
+        let mut ranges = vec![0.0; 512];
+        let (mut rays, mut off) = (0, 0);
+        for _ in 0..40 {
+            let pose = [
+                rng.random_range(-1.0..3.5f32),
+                rng.random_range(2.0..5.5f32),
+                rng.random_range(-3.2..3.2f32),
+            ];
+            let max_range = rng.random_range(0.5..8.0f32);
+            caster.scan_into(pose, &dirs, max_range, &mut ranges);
+            for (d, &got) in dirs.iter().zip(&ranges) {
+                let (s, c) = pose[2].sin_cos();
+                let dir = [c * d[0] - s * d[1], s * d[0] + c * d[1]];
+                let expect = reference_cast(&grid, [pose[0], pose[1]], dir, max_range);
+                assert_eq!(got, caster.cast([pose[0], pose[1]], dir, max_range));
+                rays += 1;
+                // Exact to float rounding; a ray that grazes a cell corner may differ.
+                if (got - expect).abs() > 1e-4 {
+                    off += 1;
+                }
+            }
+        }
+        assert!(off * 1000 <= rays, "{off} of {rays} rays differ from the reference");
+    }
+
+    #[test]
+    fn axis_aligned_rays_on_cell_faces_end_at_the_wall() {
+        let mut grid = OccupancyGrid::new_free(20, 20, 1.0, [0.0, 0.0]).unwrap();
+        for i in 0..20 {
+            grid.set_occupied(15, i, true);
+            grid.set_occupied(i, 2, true);
+        }
+        let caster = GridRayCaster::new(&grid);
+        // Along a cell face (y = 5 exactly), with a zero and a negative-zero minor component.
+        assert_eq!(caster.cast([1.0, 5.0], [1.0, 0.0], 50.0), 14.0);
+        assert_eq!(caster.cast([1.0, 5.0], [1.0, -0.0], 50.0), 14.0);
+        assert_eq!(caster.cast([4.5, 10.0], [0.0, -1.0], 50.0), 7.0);
+        assert_eq!(caster.cast([14.5, 10.0], [-1.0, 0.0], 50.0), 14.5);
+    }
+}

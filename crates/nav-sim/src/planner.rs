@@ -1,0 +1,873 @@
+//! Global path planning on a coarse, inflated copy of an occupancy grid.
+//!
+//! The fine grid is downsampled to square cells of [`PlannerConfig::cell`] metres (0.25 m, as
+//! the reference costmap): a coarse cell is *occupied* when any occupied fine cell overlaps it or
+//! when it reaches outside the map, so coarse occupancy always covers the fine walls. A coarse
+//! cell is *free* when no occupied coarse cell lies within [`PlannerConfig::inflation`] metres of
+//! its centre (distance from the centre to the nearest point of the occupied cell's square).
+//! Paths are found by A* (8-connected, no corner cutting) over free cells and thinned to one
+//! waypoint every [`PlannerConfig::waypoint_every`] cells. Connectivity is precomputed as
+//! components of free cells, so [`CoarsePlanner::connected`] is a constant-time look-up.
+
+use pathfinding::directed::astar::astar;
+use rand::RngExt;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use crate::grid::OccupancyGrid;
+
+/// Settings of the coarse planner; `Default` gives the reference values (A* weight aside).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PlannerConfig {
+    /// Side of a coarse cell in metres (reference: 0.25).
+    pub cell: f32,
+    /// Clearance in metres that a free cell centre keeps from every obstacle (reference: 0.75).
+    pub inflation: f32,
+    /// Keep one waypoint every this many cells of an A* path (reference: 2).
+    pub waypoint_every: usize,
+    /// Weight on the A* heuristic: 1 finds shortest paths (as the reference); above 1 searches
+    /// fewer cells for paths at most this many times longer than the shortest (weighted A*).
+    /// Default 2: on indoor training maps it cuts the A* time by about 40 % for paths about 1 %
+    /// longer (`examples/crowdbench.rs`); pedestrians need no shortest paths.
+    pub heuristic_weight: f32,
+}
+
+impl Default for PlannerConfig {
+    fn default() -> Self {
+        Self {
+            cell: 0.25,
+            inflation: 0.75,
+            waypoint_every: 2,
+            heuristic_weight: 2.0,
+        }
+    }
+}
+
+/// A planner setting that cannot be used.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PlannerError {
+    /// `cell` is not a positive finite number.
+    #[error("planner field `cell` is {0} m: it must be a positive finite number")]
+    BadCell(f32),
+    /// `inflation` is negative or not finite.
+    #[error("planner field `inflation` is {0} m: it must be a finite number >= 0")]
+    BadInflation(f32),
+    /// `waypoint_every` is zero.
+    #[error("planner field `waypoint_every` is 0: it must be at least 1")]
+    BadWaypointEvery,
+    /// `heuristic_weight` is outside [1, 10].
+    #[error("planner field `heuristic_weight` is {0}: it must lie in [1, 10]")]
+    BadHeuristicWeight(f32),
+}
+
+impl PlannerConfig {
+    /// Checks every field, naming the first bad one.
+    pub fn validate(&self) -> Result<(), PlannerError> {
+        if !(self.cell.is_finite() && self.cell > 0.0) {
+            return Err(PlannerError::BadCell(self.cell));
+        }
+        if !(self.inflation.is_finite() && self.inflation >= 0.0) {
+            return Err(PlannerError::BadInflation(self.inflation));
+        }
+        if self.waypoint_every == 0 {
+            return Err(PlannerError::BadWaypointEvery);
+        }
+        if !(self.heuristic_weight.is_finite() && (1.0..=10.0).contains(&self.heuristic_weight)) {
+            return Err(PlannerError::BadHeuristicWeight(self.heuristic_weight));
+        }
+        Ok(())
+    }
+}
+
+/// No free cell: the component label of blocked cells.
+const BLOCKED: u32 = u32::MAX;
+/// A* step costs (straight, diagonal) in thousandths of a cell.
+const STRAIGHT: u32 = 1000;
+const DIAGONAL: u32 = 1414;
+
+/// The coarse inflated grid with its free-space components, ready for A* queries.
+#[derive(Debug, Clone)]
+pub struct CoarsePlanner {
+    cfg: PlannerConfig,
+    origin: [f32; 2],
+    width: usize,
+    height: usize,
+    /// Coarse cell overlaps an occupied fine cell or the outside of the map.
+    occupied: Vec<bool>,
+    /// Chessboard distance, in cells, to the nearest occupied coarse cell (1 next to one).
+    clearance: Vec<u16>,
+    /// Index of an occupied coarse cell near-nearest to each cell's centre ([`BLOCKED`] when
+    /// the grid has none), by two raster passes of nearest-site propagation.
+    nearest_wall: Vec<u32>,
+    /// Component label of each free cell, [`BLOCKED`] for cells that are not free.
+    component: Vec<u32>,
+    /// Free cells grouped by component: cells of component `c` are
+    /// `component_cells[component_start[c]..component_start[c + 1]]`.
+    component_cells: Vec<u32>,
+    component_start: Vec<u32>,
+    /// A* moves allowed from each cell, one bit per entry of [`MOVES`].
+    moves: Vec<u8>,
+}
+
+impl CoarsePlanner {
+    /// Builds the coarse grid for `grid`, validating `cfg` first.
+    pub fn try_new(grid: &OccupancyGrid, cfg: &PlannerConfig) -> Result<Self, PlannerError> {
+        cfg.validate()?;
+        Ok(Self::build(grid, *cfg))
+    }
+
+    /// Builds the coarse grid for `grid`. A config that fails [`PlannerConfig::validate`] is
+    /// replaced field by field with safe values (cell: the grid resolution, inflation: 0,
+    /// waypoint_every: 1, heuristic_weight: clamped to [1, 10], or 1 when not finite); use [`CoarsePlanner::try_new`] to get an error instead.
+    pub fn new(grid: &OccupancyGrid, cfg: &PlannerConfig) -> Self {
+        let safe = PlannerConfig {
+            cell: if cfg.cell.is_finite() && cfg.cell > 0.0 {
+                cfg.cell
+            } else {
+                grid.resolution()
+            },
+            inflation: if cfg.inflation.is_finite() && cfg.inflation >= 0.0 {
+                cfg.inflation
+            } else {
+                0.0
+            },
+            waypoint_every: cfg.waypoint_every.max(1),
+            heuristic_weight: if cfg.heuristic_weight.is_finite() {
+                cfg.heuristic_weight.clamp(1.0, 10.0)
+            } else {
+                1.0
+            },
+        };
+        Self::build(grid, safe)
+    }
+
+    fn build(grid: &OccupancyGrid, cfg: PlannerConfig) -> Self {
+        let extent = grid.extent();
+        let cells_along = |len: f32| ((len / cfg.cell - 1e-4).ceil() as usize).max(1);
+        let (width, height) = (cells_along(extent[0]), cells_along(extent[1]));
+        let occupied = coarse_occupancy(grid, cfg.cell, width, height);
+        let clearance = chessboard_clearance(&occupied, width, height);
+        let nearest_wall = nearest_sites(&occupied, width, height);
+        let mut planner = Self {
+            cfg,
+            origin: grid.origin(),
+            width,
+            height,
+            occupied,
+            clearance,
+            nearest_wall,
+            component: Vec::new(),
+            component_cells: Vec::new(),
+            component_start: Vec::new(),
+            moves: Vec::new(),
+        };
+        let free = planner.inflated_free();
+        planner.label_components(&free);
+        planner.moves = planner.allowed_moves();
+        planner
+    }
+
+    /// The settings this planner was built with (after any replacement done by `new`).
+    pub fn config(&self) -> &PlannerConfig {
+        &self.cfg
+    }
+
+    /// Coarse cells along x and y.
+    pub fn size(&self) -> (usize, usize) {
+        (self.width, self.height)
+    }
+
+    /// Waypoints in metres from `from` to `to`, one every `waypoint_every` cells of the A* path
+    /// and ending exactly at `to`; `None` when either end is not free or they are not connected.
+    pub fn path(&self, from: [f32; 2], to: [f32; 2]) -> Option<Vec<[f32; 2]>> {
+        let mut out = Vec::new();
+        self.path_into(from, to, &mut out).then_some(out)
+    }
+
+    /// Like [`CoarsePlanner::path`], but writes the waypoints into `out` (cleared first) and
+    /// returns whether a path exists; `out` is left empty when none does.
+    pub fn path_into(&self, from: [f32; 2], to: [f32; 2], out: &mut Vec<[f32; 2]>) -> bool {
+        out.clear();
+        if !self.connected(from, to) {
+            return false;
+        }
+        let (Some(start), Some(goal)) = (self.index_of(from), self.index_of(to)) else {
+            return false;
+        };
+        if let Some(cells) = self.astar_cells(start, goal) {
+            let every = self.cfg.waypoint_every;
+            let last = cells.len() - 1;
+            out.extend(
+                (every..last)
+                    .step_by(every)
+                    .map(|k| self.centre_of(cells[k])),
+            );
+        }
+        out.push(to);
+        true
+    }
+
+    /// Whether `from` and `to` are both free and in the same free component.
+    pub fn connected(&self, from: [f32; 2], to: [f32; 2]) -> bool {
+        match (self.component_at(from), self.component_at(to)) {
+            (Some(a), Some(b)) => a == b,
+            _ => false,
+        }
+    }
+
+    /// Whether `p` lies in a free cell of the inflated coarse grid.
+    pub fn is_free(&self, p: [f32; 2]) -> bool {
+        self.component_at(p).is_some()
+    }
+
+    /// The free component that contains `p`, if `p` is free.
+    pub fn component_at(&self, p: [f32; 2]) -> Option<u32> {
+        let label = self.component[self.index_of(p)?];
+        (label != BLOCKED).then_some(label)
+    }
+
+    /// The centre of a uniformly drawn free cell; within the component of `near` when given
+    /// (`None` when `near` is not free), anywhere free otherwise (`None` when nothing is free).
+    pub fn random_free_point(
+        &self,
+        rng: &mut ChaCha8Rng,
+        near: Option<[f32; 2]>,
+    ) -> Option<[f32; 2]> {
+        let cells = match near {
+            Some(p) => {
+                let c = self.component_at(p)? as usize;
+                &self.component_cells
+                    [self.component_start[c] as usize..self.component_start[c + 1] as usize]
+            }
+            None => &self.component_cells[..],
+        };
+        if cells.is_empty() {
+            return None;
+        }
+        Some(self.centre_of(cells[rng.random_range(0..cells.len())]))
+    }
+
+    /// The centre of the free cell nearest to `p` within `max_distance` metres (`p`'s own cell
+    /// centre when that is free); `None` when there is none.
+    pub fn nearest_free_point(&self, p: [f32; 2], max_distance: f32) -> Option<[f32; 2]> {
+        let (cx, cy) = self.cell_of(p);
+        let rings = (max_distance / self.cfg.cell).ceil().max(0.0) as i64 + 1;
+        let mut best: Option<(f32, [f32; 2])> = None;
+        for ring in 0..=rings {
+            for (ix, iy) in ring_cells(cx, cy, ring) {
+                let Some(i) = self.index(ix, iy) else {
+                    continue;
+                };
+                if self.component[i] == BLOCKED {
+                    continue;
+                }
+                let c = self.centre_of(i as u32);
+                let d = dist(c, p);
+                if d <= max_distance && best.is_none_or(|(bd, _)| d < bd) {
+                    best = Some((d, c));
+                }
+            }
+            // Cells of later rings are at least (ring - 1) cells farther: stop once they cannot win.
+            if let Some((bd, _)) = best
+                && (ring as f32) * self.cfg.cell > bd + self.cfg.cell
+            {
+                break;
+            }
+        }
+        best.map(|(_, c)| c)
+    }
+
+    /// A lower bound, in metres, on the distance from `p` to every occupied fine cell (and to the
+    /// outside of the map), from the coarse grid alone; 0 when `p` is in an occupied coarse cell.
+    #[inline]
+    pub fn wall_clearance_bound(&self, p: [f32; 2]) -> f32 {
+        match self.index_of(p) {
+            Some(i) => (self.clearance[i] as f32 - 1.0).max(0.0) * self.cfg.cell,
+            None => 0.0,
+        }
+    }
+
+    /// The point nearest to `p` on the occupied coarse cells within `reach` cells (chessboard)
+    /// of `p`'s cell, or `None` when all of them are free. Occupied coarse cells cover the fine
+    /// walls, so the true wall is never closer than the returned point.
+    pub fn nearest_coarse_wall(&self, p: [f32; 2], reach: i64) -> Option<[f32; 2]> {
+        let (cx, cy) = self.cell_of(p);
+        let mut best: Option<(f32, [f32; 2])> = None;
+        for iy in cy - reach..=cy + reach {
+            for ix in cx - reach..=cx + reach {
+                if !self.is_occupied_cell(ix, iy) {
+                    continue;
+                }
+                let lo = [
+                    self.origin[0] + ix as f32 * self.cfg.cell,
+                    self.origin[1] + iy as f32 * self.cfg.cell,
+                ];
+                let q = [
+                    p[0].clamp(lo[0], lo[0] + self.cfg.cell),
+                    p[1].clamp(lo[1], lo[1] + self.cfg.cell),
+                ];
+                let d2 = (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2);
+                if best.is_none_or(|(bd, _)| d2 < bd) {
+                    best = Some((d2, q));
+                }
+            }
+        }
+        best.map(|(_, q)| q)
+    }
+
+    /// A nearby wall point for a repulsive force, in constant time: the nearer of the map's
+    /// border and the point of the occupied coarse cell found nearest to the centre of `p`'s
+    /// cell (so it may miss the true nearest by up to half a cell diagonal). `None` when `p` is
+    /// outside the map or not finite.
+    #[inline]
+    pub fn nearby_wall_point(&self, p: [f32; 2]) -> Option<[f32; 2]> {
+        let i = self.index_of(p)?;
+        let c = self.cfg.cell;
+        let hi = [
+            self.origin[0] + self.width as f32 * c,
+            self.origin[1] + self.height as f32 * c,
+        ];
+        // Nearest point on the border of the map.
+        let gaps = [
+            (p[0] - self.origin[0], [self.origin[0], p[1]]),
+            (hi[0] - p[0], [hi[0], p[1]]),
+            (p[1] - self.origin[1], [p[0], self.origin[1]]),
+            (hi[1] - p[1], [p[0], hi[1]]),
+        ];
+        let (best_d2, mut best) = gaps
+            .iter()
+            .map(|&(g, q)| (g * g, q))
+            .fold((f32::INFINITY, p), |a, b| if b.0 < a.0 { b } else { a });
+        let site = self.nearest_wall[i];
+        if site != BLOCKED {
+            let (ix, iy) = (site as usize % self.width, site as usize / self.width);
+            let lo = [
+                self.origin[0] + ix as f32 * c,
+                self.origin[1] + iy as f32 * c,
+            ];
+            let q = [p[0].clamp(lo[0], lo[0] + c), p[1].clamp(lo[1], lo[1] + c)];
+            let d2 = (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2);
+            if d2 < best_d2 {
+                best = q;
+            }
+        }
+        Some(best)
+    }
+
+    /// Whether no occupied coarse cell comes within `radius` of `p`: a conservative test (the
+    /// coarse cells cover the fine walls) that needs no fine grid.
+    pub fn disc_clear_coarse(&self, p: [f32; 2], radius: f32) -> bool {
+        let reach = (radius / self.cfg.cell).ceil() as i64 + 1;
+        self.nearest_coarse_wall(p, reach)
+            .is_none_or(|q| dist(p, q) >= radius)
+    }
+
+    fn is_occupied_cell(&self, ix: i64, iy: i64) -> bool {
+        self.index(ix, iy).is_none_or(|i| self.occupied[i])
+    }
+
+    fn cell_of(&self, p: [f32; 2]) -> (i64, i64) {
+        (
+            ((p[0] - self.origin[0]) / self.cfg.cell).floor() as i64,
+            ((p[1] - self.origin[1]) / self.cfg.cell).floor() as i64,
+        )
+    }
+
+    fn index(&self, ix: i64, iy: i64) -> Option<usize> {
+        (ix >= 0 && iy >= 0 && (ix as usize) < self.width && (iy as usize) < self.height)
+            .then(|| iy as usize * self.width + ix as usize)
+    }
+
+    fn index_of(&self, p: [f32; 2]) -> Option<usize> {
+        if !(p[0].is_finite() && p[1].is_finite()) {
+            return None;
+        }
+        let (ix, iy) = self.cell_of(p);
+        self.index(ix, iy)
+    }
+
+    fn centre_of(&self, i: u32) -> [f32; 2] {
+        let (ix, iy) = (i as usize % self.width, i as usize / self.width);
+        [
+            self.origin[0] + (ix as f32 + 0.5) * self.cfg.cell,
+            self.origin[1] + (iy as f32 + 0.5) * self.cfg.cell,
+        ]
+    }
+
+    /// Free cells: no occupied coarse cell within `inflation` of the centre.
+    fn inflated_free(&self) -> Vec<bool> {
+        let r = self.cfg.inflation / self.cfg.cell; // in cells
+        let reach = (r + 0.5).ceil() as i64;
+        // Offsets whose square is nearer than `inflation` to the centre of cell (0, 0).
+        let kernel: Vec<(i64, i64)> = (-reach..=reach)
+            .flat_map(|dy| (-reach..=reach).map(move |dx| (dx, dy)))
+            .filter(|&(dx, dy)| {
+                let gx = (dx.abs() as f32 - 0.5).max(0.0);
+                let gy = (dy.abs() as f32 - 0.5).max(0.0);
+                gx * gx + gy * gy < r * r
+            })
+            .collect();
+        let mut free = vec![false; self.width * self.height];
+        for iy in 0..self.height {
+            for ix in 0..self.width {
+                let i = iy * self.width + ix;
+                let k = self.clearance[i] as f32;
+                // The nearest occupied square is at least (k - 0.5) cells away.
+                if k - 0.5 >= r {
+                    free[i] = true;
+                } else if !self.occupied[i] {
+                    free[i] = !kernel
+                        .iter()
+                        .any(|&(dx, dy)| self.is_occupied_cell(ix as i64 + dx, iy as i64 + dy));
+                }
+            }
+        }
+        free
+    }
+
+    /// Labels 4-connected components of free cells (diagonal steps need both side cells free,
+    /// so 8-connected A* reaches exactly these) and groups the cells by component.
+    fn label_components(&mut self, free: &[bool]) {
+        let n = self.width * self.height;
+        self.component = vec![BLOCKED; n];
+        let mut sizes: Vec<u32> = Vec::new();
+        let mut stack: Vec<usize> = Vec::new();
+        for seed in 0..n {
+            if !free[seed] || self.component[seed] != BLOCKED {
+                continue;
+            }
+            let label = sizes.len() as u32;
+            let mut size = 0u32;
+            self.component[seed] = label;
+            stack.push(seed);
+            while let Some(i) = stack.pop() {
+                size += 1;
+                let (ix, iy) = ((i % self.width) as i64, (i / self.width) as i64);
+                for (nx, ny) in [(ix + 1, iy), (ix - 1, iy), (ix, iy + 1), (ix, iy - 1)] {
+                    if let Some(j) = self.index(nx, ny)
+                        && free[j]
+                        && self.component[j] == BLOCKED
+                    {
+                        self.component[j] = label;
+                        stack.push(j);
+                    }
+                }
+            }
+            sizes.push(size);
+        }
+        self.component_start = Vec::with_capacity(sizes.len() + 1);
+        let mut acc = 0u32;
+        self.component_start.push(0);
+        for s in &sizes {
+            acc += s;
+            self.component_start.push(acc);
+        }
+        let mut next: Vec<u32> = self.component_start[..sizes.len()].to_vec();
+        self.component_cells = vec![0; acc as usize];
+        for (i, &label) in self.component.iter().enumerate() {
+            if label != BLOCKED {
+                self.component_cells[next[label as usize] as usize] = i as u32;
+                next[label as usize] += 1;
+            }
+        }
+    }
+
+    /// Which of the [`MOVES`] are allowed from each cell, as bits: both cells free and, for a
+    /// diagonal, both side cells free too (no corner cutting).
+    fn allowed_moves(&self) -> Vec<u8> {
+        let free = |ix: i64, iy: i64| {
+            self.index(ix, iy)
+                .is_some_and(|j| self.component[j] != BLOCKED)
+        };
+        (0..self.width * self.height)
+            .map(|i| {
+                let (ix, iy) = ((i % self.width) as i64, (i / self.width) as i64);
+                if !free(ix, iy) {
+                    return 0;
+                }
+                MOVES.iter().enumerate().fold(0u8, |bits, (k, &(dx, dy))| {
+                    let ok = free(ix + dx, iy + dy)
+                        && (dx == 0 || dy == 0 || (free(ix + dx, iy) && free(ix, iy + dy)));
+                    if ok { bits | 1 << k } else { bits }
+                })
+            })
+            .collect()
+    }
+
+    /// A* over free cells, from cell `start` to cell `goal` (both free and connected).
+    fn astar_cells(&self, start: usize, goal: usize) -> Option<Vec<u32>> {
+        let w = self.width as i64;
+        let (gx, gy) = ((goal as i64) % w, (goal as i64) / w);
+        let steps = MOVES.map(|(dx, dy)| {
+            let cost = if dx != 0 && dy != 0 {
+                DIAGONAL
+            } else {
+                STRAIGHT
+            };
+            (dy * w + dx, cost)
+        });
+        let successors = |&i: &u32| {
+            let bits = self.moves[i as usize];
+            steps
+                .into_iter()
+                .enumerate()
+                .filter(move |&(k, _)| bits & (1 << k) != 0)
+                .map(move |(_, (offset, cost))| ((i as i64 + offset) as u32, cost))
+        };
+        let weight = (self.cfg.heuristic_weight * 1024.0) as u64;
+        let heuristic = |&i: &u32| {
+            let (ix, iy) = ((i as i64) % w, (i as i64) / w);
+            let (dx, dy) = ((ix - gx).unsigned_abs(), (iy - gy).unsigned_abs());
+            let (lo, hi) = (dx.min(dy), dx.max(dy));
+            let octile = STRAIGHT as u64 * hi + (DIAGONAL - STRAIGHT) as u64 * lo;
+            ((octile * weight) >> 10) as u32
+        };
+        let goal = goal as u32;
+        astar(&(start as u32), successors, heuristic, |&i| i == goal).map(|(cells, _)| cells)
+    }
+}
+
+/// The eight A* moves (dx, dy) on the coarse grid; bit k of a cell's move mask allows move k.
+const MOVES: [(i64, i64); 8] = [
+    (1, 0),
+    (-1, 0),
+    (0, 1),
+    (0, -1),
+    (1, 1),
+    (1, -1),
+    (-1, 1),
+    (-1, -1),
+];
+
+/// Whether the disc of `radius` around `centre` overlaps no occupied cell of `grid` (cells
+/// outside the grid count as occupied). A cell overlaps when its square comes strictly closer
+/// than `radius` to the centre.
+pub fn disc_clear(grid: &OccupancyGrid, centre: [f32; 2], radius: f32) -> bool {
+    if !(centre[0].is_finite() && centre[1].is_finite() && radius.is_finite()) {
+        return false;
+    }
+    let r = radius.max(0.0);
+    let (x0, y0) = grid.cell_of(centre[0] - r, centre[1] - r);
+    let (x1, y1) = grid.cell_of(centre[0] + r, centre[1] + r);
+    let res = grid.resolution();
+    let origin = grid.origin();
+    for iy in y0..=y1 {
+        let lo_y = origin[1] + iy as f32 * res;
+        let gy = (lo_y - centre[1]).max(centre[1] - (lo_y + res)).max(0.0);
+        for ix in x0..=x1 {
+            if !grid.is_occupied(ix, iy) {
+                continue;
+            }
+            let lo_x = origin[0] + ix as f32 * res;
+            let gx = (lo_x - centre[0]).max(centre[0] - (lo_x + res)).max(0.0);
+            if gx * gx + gy * gy < r * r {
+                return false;
+            }
+        }
+    }
+    true
+}
+
+/// Euclidean distance between two points.
+#[inline]
+pub(crate) fn dist(a: [f32; 2], b: [f32; 2]) -> f32 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt()
+}
+
+/// The cells on the square ring at chessboard distance `ring` around `(cx, cy)`.
+fn ring_cells(cx: i64, cy: i64, ring: i64) -> impl Iterator<Item = (i64, i64)> {
+    (-ring..=ring).flat_map(move |dy| {
+        (-ring..=ring)
+            .filter(move |dx| ring == 0 || dy.abs() == ring || dx.abs() == ring)
+            .map(move |dx| (cx + dx, cy + dy))
+    })
+}
+
+/// Coarse cells that overlap an occupied fine cell or reach outside the fine grid.
+fn coarse_occupancy(grid: &OccupancyGrid, cell: f32, width: usize, height: usize) -> Vec<bool> {
+    let res = grid.resolution();
+    // Coarse index range [first, last] covered by each fine column (row).
+    let span = |n: usize, coarse: usize| -> Vec<(usize, usize)> {
+        (0..n)
+            .map(|i| {
+                let lo = i as f32 * res / cell;
+                let hi = (i + 1) as f32 * res / cell;
+                let first = (lo.floor() as usize).min(coarse - 1);
+                let last = ((hi - 1e-4).ceil() as usize)
+                    .saturating_sub(1)
+                    .clamp(first, coarse - 1);
+                (first, last)
+            })
+            .collect()
+    };
+    let cols = span(grid.width(), width);
+    let rows = span(grid.height(), height);
+    let mut occupied = vec![false; width * height];
+    let cells = grid.cells();
+    for (iy, &(ry0, ry1)) in rows.iter().enumerate() {
+        let row = &cells[iy * grid.width()..(iy + 1) * grid.width()];
+        for (ix, _) in row.iter().enumerate().filter(|&(_, &o)| o) {
+            let (cx0, cx1) = cols[ix];
+            for cy in ry0..=ry1 {
+                occupied[cy * width + cx0..=cy * width + cx1].fill(true);
+            }
+        }
+    }
+    // Coarse cells that stick out of the fine grid include outside space, which is occupied.
+    let extent = grid.extent();
+    if width as f32 * cell > extent[0] + 1e-4 * cell {
+        for cy in 0..height {
+            occupied[cy * width + width - 1] = true;
+        }
+    }
+    if height as f32 * cell > extent[1] + 1e-4 * cell {
+        occupied[(height - 1) * width..].fill(true);
+    }
+    occupied
+}
+
+/// For each cell, an occupied cell near-nearest to its centre (distance to the occupied
+/// cell's square, in cells), found by propagating nearest sites in a forward and a backward
+/// raster pass over 8 neighbours; [`BLOCKED`] when no cell is occupied.
+fn nearest_sites(occupied: &[bool], width: usize, height: usize) -> Vec<u32> {
+    const NONE: [i32; 2] = [i32::MIN, i32::MIN];
+    let mut site: Vec<[i32; 2]> = (0..occupied.len())
+        .map(|i| {
+            if occupied[i] {
+                [(i % width) as i32, (i / width) as i32]
+            } else {
+                NONE
+            }
+        })
+        .collect();
+    // Squared gap from the centre of (x, y) to the square of site s, in half cells.
+    let gap2 = |x: i32, y: i32, s: [i32; 2]| -> i64 {
+        let gx = (2 * (x - s[0]).abs() - 1).max(0) as i64;
+        let gy = (2 * (y - s[1]).abs() - 1).max(0) as i64;
+        gx * gx + gy * gy
+    };
+    let (w, h) = (width as i32, height as i32);
+    let relax = |site: &mut Vec<[i32; 2]>, x: i32, y: i32, offsets: &[(i32, i32)]| {
+        let i = (y * w + x) as usize;
+        let mut best = site[i];
+        let mut best_gap = if best == NONE {
+            i64::MAX
+        } else {
+            gap2(x, y, best)
+        };
+        for &(dx, dy) in offsets {
+            let (nx, ny) = (x + dx, y + dy);
+            if nx < 0 || ny < 0 || nx >= w || ny >= h {
+                continue;
+            }
+            let s = site[(ny * w + nx) as usize];
+            if s != NONE {
+                let g = gap2(x, y, s);
+                if g < best_gap {
+                    (best, best_gap) = (s, g);
+                }
+            }
+        }
+        site[i] = best;
+    };
+    let forward = [(-1, 0), (-1, -1), (0, -1), (1, -1)];
+    let backward = [(1, 0), (1, 1), (0, 1), (-1, 1)];
+    for y in 0..h {
+        for x in 0..w {
+            relax(&mut site, x, y, &forward);
+        }
+    }
+    for y in (0..h).rev() {
+        for x in (0..w).rev() {
+            relax(&mut site, x, y, &backward);
+        }
+    }
+    site.iter()
+        .map(|&s| {
+            if s == NONE {
+                BLOCKED
+            } else {
+                (s[1] * w + s[0]) as u32
+            }
+        })
+        .collect()
+}
+
+/// Chessboard distance in cells from each cell to the nearest occupied cell, the outside of the
+/// grid counting as occupied (so border cells get at most 1). Exact, by two raster passes.
+fn chessboard_clearance(occupied: &[bool], width: usize, height: usize) -> Vec<u16> {
+    let mut d: Vec<u16> = occupied
+        .iter()
+        .map(|&o| if o { 0 } else { u16::MAX })
+        .collect();
+    let at = |d: &[u16], ix: i64, iy: i64| -> u16 {
+        if ix < 0 || iy < 0 || ix >= width as i64 || iy >= height as i64 {
+            0
+        } else {
+            d[iy as usize * width + ix as usize]
+        }
+    };
+    for iy in 0..height as i64 {
+        for ix in 0..width as i64 {
+            let i = iy as usize * width + ix as usize;
+            let m = [(-1, 0), (-1, -1), (0, -1), (1, -1)]
+                .iter()
+                .map(|&(dx, dy)| at(&d, ix + dx, iy + dy))
+                .min()
+                .unwrap_or(0);
+            d[i] = d[i].min(m.saturating_add(1));
+        }
+    }
+    for iy in (0..height as i64).rev() {
+        for ix in (0..width as i64).rev() {
+            let i = iy as usize * width + ix as usize;
+            let m = [(1, 0), (1, 1), (0, 1), (-1, 1)]
+                .iter()
+                .map(|&(dx, dy)| at(&d, ix + dx, iy + dy))
+                .min()
+                .unwrap_or(0);
+            d[i] = d[i].min(m.saturating_add(1));
+        }
+    }
+    d
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    /// A 10 x 6 m room at 0.05 m with a wall across x = 5 m that has a gap in y in [gap.0, gap.1].
+    fn room_with_wall(gap: Option<(f32, f32)>) -> OccupancyGrid {
+        let mut g = OccupancyGrid::new_free(200, 120, 0.05, [0.0, 0.0]).unwrap();
+        for iy in 0..120 {
+            let y = (iy as f32 + 0.5) * 0.05;
+            if gap.is_some_and(|(a, b)| y > a && y < b) {
+                continue;
+            }
+            for ix in 98..102 {
+                g.set_occupied(ix, iy, true);
+            }
+        }
+        g
+    }
+
+    #[test]
+    fn open_room_paths_end_at_the_goal_and_thin_waypoints() {
+        let g = OccupancyGrid::new_free(200, 120, 0.05, [0.0, 0.0]).unwrap();
+        let p = CoarsePlanner::new(&g, &PlannerConfig::default());
+        assert_eq!(p.size(), (40, 24));
+        let (a, b) = ([1.3, 1.3], [8.6, 4.4]);
+        let path = p.path(a, b).expect("open room is connected");
+        assert_eq!(*path.last().unwrap(), b);
+        for w in path.windows(2) {
+            // One waypoint every 2 cells: consecutive points at most 2 diagonal cells apart.
+            assert!(dist(w[0], w[1]) <= 2.0 * 0.25 * 2f32.sqrt() + 1e-4, "{w:?}");
+        }
+        // Near the border (outside counts as occupied) nothing is free.
+        assert!(!p.is_free([0.5, 3.0]) && !p.is_free([3.0, 5.6]));
+        assert!(p.is_free([0.9, 3.0]));
+        assert!(p.path([0.2, 0.2], b).is_none());
+    }
+
+    #[test]
+    fn paths_keep_the_inflation_clearance_from_walls() {
+        let g = room_with_wall(Some((2.0, 4.0)));
+        let cfg = PlannerConfig::default();
+        let p = CoarsePlanner::new(&g, &cfg);
+        let path = p
+            .path([2.0, 3.0], [8.0, 3.0])
+            .expect("gap of 2 m lets a path through");
+        for w in &path[..path.len() - 1] {
+            assert!(p.is_free(*w));
+            assert!(
+                disc_clear(&g, *w, cfg.inflation),
+                "waypoint {w:?} too close to a wall"
+            );
+        }
+        // Every free cell centre keeps the inflation clearance from the fine walls.
+        let (w, h) = p.size();
+        for i in 0..(w * h) as u32 {
+            let c = p.centre_of(i);
+            if p.is_free(c) {
+                assert!(disc_clear(&g, c, cfg.inflation), "free cell at {c:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn walls_and_narrow_gaps_disconnect() {
+        let closed = CoarsePlanner::new(&room_with_wall(None), &PlannerConfig::default());
+        assert!(!closed.connected([2.0, 3.0], [8.0, 3.0]));
+        assert!(closed.connected([2.0, 3.0], [3.0, 4.0]));
+        assert!(closed.path([2.0, 3.0], [8.0, 3.0]).is_none());
+        // A 1.2 m gap is narrower than twice the 0.75 m inflation: still disconnected.
+        let narrow =
+            CoarsePlanner::new(&room_with_wall(Some((2.4, 3.6))), &PlannerConfig::default());
+        assert!(!narrow.connected([2.0, 3.0], [8.0, 3.0]));
+        // With less inflation it opens.
+        let thin = PlannerConfig {
+            inflation: 0.3,
+            ..PlannerConfig::default()
+        };
+        let opened = CoarsePlanner::new(&room_with_wall(Some((2.4, 3.6))), &thin);
+        assert!(opened.connected([2.0, 3.0], [8.0, 3.0]));
+    }
+
+    #[test]
+    fn sampling_and_nearest_free_stay_in_free_space() {
+        let g = room_with_wall(None);
+        let p = CoarsePlanner::new(&g, &PlannerConfig::default());
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        for _ in 0..200 {
+            let q = p.random_free_point(&mut rng, Some([2.0, 3.0])).unwrap();
+            assert!(p.connected(q, [2.0, 3.0]), "{q:?} left the left half");
+        }
+        assert!(p.random_free_point(&mut rng, Some([5.0, 3.0])).is_none());
+        let near = p.nearest_free_point([4.6, 3.0], 1.0).unwrap();
+        assert!(p.is_free(near) && dist(near, [4.6, 3.0]) <= 1.0);
+        assert!(p.nearest_free_point([5.0, 3.0], 0.3).is_none());
+    }
+
+    #[test]
+    fn clearance_bound_and_coarse_walls_never_overestimate() {
+        let g = room_with_wall(Some((2.0, 4.0)));
+        let p = CoarsePlanner::new(&g, &PlannerConfig::default());
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        for _ in 0..2000 {
+            let q = [
+                rng.random_range(0.0..10.0f32),
+                rng.random_range(0.0..6.0f32),
+            ];
+            let bound = p.wall_clearance_bound(q);
+            assert!(disc_clear(&g, q, bound), "bound {bound} at {q:?}");
+            if p.disc_clear_coarse(q, 0.25) {
+                assert!(disc_clear(&g, q, 0.25), "coarse test wrong at {q:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn bad_configs_are_errors_and_new_sanitises() {
+        let g = OccupancyGrid::new_free(20, 20, 0.1, [0.0, 0.0]).unwrap();
+        let bad = PlannerConfig {
+            cell: f32::NAN,
+            ..PlannerConfig::default()
+        };
+        assert!(matches!(
+            CoarsePlanner::try_new(&g, &bad),
+            Err(PlannerError::BadCell(_))
+        ));
+        let p = CoarsePlanner::new(&g, &bad);
+        assert_eq!(p.config().cell, 0.1);
+        let zero = PlannerConfig {
+            waypoint_every: 0,
+            ..PlannerConfig::default()
+        };
+        assert_eq!(zero.validate(), Err(PlannerError::BadWaypointEvery));
+        assert!(toml::from_str::<PlannerConfig>("cell = 0.5\nbogus = 1").is_err());
+        let parsed: PlannerConfig = toml::from_str("inflation = 0.5").unwrap();
+        assert_eq!(parsed.cell, 0.25);
+    }
+}

@@ -1,0 +1,233 @@
+//! The environment: crashes, reward terms, pedestrians and determinism.
+
+use std::path::Path;
+use std::sync::Arc;
+
+use nav_sim::collision::{MovingBodies, StaticWalls};
+use nav_sim::config::{CrashProtocol, EnvConfig};
+use nav_sim::env::{EnvSource, NavEnv};
+use nav_sim::footprint::Footprint;
+use nav_sim::grid::OccupancyGrid;
+use nav_sim::planner::disc_clear;
+use nav_sim::reward::{StepOutcome, reward_terms};
+use nav_sim::scenario::Scenario;
+use nav_sim::vec_env::VecEnv;
+
+fn corridor(cfg: &EnvConfig) -> EnvSource {
+    let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/scenarios/corridor.toml");
+    EnvSource::Scenario(Arc::new(Scenario::load(&file, cfg).unwrap()))
+}
+
+#[test]
+fn footprint_overlap_detects_walls_and_pedestrians() {
+    // A wall cell column at x in [5.0, 5.1).
+    let mut grid = OccupancyGrid::new_free(100, 100, 0.1, [0.0, 0.0]).unwrap();
+    for iy in 0..100 {
+        grid.set_occupied(50, iy, true);
+    }
+    let walls = StaticWalls::new(&grid);
+    let mut bodies = MovingBodies::new(&Footprint::default(), &[0.3]);
+    bodies.set_pedestrians([[1.0, 1.0]].into_iter());
+    // Front edge at x + 0.3: touches the wall at x = 4.75, not at x = 4.65.
+    bodies.set_robot([4.65, 5.0, 0.0]);
+    assert!(!bodies.robot_hits_walls(&walls));
+    bodies.set_robot([4.75, 5.0, 0.0]);
+    assert!(bodies.robot_hits_walls(&walls));
+    // Turned round, the long rear (0.7 m) reaches the wall instead.
+    bodies.set_robot([4.25, 5.0, std::f32::consts::PI]);
+    assert!(!bodies.robot_hits_walls(&walls));
+    bodies.set_robot([5.75, 5.0, 0.0]);
+    assert!(bodies.robot_hits_walls(&walls));
+    // Pedestrian of radius 0.3 beside the robot: the side edge is at y + 0.4.
+    bodies.set_robot([1.0, 0.25, 0.0]);
+    assert!(!bodies.robot_hits_pedestrian());
+    bodies.set_robot([1.0, 0.35, 0.0]);
+    assert!(bodies.robot_hits_pedestrian());
+}
+
+#[test]
+fn reward_terms_on_hand_built_steps() {
+    let crash = vec![0.5; 4];
+    let discomfort = vec![1.0; 4];
+    let base = StepOutcome {
+        reached_goal: false,
+        crashed: false,
+        previous_goal_distance: 5.0,
+        goal_distance: 4.9,
+        v: 0.5,
+        w: 0.4,
+    };
+    let far = vec![5.0; 4];
+    let r = reward_terms(&base, &far, &crash, &discomfort, 15.0);
+    assert_eq!(r.success, 0.0);
+    assert_eq!(r.collision, 0.0);
+    assert!((r.progress - 1.5).abs() < 1e-5);
+    assert!((r.speed - 7.5).abs() < 1e-6);
+    assert!((r.smoothness + 2.4).abs() < 1e-5);
+    assert_eq!(r.safety, 0.0);
+    // One beam at 0.6 m: a fifth of the way from crash (0.5) to discomfort (1.0).
+    let near = vec![5.0, 0.6, 0.8, 5.0];
+    let r = reward_terms(&base, &near, &crash, &discomfort, 15.0);
+    assert!((r.safety + 15.0 * 0.8).abs() < 1e-4, "{}", r.safety);
+    // Crashing: collision, no safety term. Reaching the goal: success.
+    let crashed = StepOutcome {
+        crashed: true,
+        ..base
+    };
+    let r = reward_terms(&crashed, &near, &crash, &discomfort, 15.0);
+    assert_eq!((r.collision, r.safety), (-15.0, 0.0));
+    let reached = StepOutcome {
+        reached_goal: true,
+        ..base
+    };
+    assert_eq!(
+        reward_terms(&reached, &far, &crash, &discomfort, 15.0).success,
+        15.0
+    );
+    assert!((r.weighted([1.0, 0.0, 0.0, 0.0, 0.0]) + 15.0).abs() < 1e-6);
+}
+
+#[test]
+fn crash_protocols_restore_pose_or_end_the_episode() {
+    for protocol in [CrashProtocol::RestorePose, CrashProtocol::EndEpisode] {
+        let cfg = EnvConfig {
+            crash: protocol,
+            ..EnvConfig::default()
+        };
+        let mut env = NavEnv::new(cfg.clone(), corridor(&cfg)).unwrap();
+        env.reset(7).unwrap();
+        // Drive straight down (heading -pi/2) into the corridor's lower wall.
+        let mut crashed = None;
+        for _ in 0..100 {
+            let before = env.robot_pose().unwrap();
+            let w = if before[2] > -1.5 { -0.64 } else { 0.0 };
+            let step = env.step([0.5, w]).unwrap();
+            if step.info.crashed {
+                crashed = Some((before, step));
+                break;
+            }
+        }
+        let (before, step) = crashed.expect("never reached the wall");
+        assert_eq!(step.reward.collision, -15.0);
+        match protocol {
+            CrashProtocol::RestorePose => {
+                assert_eq!(env.robot_pose().unwrap(), before);
+                assert!(!step.terminated);
+                assert!(env.step([0.0, 0.0]).is_ok());
+            }
+            CrashProtocol::EndEpisode => {
+                assert!(step.terminated);
+                assert!(env.step([0.0, 0.0]).is_err());
+            }
+        }
+    }
+}
+
+#[test]
+fn goal_is_reached_and_observed_in_the_robot_frame() {
+    let cfg = EnvConfig::default();
+    let mut env = NavEnv::new(cfg.clone(), corridor(&cfg)).unwrap();
+    let obs = env.reset(1).unwrap();
+    // Start (10, 23.4) heading 0, goal (16.2, 40): distance and bearing.
+    let (dx, dy) = (6.2f32, 16.6f32);
+    assert!((obs.goal[0] - dx.hypot(dy)).abs() < 1e-4);
+    assert!((obs.goal[1] - dy.atan2(dx)).abs() < 1e-5);
+    assert_eq!(obs.scan.ranges.len(), 512);
+    let step = env.step([f32::NAN, 9.0]).unwrap();
+    assert_eq!(step.observation.velocity, [0.0, 0.64]);
+}
+
+#[test]
+fn pedestrians_stay_out_of_walls_in_long_runs() {
+    let cfg = EnvConfig::default();
+    let mut env = NavEnv::new(cfg.clone(), EnvSource::TrainingMaps).unwrap();
+    for seed in 0..2 {
+        env.reset(seed).unwrap();
+        for _ in 0..400 {
+            let step = env.step([0.3, 0.2]).unwrap();
+            let grid = &env.world().unwrap().grid;
+            for p in env.pedestrians() {
+                assert!(
+                    disc_clear(grid, p.position, p.radius),
+                    "seed {seed}: {:?}",
+                    p.position
+                );
+            }
+            if step.terminated || step.truncated {
+                break;
+            }
+        }
+    }
+}
+
+/// A trajectory fingerprint: every pose, pedestrian position and range, as bits.
+fn run(env: &mut NavEnv, seed: u64, steps: usize) -> Vec<u32> {
+    let mut out = Vec::new();
+    let obs = env.reset(seed).unwrap();
+    out.extend(obs.scan.ranges.iter().map(|r| r.to_bits()));
+    for k in 0..steps {
+        let step = env.step([0.4, ((k % 7) as f32 - 3.0) * 0.2]).unwrap();
+        out.extend(env.robot_pose().unwrap().iter().map(|v| v.to_bits()));
+        out.extend(
+            env.pedestrians()
+                .iter()
+                .flat_map(|p| p.position)
+                .map(f32::to_bits),
+        );
+        out.extend(step.observation.scan.ranges.iter().map(|r| r.to_bits()));
+        if step.terminated || step.truncated {
+            break;
+        }
+    }
+    out
+}
+
+#[test]
+fn same_seed_gives_bit_identical_trajectories() {
+    let cfg = EnvConfig::default();
+    for source in [corridor(&cfg), EnvSource::TrainingMaps] {
+        let mut a = NavEnv::new(cfg.clone(), source.clone()).unwrap();
+        let mut b = NavEnv::new(cfg.clone(), source).unwrap();
+        let ra = run(&mut a, 11, 60);
+        assert_eq!(ra, run(&mut b, 11, 60));
+        assert_ne!(ra, run(&mut b, 12, 60));
+    }
+}
+
+#[test]
+fn vec_env_results_do_not_depend_on_thread_count() {
+    let cfg = EnvConfig::default();
+    let EnvSource::Scenario(scenario) = corridor(&cfg) else {
+        unreachable!()
+    };
+    let short = Scenario {
+        max_steps: 15,
+        ..(*scenario).clone()
+    };
+    let source = EnvSource::Scenario(Arc::new(short));
+    let fingerprint = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let mut venv = VecEnv::new(&cfg, &source, 4, 99).unwrap();
+            let mut bits = Vec::new();
+            venv.reset().unwrap();
+            let mut resets = 0;
+            for k in 0..40 {
+                let actions: Vec<[f32; 2]> = (0..4)
+                    .map(|i| [0.1 * i as f32, 0.1 * (k % 5) as f32 - 0.2])
+                    .collect();
+                for s in venv.step(&actions).unwrap() {
+                    bits.extend(s.step.observation.scan.ranges.iter().map(|r| r.to_bits()));
+                    resets += usize::from(s.reset_observation.is_some());
+                }
+            }
+            (bits, resets)
+        })
+    };
+    let (one, resets) = fingerprint(1);
+    assert!(resets >= 8, "auto-reset should have run: {resets}");
+    assert_eq!((one, resets), fingerprint(2));
+}
