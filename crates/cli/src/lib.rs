@@ -8,3 +8,4 @@ pub mod eval;
 pub mod methods;
 pub mod output;
 pub mod progress;
+pub mod train;

@@ -3,10 +3,16 @@
 //! Run with `cargo bench -p ec-metrics --bench features`. The scans are the same kind the
 //! numpy reference times in `scripts/ec_reference.py --bench`: uniform ranges in
 //! [0.1, 25) m with 5 % invalid returns.
+//!
+//! After criterion's estimate it prints one JSON line with the fastest and the median of
+//! many short passes over all the scans: on a shared machine a pass (about a tenth of a
+//! millisecond) usually runs undisturbed, so the fastest pass is the figure least
+//! inflated by other work.
 
 use std::hint::black_box;
+use std::time::Instant;
 
-use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use criterion::{Criterion, Throughput, criterion_group};
 use ec_metrics::{EcConfig, ScanView, features_from_scan};
 
 /// Beams per scan.
@@ -53,5 +59,37 @@ fn features(c: &mut Criterion) {
     group.finish();
 }
 
+/// Passes over all the scans timed by [`fastest_pass`].
+const PASSES: usize = 400;
+
+/// Prints the fastest and the median pass over the scans, in ns per scan, as JSON.
+fn fastest_pass() {
+    let scans = scans();
+    let config = EcConfig::paper();
+    let mut out = [0.0_f32; 72];
+    let mut passes: Vec<f64> = (0..PASSES)
+        .map(|_| {
+            let start = Instant::now();
+            for ranges in &scans {
+                let scan = ScanView::full_turn(black_box(ranges), 25.0);
+                features_from_scan(&scan, &config, &mut out).expect("valid scan");
+                black_box(&out);
+            }
+            start.elapsed().as_nanos() as f64 / SCANS as f64
+        })
+        .collect();
+    passes.sort_by(f64::total_cmp);
+    println!(
+        "{{\"bench\": \"ec_features_512_beams\", \"passes\": {PASSES}, \"fastest_pass_ns_per_scan\": {:.1}, \"median_pass_ns_per_scan\": {:.1}}}",
+        passes[0],
+        passes[PASSES / 2]
+    );
+}
+
 criterion_group!(benches, features);
-criterion_main!(benches);
+
+fn main() {
+    benches();
+    Criterion::default().configure_from_args().final_summary();
+    fastest_pass();
+}

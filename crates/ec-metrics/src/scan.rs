@@ -69,7 +69,6 @@ impl<'a> ScanView<'a> {
         }
         Ok(ValidScan {
             ranges: self.ranges,
-            range_max: self.range_max,
             inverse_range_max: 1.0 / self.range_max,
             angle_min: self.angle_min,
             angle_increment: self.angle_increment,
@@ -82,7 +81,6 @@ impl<'a> ScanView<'a> {
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct ValidScan<'a> {
     pub(crate) ranges: &'a [f32],
-    range_max: f32,
     inverse_range_max: f32,
     pub(crate) angle_min: f32,
     pub(crate) angle_increment: f32,
@@ -96,12 +94,16 @@ impl ValidScan<'_> {
     /// are unchanged when all ranges are scaled alike, so they work on these fractions.
     #[inline(always)]
     pub(crate) fn relative(&self, raw: f32) -> f32 {
-        let range = if raw > 0.0 && raw <= self.range_max {
-            raw
+        let rho = raw * self.inverse_range_max;
+        // NaN, +inf and ranges above range_max fail the first test, so it is one vector
+        // minimum; ranges at most zero fail the second (on the raw range: a tiny positive
+        // one may underflow to zero here, and is still valid).
+        let rho = if rho < 1.0 { rho } else { 1.0 };
+        if raw > 0.0 {
+            rho.max(f32::MIN_POSITIVE)
         } else {
-            self.range_max
-        };
-        (range * self.inverse_range_max).max(f32::MIN_POSITIVE)
+            1.0
+        }
     }
 }
 

@@ -4,8 +4,8 @@ use crate::config::{EcConfig, Neighbourhood};
 use crate::error::EcError;
 use crate::metrics::{BeamMetrics, check_per_beam, split_features};
 use crate::scan::ScanView;
-use crate::scan_kernel::{BlockSums, for_each_block};
-use crate::step_angles::StepAngles;
+use crate::scan_kernel::{BlockSums, LANES, for_each_block};
+use crate::step_angles::OffsetAngles;
 
 /// Writes the 2n EC features of `scan` into `out`: `[v_0 .. v_{n-1}, h_0 .. h_{n-1}]`, where
 /// direction d uses beam round(d B / n) mod B of the B beams.
@@ -83,8 +83,9 @@ pub fn beam_metrics(
     if beam >= beams {
         return Err(EcError::IndexOutOfRange { index: beam, beams });
     }
-    let step = StepAngles::new(valid.angle_increment);
-    let sums = BlockSums::accumulate(&valid, &step, neighbourhood.half_width(), &[beam]);
+    let half_width = neighbourhood.half_width();
+    let angles = OffsetAngles::new(valid.angle_increment, half_width);
+    let sums = BlockSums::accumulate(&valid, &angles, half_width, &[beam; LANES]);
     let [along, across] = sums.variation_vector(0).map(f64::from);
     let angle = f64::from(valid.angle_min) + beam as f64 * f64::from(valid.angle_increment);
     let (sin, cos) = libm::sincos(angle);

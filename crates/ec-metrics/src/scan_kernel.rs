@@ -7,15 +7,17 @@
 //! [`LANES`] centres are handled together, one neighbour offset at a time: the ranges at
 //! that offset are gathered (the only scalar step) and then every arithmetic step runs
 //! over fixed-size arrays of [`LANES`] numbers, which the compiler turns into SIMD code
-//! without a scalar tail.
+//! without a scalar tail. Blocks whose windows neither wrap nor get cut (almost all of
+//! them) take a path without the index checks of the ends.
 
 use crate::fast_log2::log2;
 use crate::scan::ValidScan;
-use crate::step_angles::StepAngles;
+use crate::step_angles::OffsetAngles;
 use crate::window::Topology;
 
-/// How many centre beams are handled together: two SSE vectors of `f32`.
-pub(crate) const LANES: usize = 8;
+/// How many centre beams are handled together: one SSE vector of `f32` (wider blocks
+/// measured slower: their sums no longer fit in the registers).
+pub(crate) const LANES: usize = 4;
 
 /// One number per lane.
 type Lanes = [f32; LANES];
@@ -38,29 +40,37 @@ pub(crate) struct BlockSums {
 }
 
 impl BlockSums {
-    /// Accumulates the neighbourhoods of k = `half_width` beams around each of `centres`
-    /// (at most [`LANES`], at least one).
+    /// Accumulates the neighbourhoods of k = `half_width` beams around each lane's centre
+    /// beam `beams`.
     #[inline(always)]
     pub(crate) fn accumulate(
         scan: &ValidScan<'_>,
-        step: &StepAngles,
+        angles: &OffsetAngles,
         half_width: usize,
-        centres: &[usize],
+        beams: &[usize; LANES],
     ) -> Self {
-        let mut beams = [centres[centres.len() - 1]; LANES];
-        beams[..centres.len()].copy_from_slice(centres);
-        match scan.window.topology() {
-            Topology::Closed => Self::accumulate_lanes::<false>(scan, step, half_width, &beams),
-            Topology::Open => Self::accumulate_lanes::<true>(scan, step, half_width, &beams),
+        let len = scan.ranges.len();
+        let interior = beams
+            .iter()
+            .all(|&beam| beam >= half_width && beam + half_width < len);
+        match (interior, scan.window.topology()) {
+            (true, _) => Self::accumulate_lanes::<false, false>(scan, angles, half_width, beams),
+            (false, Topology::Closed) => {
+                Self::accumulate_lanes::<false, true>(scan, angles, half_width, beams)
+            }
+            (false, Topology::Open) => {
+                Self::accumulate_lanes::<true, false>(scan, angles, half_width, beams)
+            }
         }
     }
 
     /// [`BlockSums::accumulate`] for exactly [`LANES`] centres; `CUT` says whether windows
-    /// can be cut at the ends of the scan (an open scan), so that some neighbours are unused.
+    /// can be cut at the ends of the scan (an open scan), so that some neighbours are
+    /// unused, and `WRAP` whether they can wrap around its ends (a closed one).
     #[inline(always)]
-    fn accumulate_lanes<const CUT: bool>(
+    fn accumulate_lanes<const CUT: bool, const WRAP: bool>(
         scan: &ValidScan<'_>,
-        step: &StepAngles,
+        angles: &OffsetAngles,
         half_width: usize,
         beams: &[usize; LANES],
     ) -> Self {
@@ -73,27 +83,23 @@ impl BlockSums {
             centre,
             x: [0.0; LANES],
             y: [0.0; LANES],
-            count: [1.0; LANES],
+            // Uncut windows hold all 2k + 1 beams; cut ones count theirs as they go.
+            count: [if CUT {
+                1.0
+            } else {
+                (2 * half_width + 1) as f32
+            }; LANES],
             sum: centre,
             sum_rho_log2: [0.0; LANES],
         };
         for (sum, &rho) in sums.sum_rho_log2.iter_mut().zip(&centre) {
             *sum = rho * log2(rho);
         }
-        let mut angle = StepAngles::ZERO;
-        for offset in 1..=half_width as isize {
-            angle = angle.plus(step);
-            let (versine, sin) = (angle.versine() as f32, angle.sin as f32);
+        for m in 1..=half_width {
+            let (versine, sin) = angles.versine_sin(m);
+            let offset = m as isize;
             for (offset, sin) in [(offset, sin), (-offset, -sin)] {
-                let mut raw = [0.0_f32; LANES];
-                let mut used = [1.0_f32; LANES];
-                for ((raw, used), &centre) in raw.iter_mut().zip(&mut used).zip(beams) {
-                    let (beam, inside) = scan.window.neighbour_or_centre(centre, offset);
-                    *raw = scan.ranges[beam];
-                    if CUT {
-                        *used = if inside { 1.0 } else { 0.0 };
-                    }
-                }
+                let (raw, used) = gather::<CUT, WRAP>(scan, beams, offset);
                 sums.add::<CUT>(&relative_lanes(scan, &raw), &used, versine, sin);
             }
         }
@@ -110,10 +116,14 @@ impl BlockSums {
             let weighted = used * rho;
             // P_i - P_j = (rho_i - rho_j cos, -rho_j sin) in the centre's frame, with
             // rho_i - rho_j cos = (rho_i - rho_j) + rho_j (1 - cos): no cancellation
-            // between two nearly equal numbers when the angle is small.
+            // between two nearly equal numbers when the angle is small (the shorter
+            // |N_i| rho_i - S + sum rho_j (1 - cos) measured 5 % faster but loses digits
+            // on flat walls).
             self.x[lane] += used * (self.centre[lane] - rho) + weighted * versine;
             self.y[lane] -= weighted * sin;
-            self.count[lane] += used;
+            if CUT {
+                self.count[lane] += used;
+            }
             self.sum[lane] += weighted;
             self.sum_rho_log2[lane] += weighted * log2(rho);
         }
@@ -121,7 +131,7 @@ impl BlockSums {
 
     /// Writes the variation rates v_i (Eq. 1) of the first `out.len()` lanes, each at most
     /// `f32::MAX`.
-    #[inline]
+    #[inline(always)]
     pub(crate) fn write_variation_rates(&self, out: &mut [f32]) {
         for (lane, rate) in out.iter_mut().enumerate().take(LANES) {
             let norm = libm::sqrtf(self.x[lane] * self.x[lane] + self.y[lane] * self.y[lane]);
@@ -133,7 +143,7 @@ impl BlockSums {
     /// [0, log2 |N_i|].
     ///
     /// With p_j = rho_j / S and S = sum rho_j, h = log2 S - (sum rho_j log2 rho_j) / S.
-    #[inline]
+    #[inline(always)]
     pub(crate) fn write_entropies(&self, out: &mut [f32]) {
         let mut entropies = [0.0_f32; LANES];
         for (lane, entropy) in entropies.iter_mut().enumerate() {
@@ -159,6 +169,38 @@ impl BlockSums {
     }
 }
 
+/// The raw range `offset` beams from each lane's centre `beams` and whether it is in the
+/// window (always, unless `CUT`); where the window is cut the centre's range stands in.
+#[inline(always)]
+fn gather<const CUT: bool, const WRAP: bool>(
+    scan: &ValidScan<'_>,
+    beams: &[usize; LANES],
+    offset: isize,
+) -> (Lanes, Lanes) {
+    let len = scan.ranges.len();
+    let mut index = [0_usize; LANES];
+    let mut used = [1.0_f32; LANES];
+    for ((index, used), &centre) in index.iter_mut().zip(&mut used).zip(beams) {
+        let beam = centre.wrapping_add_signed(offset);
+        *index = if CUT {
+            let inside = beam < len;
+            *used = if inside { 1.0 } else { 0.0 };
+            if inside { beam } else { centre }
+        } else if !WRAP || beam < len {
+            beam
+        } else if offset < 0 {
+            beam.wrapping_add(len)
+        } else {
+            beam - len
+        };
+    }
+    let mut raw = [0.0_f32; LANES];
+    for (raw, &index) in raw.iter_mut().zip(&index) {
+        *raw = scan.ranges[index];
+    }
+    (raw, used)
+}
+
 /// The relative ranges ([`ValidScan::relative`]) of one raw range per lane.
 #[inline(always)]
 fn relative_lanes(scan: &ValidScan<'_>, raw: &Lanes) -> Lanes {
@@ -172,30 +214,27 @@ fn relative_lanes(scan: &ValidScan<'_>, raw: &Lanes) -> Lanes {
 /// Runs `visit(positions, sums)` over `centres` in blocks of up to [`LANES`], where
 /// `positions` are the places in `centres` of the block's centres, in the order of the
 /// lanes of `sums`.
-#[inline]
+#[inline(always)]
 pub(crate) fn for_each_block(
     scan: &ValidScan<'_>,
     half_width: usize,
     mut centres: impl Iterator<Item = usize>,
     mut visit: impl FnMut(core::ops::Range<usize>, &BlockSums),
 ) {
-    let step = StepAngles::new(scan.angle_increment);
+    let angles = OffsetAngles::new(scan.angle_increment, half_width);
     let mut first = 0;
-    loop {
-        let mut block = [0_usize; LANES];
-        let mut filled = 0;
-        for (slot, beam) in block.iter_mut().zip(&mut centres) {
+    while let Some(beam) = centres.next() {
+        // Lanes past the last centre repeat it.
+        let mut block = [beam; LANES];
+        let mut filled = 1;
+        for (slot, beam) in block[1..].iter_mut().zip(&mut centres) {
             *slot = beam;
             filled += 1;
         }
-        if filled == 0 {
-            return;
-        }
-        let sums = BlockSums::accumulate(scan, &step, half_width, &block[..filled]);
+        let last = block[filled - 1];
+        block[filled..].fill(last);
+        let sums = BlockSums::accumulate(scan, &angles, half_width, &block);
         visit(first..first + filled, &sums);
         first += filled;
-        if filled < LANES {
-            return;
-        }
     }
 }

@@ -1,5 +1,44 @@
 //! Sines and versines of multiples of the angle between beams, without cancellation.
 
+/// Multiples m = 1..=`TABLED` of the angle that [`OffsetAngles`] keeps ready; wider
+/// neighbourhoods compute the rest on demand.
+const TABLED: usize = 8;
+
+/// 1 - cos and sin of m * `angle_increment` for the offsets m = 1..=k of a neighbourhood,
+/// as `f32`, computed once per scan.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct OffsetAngles {
+    increment: f32,
+    /// [versine, sine] of m * increment at index m - 1.
+    table: [[f32; 2]; TABLED],
+}
+
+impl OffsetAngles {
+    /// The multiples m = 1..=`half_width` of `increment` (radians).
+    pub(crate) fn new(increment: f32, half_width: usize) -> Self {
+        let step = StepAngles::new(increment);
+        let mut angle = StepAngles::ZERO;
+        let mut table = [[0.0; 2]; TABLED];
+        for entry in table.iter_mut().take(half_width) {
+            angle = angle.plus(&step);
+            *entry = [angle.versine() as f32, angle.sin as f32];
+        }
+        Self { increment, table }
+    }
+
+    /// 1 - cos and sin of `m` times the increment, for m in 1..=`half_width`.
+    #[inline(always)]
+    pub(crate) fn versine_sin(&self, m: usize) -> (f32, f32) {
+        match self.table.get(m.wrapping_sub(1)) {
+            Some(&[versine, sin]) => (versine, sin),
+            None => {
+                let angle = StepAngles::of(m as f64 * f64::from(self.increment));
+                (angle.versine() as f32, angle.sin as f32)
+            }
+        }
+    }
+}
+
 /// Sine and cosine of half an angle, from which the angle's sine and its versine
 /// 1 - cos = 2 sin^2(angle / 2) follow without cancellation for small angles.
 #[derive(Debug, Clone, Copy)]
@@ -20,7 +59,12 @@ impl StepAngles {
 
     /// The angle `angle` (radians).
     pub(crate) fn new(angle: f32) -> Self {
-        let (sin_half, cos_half) = libm::sincos(0.5 * f64::from(angle));
+        Self::of(f64::from(angle))
+    }
+
+    /// The angle `angle` (radians), given in `f64`.
+    fn of(angle: f64) -> Self {
+        let (sin_half, cos_half) = libm::sincos(0.5 * angle);
         Self {
             sin_half,
             cos_half,
@@ -63,6 +107,30 @@ mod tests {
                     (angle.versine() - versine).abs() <= 1e-13 * versine.max(1e-3),
                     "1 - cos({exact})"
                 );
+            }
+        }
+    }
+
+    #[test]
+    fn tabled_and_computed_multiples_agree() {
+        for increment in [0.0123_f32, -0.5] {
+            let wide = OffsetAngles::new(increment, TABLED + 3);
+            let narrow = OffsetAngles::new(increment, 2);
+            for m in 1..=TABLED + 3 {
+                let exact = m as f64 * f64::from(increment);
+                let (versine, sin) = wide.versine_sin(m);
+                assert!(
+                    (f64::from(sin) - libm::sin(exact)).abs() < 1e-6,
+                    "sin({exact})"
+                );
+                let expected = 1.0 - libm::cos(exact);
+                assert!(
+                    (f64::from(versine) - expected).abs() <= 1e-6 * expected,
+                    "1 - cos({exact})"
+                );
+                if m <= 2 {
+                    assert_eq!(narrow.versine_sin(m), (versine, sin));
+                }
             }
         }
     }

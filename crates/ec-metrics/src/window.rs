@@ -53,16 +53,6 @@ impl Window {
             (Topology::Open, false) => centre.checked_sub(step),
         }
     }
-
-    /// Like [`Window::neighbour`], but as a beam that can always be read and whether it is
-    /// in the window: the centre itself stands in where an open sequence ends.
-    #[inline(always)]
-    pub(crate) fn neighbour_or_centre(self, centre: usize, offset: isize) -> (usize, bool) {
-        match self.neighbour(centre, offset) {
-            Some(beam) => (beam, true),
-            None => (centre, false),
-        }
-    }
 }
 
 #[cfg(test)]

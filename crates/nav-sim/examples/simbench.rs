@@ -2,13 +2,16 @@
 //!
 //! ```text
 //! simbench lidar --map maps/keti4floor.yaml --factor 1.5 --poses FILE [--caster grid|rapier]
+//!               [--rounds 5]
 //! simbench env-step [--steps 20000] [--seed 0]
 //! simbench vec-env --threads 2 [--worlds 8] [--steps 2000] [--source corridor|training]
 //! ```
 //!
 //! `env-step` runs one thread with random actions, 512 beams, on 50 x 50 m indoor training
 //! maps with 15 pedestrians (a new map per episode, resets timed too) and on the corridor
-//! scenario. `vec-env` times the vectorised env on one thread and on `--threads` threads.
+//! scenario. `vec-env` times the vectorised env on one thread and on `--threads` threads, and
+//! reports the process CPU time per step for both (where `/proc/self/stat` exists), which
+//! shows the work the threads add when the machine is too busy for wall-clock speed-ups.
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -86,6 +89,7 @@ fn lidar(args: &[String]) -> Result<(), String> {
     let beams = 512;
     let range_max = 25.0;
     let dirs = beam_directions(beams);
+    let beam_dirs = dirs.clone();
     let mut scan = LaserScan::empty(beams, range_max);
     let build = Instant::now();
     let cast_all: Box<dyn Fn(&mut LaserScan) -> f64> = match caster_name {
@@ -118,7 +122,9 @@ fn lidar(args: &[String]) -> Result<(), String> {
         other => return Err(format!("--caster: `{other}` is not grid or rapier")),
     };
     let build_s = build.elapsed().as_secs_f64();
-    let scans = read_poses(option(args, "--poses").unwrap_or_default())?.len();
+    let poses = read_poses(option(args, "--poses").unwrap_or_default())?;
+    let scans = poses.len();
+    let exit_as_max = mean_range_exit_as_max(&grid, &poses, &beam_dirs, range_max);
     let mut best = f64::INFINITY;
     let mut sum = 0.0;
     for _ in 0..rounds.max(1) {
@@ -128,13 +134,42 @@ fn lidar(args: &[String]) -> Result<(), String> {
     }
     let rays = (scans * beams) as f64;
     println!(
-        "{{\"bench\":\"lidar\",\"caster\":\"{caster_name}\",\"map\":\"{map}\",\"factor\":{factor},\"beams\":{beams},\"scans\":{scans},\"build_ms\":{:.1},\"us_per_scan\":{:.2},\"rays_per_s\":{:.0},\"mean_range_m\":{:.3}}}",
+        "{{\"bench\":\"lidar\",\"caster\":\"{caster_name}\",\"map\":\"{map}\",\"factor\":{factor},\"beams\":{beams},\"scans\":{scans},\"build_ms\":{:.1},\"us_per_scan\":{:.2},\"rays_per_s\":{:.0},\"mean_range_m\":{:.3},\"mean_range_exit_as_max_m\":{exit_as_max:.3}}}",
         build_s * 1e3,
         best / scans as f64 * 1e6,
         rays / best,
         sum / rays
     );
     Ok(())
+}
+
+/// The mean range of the grid caster's scans at `poses` under range_libc's rule for rays
+/// that leave the map: they report the maximum range, where our caster (which treats the
+/// outside as occupied) reports the distance to the map's edge.
+fn mean_range_exit_as_max(
+    grid: &nav_sim::grid::OccupancyGrid,
+    poses: &[[f32; 3]],
+    dirs: &[[f32; 2]],
+    range_max: f32,
+) -> f64 {
+    let caster = GridRayCaster::new(grid);
+    let mut ranges = vec![0.0; dirs.len()];
+    let [ex, ey] = grid.extent();
+    let [ox, oy] = grid.origin();
+    // An end point within this distance of the edge is a hit on the outside.
+    let edge = 1e-3 * grid.resolution();
+    let mut sum = 0.0f64;
+    for &pose in poses {
+        caster.scan_into(pose, dirs, range_max, &mut ranges);
+        let (s, c) = pose[2].sin_cos();
+        for (&r, d) in ranges.iter().zip(dirs) {
+            let x = pose[0] + r * (c * d[0] - s * d[1]) - ox;
+            let y = pose[1] + r * (s * d[0] + c * d[1]) - oy;
+            let left_map = x < edge || y < edge || x > ex - edge || y > ey - edge;
+            sum += f64::from(if left_map { range_max } else { r });
+        }
+    }
+    sum / (poses.len() * dirs.len()).max(1) as f64
 }
 
 /// The benchmark's training maps: indoor only, 15 pedestrians.
@@ -167,6 +202,7 @@ fn env_step(args: &[String]) -> Result<(), String> {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let mut episode = 0u64;
         let mut reset_time = 0.0f64;
+        let cpu0 = process_cpu_seconds();
         let t0 = Instant::now();
         env.reset(seed).map_err(|e| e.to_string())?;
         reset_time += t0.elapsed().as_secs_f64();
@@ -186,8 +222,14 @@ fn env_step(args: &[String]) -> Result<(), String> {
             }
         }
         let total = t0.elapsed().as_secs_f64();
+        let cpu = match (cpu0, process_cpu_seconds()) {
+            (Some(a), Some(b)) => {
+                format!(",\"cpu_us_per_step\":{:.2}", (b - a) / steps as f64 * 1e6)
+            }
+            _ => String::new(),
+        };
         println!(
-            "{{\"bench\":\"env-step\",\"source\":\"{name}\",\"threads\":1,\"beams\":{},\"pedestrians\":{pedestrians},\"steps\":{steps},\"episodes_reset\":{episode},\"crashes\":{crashes},\"reset_share\":{:.3},\"us_per_step\":{:.2},\"steps_per_s\":{:.0}}}",
+            "{{\"bench\":\"env-step\",\"source\":\"{name}\",\"threads\":1,\"beams\":{},\"pedestrians\":{pedestrians},\"steps\":{steps},\"episodes_reset\":{episode},\"crashes\":{crashes},\"reset_share\":{:.3},\"us_per_step\":{:.2},\"steps_per_s\":{:.0}{cpu}}}",
             cfg.lidar.beams,
             reset_time / total,
             total / steps as f64 * 1e6,
@@ -208,6 +250,7 @@ fn vec_env(args: &[String]) -> Result<(), String> {
         other => return Err(format!("--source: `{other}` is not corridor or training")),
     };
     let mut rates = Vec::new();
+    let mut cpu_per_step = Vec::new();
     for n in [1, threads] {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(n)
@@ -217,20 +260,43 @@ fn vec_env(args: &[String]) -> Result<(), String> {
         let mut rng = ChaCha8Rng::seed_from_u64(1);
         let rate = pool.install(|| -> Result<f64, String> {
             venv.reset().map_err(|e| e.to_string())?;
+            let cpu = process_cpu_seconds();
             let t = Instant::now();
             for _ in 0..steps {
                 let actions: Vec<[f32; 2]> = (0..worlds).map(|_| random_action(&mut rng)).collect();
                 venv.step(&actions).map_err(|e| e.to_string())?;
             }
-            Ok((steps * worlds) as f64 / t.elapsed().as_secs_f64())
+            let wall = t.elapsed().as_secs_f64();
+            let total = (steps * worlds) as f64;
+            if let (Some(before), Some(after)) = (cpu, process_cpu_seconds()) {
+                cpu_per_step.push((after - before) / total * 1e6);
+            }
+            Ok(total / wall)
         })?;
         rates.push(rate);
     }
+    let cpu = match cpu_per_step[..] {
+        [one, many] => {
+            format!(",\"cpu_us_per_step_1_thread\":{one:.1},\"cpu_us_per_step\":{many:.1}")
+        }
+        _ => String::new(),
+    };
     println!(
-        "{{\"bench\":\"vec-env\",\"worlds\":{worlds},\"threads\":{threads},\"steps_per_s_1_thread\":{:.0},\"steps_per_s\":{:.0},\"speedup\":{:.2}}}",
+        "{{\"bench\":\"vec-env\",\"worlds\":{worlds},\"threads\":{threads},\"steps_per_s_1_thread\":{:.0},\"steps_per_s\":{:.0},\"speedup\":{:.2}{cpu}}}",
         rates[0],
         rates[1],
         rates[1] / rates[0]
     );
     Ok(())
+}
+
+/// CPU time of this process so far (all threads, user and system), from `/proc/self/stat`;
+/// `None` where that file is missing. The resolution is one clock tick (10 ms).
+fn process_cpu_seconds() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    // Fields after the parenthesised command name; utime and stime are fields 14 and 15.
+    let rest = stat.rsplit_once(')')?.1;
+    let fields: Vec<&str> = rest.split_whitespace().collect();
+    let ticks: f64 = fields.get(11)?.parse::<f64>().ok()? + fields.get(12)?.parse::<f64>().ok()?;
+    Some(ticks / 100.0)
 }

@@ -218,36 +218,39 @@ impl GridRayCaster {
     /// the run of free cells in its row (column) up to where it leaves that row.
     #[inline(always)]
     fn advance(&self, ray: &mut Ray, max_t: f32) -> Option<f32> {
-        let cell = self
-            .cells
-            .get(ray.major * ray.stride_major + ray.minor * ray.stride_minor)
-            .copied()
-            .unwrap_or_default();
+        let index = ray.major * ray.stride_major + ray.minor * ray.stride_minor;
+        let Some(cell) = self.cells.get(index) else {
+            return Some(ray.t.min(max_t));
+        };
         if cell[CLEARANCE] == 0 {
             return Some(ray.t.min(max_t));
         }
         let clearance = f32::from(cell[CLEARANCE] - 1);
         let run = cell[ray.run_byte];
-        // Where the run ends along the major axis, and when the ray leaves the row.
-        let run_face =
-            ray.major as f32 + ray.face_major + ray.sign_major * (f32::from(run) - 1.0);
-        let t_run = (run_face - ray.origin_major) * ray.inv_major;
-        let t_row = (ray.minor as f32 + ray.face_minor - ray.origin_minor) * ray.inv_minor;
+        // When the ray reaches the end of the run, and when it leaves the row.
+        let t_run =
+            (ray.major as f32 + ray.sign_major * f32::from(run) + ray.run_offset) * ray.inv_major;
+        let t_row = (ray.minor as f32 + ray.row_offset) * ray.inv_minor;
+        let t_face = t_run.min(t_row);
         let t_free = ray.t + clearance;
-        let by_disc = t_free > t_run.min(t_row);
+        // A disc step moves at least one cell, so rays always make progress; the face steps
+        // set the next cell exactly rather than from a rounded position.
+        let by_disc = clearance >= 1.0 && t_free > t_face;
         let by_row = !by_disc && t_row <= t_run;
-        let t = if by_disc {
-            t_free
-        } else {
-            t_run.min(t_row).max(ray.t)
-        };
+        let t = if by_disc { t_free } else { t_face.max(ray.t) };
         if t >= max_t {
             return Some(max_t);
         }
         let major_at = (ray.origin_major + t * ray.dir_major) as usize;
         let minor_at = (ray.origin_minor + t * ray.dir_minor) as usize;
-        let past_run = ray.major.wrapping_add_signed(ray.step_major * isize::from(run));
-        ray.major = if by_disc || by_row { major_at } else { past_run };
+        let past_run = ray
+            .major
+            .wrapping_add_signed(ray.step_major * isize::from(run));
+        ray.major = if by_disc || by_row {
+            major_at
+        } else {
+            past_run
+        };
         ray.minor = if by_disc {
             minor_at
         } else if by_row {
@@ -283,11 +286,12 @@ struct Ray {
     /// Inverse direction (infinite for a zero minor component).
     inv_major: f32,
     inv_minor: f32,
-    /// 1 when moving towards +axis, else 0: the face ahead of cell `i` lies at `i + face`.
-    face_major: f32,
-    face_minor: f32,
-    /// +1 or -1 along the major axis.
+    /// The run of `n` cells from cell `i` ends at the face `i + sign_major * n + run_offset +
+    /// origin_major` (`sign_major` is +1 or -1).
+    run_offset: f32,
     sign_major: f32,
+    /// The face ahead of cell `j` along the minor axis lies at `j + row_offset + origin_minor`.
+    row_offset: f32,
     step_major: isize,
     step_minor: isize,
     /// Byte of [`CellInfo`] with the run along the ray's major direction.
@@ -318,9 +322,10 @@ impl Ray {
             dir_minor: dn,
             inv_major: if dm == 0.0 { f32::INFINITY } else { 1.0 / dm },
             inv_minor: if dn == 0.0 { f32::INFINITY } else { 1.0 / dn },
-            face_major: if forward { 1.0 } else { 0.0 },
-            face_minor: if up { 1.0 } else { 0.0 },
+            // Forward, the run of n cells from i ends at i + n; backward at i + 1 - n.
+            run_offset: if forward { 0.0 } else { 1.0 } - start[a],
             sign_major: if forward { 1.0 } else { -1.0 },
+            row_offset: if up { 1.0 } else { 0.0 } - start[b],
             step_major: if forward { 1 } else { -1 },
             step_minor: if up { 1 } else { -1 },
             run_byte,
@@ -413,27 +418,38 @@ pub fn add_noise<R: Rng + ?Sized>(ranges: &mut [f32], sigma: f32, range_max: f32
 }
 
 /// Squared Euclidean distance (in cells) from every cell to the nearest `site` cell
-/// (Felzenszwalb and Huttenlocher's two-pass lower-envelope transform).
+/// (Felzenszwalb and Huttenlocher's lower-envelope transform along rows, after exact
+/// per-column distances from two sweeps over the rows).
 fn squared_distance_transform(site: &[bool], w: usize, h: usize) -> Vec<f64> {
-    const FAR: f64 = 1e20;
-    let mut out: Vec<f64> = site.iter().map(|&s| if s { 0.0 } else { FAR }).collect();
-    let mut f = vec![0.0f64; w.max(h)];
-    let mut d = vec![0.0f64; w.max(h)];
-    let mut v = vec![0usize; w.max(h)];
-    let mut z = vec![0.0f64; w.max(h) + 1];
-    for x in 0..w {
-        for y in 0..h {
-            f[y] = out[y * w + x];
-        }
-        transform_1d(&f[..h], &mut d[..h], &mut v, &mut z);
-        for y in 0..h {
-            out[y * w + x] = d[y];
+    // Farther than any distance in the grid, and exact in f64 when squared.
+    let far = (w + h) as f64;
+    let mut column = vec![far; w * h];
+    for y in 0..h {
+        for x in 0..w {
+            let below = if y > 0 {
+                column[(y - 1) * w + x] + 1.0
+            } else {
+                far
+            };
+            column[y * w + x] = if site[y * w + x] { 0.0 } else { below.min(far) };
         }
     }
+    for y in (0..h.saturating_sub(1)).rev() {
+        for x in 0..w {
+            let above = column[(y + 1) * w + x] + 1.0;
+            let here = &mut column[y * w + x];
+            *here = here.min(above);
+        }
+    }
+    let mut out: Vec<f64> = column.iter().map(|d| d * d).collect();
+    let mut f = vec![0.0f64; w];
+    let mut d = vec![0.0f64; w];
+    let mut v = vec![0usize; w];
+    let mut z = vec![0.0f64; w + 1];
     for y in 0..h {
-        f[..w].copy_from_slice(&out[y * w..(y + 1) * w]);
-        transform_1d(&f[..w], &mut d[..w], &mut v, &mut z);
-        out[y * w..(y + 1) * w].copy_from_slice(&d[..w]);
+        f.copy_from_slice(&out[y * w..(y + 1) * w]);
+        transform_1d(&f, &mut d, &mut v, &mut z);
+        out[y * w..(y + 1) * w].copy_from_slice(&d);
     }
     out
 }
@@ -522,7 +538,11 @@ mod tests {
         let mut grid = OccupancyGrid::new_free(w, h, 0.05, [-1.0, 2.0]).unwrap();
         // Scattered cells and thin lines, including diagonal one-cell walls.
         for _ in 0..300 {
-            grid.set_occupied(rng.random_range(0..w as i64), rng.random_range(0..h as i64), true);
+            grid.set_occupied(
+                rng.random_range(0..w as i64),
+                rng.random_range(0..h as i64),
+                true,
+            );
         }
         for i in 0..40 {
             grid.set_occupied(20 + i, 10 + i, true);
@@ -553,7 +573,10 @@ mod tests {
                 }
             }
         }
-        assert!(off * 1000 <= rays, "{off} of {rays} rays differ from the reference");
+        assert!(
+            off * 1000 <= rays,
+            "{off} of {rays} rays differ from the reference"
+        );
     }
 
     #[test]

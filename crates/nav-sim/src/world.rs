@@ -1,5 +1,6 @@
 //! A static world: one map with everything precomputed that its episodes share (the ray
-//! caster's clearance field, the rapier wall colliders, the pedestrians' planner).
+//! caster's per-cell clearance and free runs, the rapier wall colliders, the pedestrians'
+//! planner).
 
 use crate::collision::StaticWalls;
 use crate::grid::OccupancyGrid;

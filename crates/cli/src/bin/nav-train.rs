@@ -1,0 +1,13 @@
+//! `nav-train`: trains the low level, or an EC-HRL / HRL high level, from a TOML config.
+
+use clap::Parser;
+
+fn main() -> std::process::ExitCode {
+    match nav_cli::train::run(nav_cli::train::TrainArgs::parse()) {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("nav-train: error: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,266 @@
+//! `nav-train`: options, the progress display, Ctrl-C, and the learning-curve plot.
+
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use anyhow::{Context, Result, bail};
+use clap::Parser;
+use hrl::config::{Stage, TrainConfig};
+use hrl::run::{MetricsRow, RunDir};
+use hrl::train::{Finish, train};
+use indicatif::{ProgressBar, ProgressStyle};
+use sac::DeviceChoice;
+
+/// Train the low level, or an EC-HRL / HRL high level over a trained low level.
+#[derive(Debug, Parser)]
+#[command(name = "nav-train", version, about)]
+pub struct TrainArgs {
+    /// The run's TOML config (see configs/).
+    #[arg(long, required_unless_present = "resume")]
+    pub config: Option<PathBuf>,
+    /// Continue the run in this folder from its last checkpoint (its own config is used).
+    #[arg(long, value_name = "DIR", conflicts_with = "config")]
+    pub resume: Option<PathBuf>,
+    /// Override the config's seed.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Override the step budget (with --resume: extend the run to this many steps).
+    #[arg(long)]
+    pub steps: Option<u64>,
+    /// Override the stage: low_level, ec_hrl or hrl.
+    #[arg(long, value_parser = parse_stage)]
+    pub stage: Option<Stage>,
+    /// Override the low-level policy file the high levels drive.
+    #[arg(long, value_name = "FILE")]
+    pub low_level: Option<PathBuf>,
+    /// Override the learner's device: flex, ndarray, cuda or wgpu.
+    #[arg(long)]
+    pub device: Option<DeviceChoice>,
+    /// Override the CPU thread count.
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// The run folder (default runs/<stage>-seed<seed>).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+}
+
+fn parse_stage(s: &str) -> Result<Stage, String> {
+    TrainConfig::from_toml_str(&format!("stage = \"{s}\"\nsteps = 1\n"))
+        .map(|c| c.stage)
+        .map_err(|_| format!("unknown stage `{s}`: expected low_level, ec_hrl or hrl"))
+}
+
+/// Runs `nav-train` with parsed options.
+pub fn run(args: TrainArgs) -> Result<()> {
+    let (mut config, run_dir, resume) = match (&args.config, &args.resume) {
+        (_, Some(dir)) => {
+            let path = RunDir::new(dir).config_path();
+            let text = std::fs::read_to_string(&path)
+                .with_context(|| format!("cannot resume {}: no config", dir.display()))?;
+            let config = TrainConfig::from_toml_str(&text)
+                .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+            (config, RunDir::new(dir), true)
+        }
+        (Some(file), None) => {
+            let config = TrainConfig::from_file(file)?;
+            let out = args.out.clone().unwrap_or_else(|| {
+                PathBuf::from(format!("runs/{}-seed{}", config.stage.name(), args.seed.unwrap_or(config.seed)))
+            });
+            (config, RunDir::new(out), false)
+        }
+        (None, None) => bail!("give --config FILE or --resume DIR"),
+    };
+    if resume && (args.seed.is_some() || args.stage.is_some() || args.low_level.is_some()) {
+        bail!("--seed, --stage and --low-level cannot change a run being resumed");
+    }
+    if let Some(seed) = args.seed {
+        config.seed = seed;
+    }
+    if let Some(steps) = args.steps {
+        config.steps = steps;
+    }
+    if let Some(stage) = args.stage {
+        config.stage = stage;
+    }
+    if let Some(path) = &args.low_level {
+        config.high_level.low_level_policy = path.clone();
+    }
+    if let Some(device) = args.device {
+        config.device = device;
+    }
+    if let Some(threads) = args.threads {
+        config.threads = threads;
+    }
+    config.validate()?;
+    if !resume && run_dir.checkpoint_path().exists() {
+        bail!(
+            "{} already holds a run: resume it with --resume, or pick another --out",
+            run_dir.root().display()
+        );
+    }
+
+    let stop = Arc::new(AtomicBool::new(false));
+    {
+        let stop = stop.clone();
+        ctrlc::set_handler(move || {
+            if stop.swap(true, Ordering::SeqCst) {
+                std::process::exit(130);
+            }
+            eprintln!("\nstopping: saving a checkpoint (Ctrl-C again to quit at once)");
+        })
+        .context("cannot install the Ctrl-C handler")?;
+    }
+    let commit = source_commit();
+    let display = Display::new(config.steps);
+    eprintln!(
+        "training {} for {} steps into {} (seed {}, {} worlds, {} threads, device {})",
+        config.stage.name(),
+        config.steps,
+        run_dir.root().display(),
+        config.seed,
+        config.envs,
+        config.threads,
+        config.device
+    );
+    let threads = config.threads;
+    let finish = sac::with_cpu_threads(threads, || {
+        let mut on_row = |row: &MetricsRow, total: u64| display.show(row, total);
+        train(&config, &run_dir, resume, &commit, &stop, &mut on_row)
+    })??;
+    display.finish();
+    plot_learning_curve(&run_dir)?;
+    match finish {
+        Finish::Completed => eprintln!(
+            "done: policy {}",
+            run_dir.policy_path(config.stage.name()).display()
+        ),
+        Finish::Interrupted => eprintln!(
+            "interrupted: resume with nav-train --resume {}",
+            run_dir.root().display()
+        ),
+    }
+    Ok(())
+}
+
+/// The commit this binary's source tree is at, or "unknown".
+fn source_commit() -> String {
+    let out = std::process::Command::new("git")
+        .args(["rev-parse", "--short=12", "HEAD"])
+        .output();
+    match out {
+        Ok(o) if o.status.success() => {
+            let dirty = std::process::Command::new("git")
+                .args(["status", "--porcelain", "--untracked-files=no"])
+                .output()
+                .map(|s| !s.stdout.is_empty())
+                .unwrap_or(false);
+            let hash = String::from_utf8_lossy(&o.stdout).trim().to_string();
+            if dirty { format!("{hash}-dirty") } else { hash }
+        }
+        _ => "unknown".into(),
+    }
+}
+
+/// A progress bar on a terminal, plain lines otherwise.
+struct Display {
+    bar: Option<ProgressBar>,
+}
+
+impl Display {
+    fn new(total: u64) -> Self {
+        let bar = std::io::stderr().is_terminal().then(|| {
+            let bar = ProgressBar::new(total);
+            let style = ProgressStyle::with_template(
+                "{bar:30} {pos}/{len} steps {per_sec} eta {eta} | {msg}",
+            )
+            .unwrap_or_else(|_| ProgressStyle::default_bar());
+            bar.set_style(style);
+            bar
+        });
+        Self { bar }
+    }
+
+    fn show(&self, row: &MetricsRow, total: u64) {
+        let msg = format!(
+            "success {:.0}% collision {:.0}% return {:.1} alpha {:.3} critic {:.3} actor {:.3}",
+            row.success_rate * 100.0,
+            row.collision_rate * 100.0,
+            row.mean_return,
+            row.alpha,
+            row.critic_loss,
+            row.actor_loss
+        );
+        match &self.bar {
+            Some(bar) => {
+                bar.set_position(row.env_steps.min(total));
+                bar.set_message(msg);
+            }
+            None => eprintln!(
+                "{}/{} steps {:.0} steps/s {:.0} s | {msg}",
+                row.env_steps, total, row.steps_per_s, row.wall_seconds
+            ),
+        }
+    }
+
+    fn finish(&self) {
+        if let Some(bar) = &self.bar {
+            bar.finish();
+        }
+    }
+}
+
+/// Draws success rate, collision rate and mean return over steps into `curve.svg`.
+fn plot_learning_curve(run: &RunDir) -> Result<()> {
+    use plotters::prelude::*;
+    let path = run.metrics_path();
+    let text = std::fs::read_to_string(&path).with_context(|| path.display().to_string())?;
+    let rows: Vec<Vec<f64>> = text
+        .lines()
+        .skip(1)
+        .filter_map(|l| l.split(',').map(|x| x.parse().ok()).collect())
+        .collect();
+    if rows.is_empty() {
+        return Ok(());
+    }
+    let col = |i: usize| -> Vec<(f64, f64)> { rows.iter().map(|r| (r[0], r[i])).collect() };
+    let x_max = rows.iter().map(|r| r[0]).fold(1.0, f64::max);
+    let returns = col(7);
+    let (r_min, r_max) = returns
+        .iter()
+        .fold((f64::MAX, f64::MIN), |(a, b), &(_, y)| (a.min(y), b.max(y)));
+    let (r_min, r_max) = if r_max > r_min { (r_min, r_max) } else { (r_min - 1.0, r_min + 1.0) };
+    let out = run.root().join("curve.svg");
+    let tmp = run.root().join(".curve.svg.tmp");
+    {
+        let root = SVGBackend::new(&tmp, (900, 600)).into_drawing_area();
+        root.fill(&WHITE)?;
+        let (top, bottom) = root.split_vertically(300);
+        let mut rates = ChartBuilder::on(&top)
+            .margin(10)
+            .x_label_area_size(30)
+            .y_label_area_size(50)
+            .build_cartesian_2d(0.0..x_max, 0.0..1.0)?;
+        rates.configure_mesh().x_desc("environment steps").y_desc("rate").draw()?;
+        rates
+            .draw_series(LineSeries::new(col(5), &GREEN))?
+            .label("success")
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], GREEN));
+        rates
+            .draw_series(LineSeries::new(col(6), &RED))?
+            .label("collision")
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED));
+        rates.configure_series_labels().border_style(BLACK).draw()?;
+        let mut ret = ChartBuilder::on(&bottom)
+            .margin(10)
+            .x_label_area_size(30)
+            .y_label_area_size(50)
+            .build_cartesian_2d(0.0..x_max, r_min..r_max)?;
+        ret.configure_mesh().x_desc("environment steps").y_desc("mean return").draw()?;
+        ret.draw_series(LineSeries::new(returns, &BLUE))?;
+        root.present()?;
+    }
+    std::fs::rename(&tmp, &out).with_context(|| out.display().to_string())?;
+    Ok(())
+}

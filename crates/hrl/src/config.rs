@@ -1,0 +1,264 @@
+//! The training configuration: one TOML file per run, every hyperparameter in it.
+
+use std::path::{Path, PathBuf};
+
+use nav_sim::config::EnvConfig;
+use sac::{DeviceChoice, SacConfig, Storage};
+use serde::{Deserialize, Serialize};
+
+use crate::error::HrlError;
+use crate::observation::{Level, ObservationConfig};
+
+/// Which agent a run trains.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Stage {
+    /// The reward-conditioned low level (Eq. 4), weights drawn per episode.
+    LowLevel,
+    /// The EC-HRL high level (Eq. 5) with the EC branch, over a frozen low level.
+    EcHrl,
+    /// The HRL high level (Lee et al.) without EC features, over a frozen low level.
+    Hrl,
+}
+
+impl Stage {
+    /// The agent this stage trains.
+    pub fn level(self) -> Level {
+        match self {
+            Self::LowLevel => Level::Low,
+            Self::EcHrl => Level::HighEc,
+            Self::Hrl => Level::HighPlain,
+        }
+    }
+
+    /// The name used in configs and file names.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::LowLevel => "low_level",
+            Self::EcHrl => "ec_hrl",
+            Self::Hrl => "hrl",
+        }
+    }
+}
+
+/// Settings of the high-level stages.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct HighLevelConfig {
+    /// The frozen low level's policy file (relative paths are taken from the config file's
+    /// folder).
+    pub low_level_policy: PathBuf,
+    /// Low-level steps each high-level decision is held for (reference: 1).
+    pub hold: usize,
+}
+
+impl Default for HighLevelConfig {
+    fn default() -> Self {
+        Self {
+            low_level_policy: PathBuf::from("../models/low_level.policy"),
+            hold: 1,
+        }
+    }
+}
+
+/// How the replay buffer stores observations.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StorageChoice {
+    /// 32-bit floats.
+    F32,
+    /// 16-bit floats (half the memory; the reference stores float16 too).
+    #[default]
+    F16,
+}
+
+impl From<StorageChoice> for Storage {
+    fn from(s: StorageChoice) -> Self {
+        match s {
+            StorageChoice::F32 => Storage::F32,
+            StorageChoice::F16 => Storage::F16,
+        }
+    }
+}
+
+/// One training run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrainConfig {
+    /// Which agent to train.
+    pub stage: Stage,
+    /// Seed of every random stream of the run.
+    #[serde(default)]
+    pub seed: u64,
+    /// Environment steps to train for (over all worlds).
+    pub steps: u64,
+    /// Worlds stepped in parallel.
+    #[serde(default = "default_envs")]
+    pub envs: usize,
+    /// CPU threads for the simulator and the learner.
+    #[serde(default = "default_threads")]
+    pub threads: usize,
+    /// The learner's device.
+    #[serde(default)]
+    pub device: DeviceChoice,
+    /// Environment steps between two log lines (and CSV rows).
+    #[serde(default = "default_log_every")]
+    pub log_every: u64,
+    /// Environment steps between two checkpoints.
+    #[serde(default = "default_checkpoint_every")]
+    pub checkpoint_every: u64,
+    /// Episodes the recent success, collision and return figures average over.
+    #[serde(default = "default_window")]
+    pub metrics_window: usize,
+    /// Whether checkpoints include the replay buffer (needed to resume exactly).
+    #[serde(default = "default_true")]
+    pub checkpoint_buffer: bool,
+    /// Replay-buffer storage.
+    #[serde(default)]
+    pub storage: StorageChoice,
+    /// The learner's hyperparameters.
+    #[serde(default)]
+    pub sac: SacConfig,
+    /// The simulator (training maps by default).
+    #[serde(default)]
+    pub env: EnvConfig,
+    /// The observation encoding.
+    #[serde(default)]
+    pub observation: ObservationConfig,
+    /// High-level settings (used by `ec_hrl` and `hrl`).
+    #[serde(default)]
+    pub high_level: HighLevelConfig,
+}
+
+fn default_envs() -> usize {
+    8
+}
+fn default_threads() -> usize {
+    2
+}
+fn default_log_every() -> u64 {
+    5_000
+}
+fn default_checkpoint_every() -> u64 {
+    50_000
+}
+fn default_window() -> usize {
+    100
+}
+fn default_true() -> bool {
+    true
+}
+
+impl TrainConfig {
+    /// Reads and validates a TOML file; errors name the file and the key. Relative paths
+    /// in the file are resolved against the file's folder.
+    pub fn from_file(path: &Path) -> Result<Self, HrlError> {
+        let text = std::fs::read_to_string(path).map_err(|e| HrlError::io(path, e))?;
+        let mut config = Self::from_toml_str(&text).map_err(|problem| HrlError::ConfigFile {
+            file: path.to_path_buf(),
+            problem,
+        })?;
+        let base = path.parent().unwrap_or(Path::new("."));
+        if config.high_level.low_level_policy.is_relative() {
+            config.high_level.low_level_policy = base.join(&config.high_level.low_level_policy);
+        }
+        config.validate().map_err(|e| HrlError::ConfigFile {
+            file: path.to_path_buf(),
+            problem: e.to_string(),
+        })?;
+        Ok(config)
+    }
+
+    /// Parses TOML text (no validation); the message names the offending key.
+    pub fn from_toml_str(text: &str) -> Result<Self, String> {
+        toml::from_str(text).map_err(|e| {
+            let key = e
+                .span()
+                .and_then(|s| text.get(s))
+                .map(|k| format!(" (at `{}`)", k.trim()))
+                .unwrap_or_default();
+            format!("{}{key}", e.message().trim())
+        })
+    }
+
+    /// The run's settings as TOML (written into every run folder).
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).unwrap_or_else(|e| format!("# cannot serialise config: {e}\n"))
+    }
+
+    /// Checks every value; the error names the field.
+    pub fn validate(&self) -> Result<(), HrlError> {
+        let bad = |field: &str, problem: &str| {
+            Err(HrlError::Config {
+                field: field.into(),
+                problem: problem.into(),
+            })
+        };
+        if self.steps == 0 {
+            return bad("steps", "must be at least 1");
+        }
+        if self.envs == 0 {
+            return bad("envs", "must be at least 1");
+        }
+        if self.threads == 0 {
+            return bad("threads", "must be at least 1");
+        }
+        if self.log_every == 0 {
+            return bad("log_every", "must be at least 1");
+        }
+        if self.checkpoint_every == 0 {
+            return bad("checkpoint_every", "must be at least 1");
+        }
+        if self.metrics_window == 0 {
+            return bad("metrics_window", "must be at least 1");
+        }
+        if self.high_level.hold == 0 {
+            return bad("high_level.hold", "must be at least 1");
+        }
+        self.sac.validate().map_err(|e| HrlError::Config {
+            field: "sac".into(),
+            problem: e.to_string(),
+        })?;
+        self.env.validate().map_err(|e| HrlError::Config {
+            field: format!("env.{}", e.field),
+            problem: e.problem.clone(),
+        })?;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn minimal_config_gets_defaults() {
+        let c = TrainConfig::from_toml_str("stage = \"low_level\"\nsteps = 100\n").unwrap();
+        assert_eq!(c.stage, Stage::LowLevel);
+        assert_eq!(c.envs, 8);
+        assert_eq!(c.sac.batch_size, 256);
+        c.validate().unwrap();
+    }
+
+    #[test]
+    fn unknown_keys_are_rejected_with_their_name() {
+        let err = TrainConfig::from_toml_str("stage = \"hrl\"\nsteps = 1\nstepz = 3\n").unwrap_err();
+        assert!(err.contains("stepz"), "{err}");
+        let err =
+            TrainConfig::from_toml_str("stage = \"hrl\"\nsteps = 1\n[sac]\nlearning_rat = 1e-3\n")
+                .unwrap_err();
+        assert!(err.contains("learning_rat"), "{err}");
+        let err = TrainConfig::from_toml_str("stage = \"mid_level\"\nsteps = 1\n").unwrap_err();
+        assert!(err.contains("mid_level"), "{err}");
+    }
+
+    #[test]
+    fn bad_values_name_the_field() {
+        let mut c = TrainConfig::from_toml_str("stage = \"ec_hrl\"\nsteps = 10\n").unwrap();
+        c.envs = 0;
+        assert!(c.validate().unwrap_err().to_string().contains("envs"));
+        c.envs = 2;
+        c.sac.tau = 2.0;
+        assert!(c.validate().unwrap_err().to_string().contains("tau"));
+    }
+}

@@ -1,0 +1,185 @@
+//! The trained agents as controllers: the frozen low level driven by skill weights, and the
+//! full hierarchy (a high level choosing the weights) that the evaluation deploys.
+
+use std::path::Path;
+use std::sync::Arc;
+
+use nav_sim::env::Observation;
+use sac::Policy;
+
+use crate::error::HrlError;
+use crate::model::ModelCard;
+use crate::observation::{Level, ObservationEncoder};
+use crate::weights::{SkillWeights, WEIGHT_COUNT};
+
+/// The low-level policy with its observation encoder: `(observation, weights) -> (v, w)`.
+#[derive(Debug, Clone)]
+pub struct LowLevelController {
+    encoder: ObservationEncoder,
+    policy: Arc<Policy>,
+}
+
+impl LowLevelController {
+    /// Wraps a low-level policy; its layout must be the encoder's.
+    pub fn new(encoder: ObservationEncoder, policy: Arc<Policy>) -> Result<Self, HrlError> {
+        if encoder.level() != Level::Low {
+            return Err(HrlError::Input("a low-level controller needs a low-level encoder".into()));
+        }
+        if policy.layout() != &encoder.layout() || policy.bounds().dim() != 2 {
+            return Err(HrlError::Input(
+                "the low-level policy's observation layout or action size does not match the \
+                 observation settings"
+                    .into(),
+            ));
+        }
+        Ok(Self { encoder, policy })
+    }
+
+    /// Loads the policy at `path` with the model card beside it.
+    pub fn load(path: &Path, device: &sac::Device) -> Result<Self, HrlError> {
+        let card = ModelCard::load_beside(path)?;
+        let encoder = card.encoder(Level::Low)?;
+        let policy = Policy::load(path, device)?;
+        Self::new(encoder, Arc::new(policy)).map_err(|e| HrlError::Run {
+            path: path.to_path_buf(),
+            problem: e.to_string(),
+        })
+    }
+
+    /// Deterministic actions for a batch of observations, one weight vector each.
+    pub fn act_batch(
+        &self,
+        observations: &[&Observation],
+        weights: &[SkillWeights],
+        scratch: &mut Vec<f32>,
+    ) -> Result<Vec<[f32; 2]>, HrlError> {
+        if observations.len() != weights.len() {
+            return Err(HrlError::Input("one weight vector per observation".into()));
+        }
+        scratch.clear();
+        for (obs, w) in observations.iter().zip(weights) {
+            self.encoder.encode_into(obs, Some(w), scratch)?;
+        }
+        let actions = self.policy.act_batch(scratch, observations.len())?;
+        Ok(actions.chunks_exact(2).map(|a| [a[0], a[1]]).collect())
+    }
+}
+
+/// Where a navigator's skill weights come from.
+#[derive(Debug, Clone)]
+enum WeightSource {
+    /// Always the weights the navigator was built with (the low level on its own).
+    Fixed,
+    /// A high-level policy (EC-HRL or HRL) re-deciding every `hold` steps.
+    HighLevel {
+        encoder: ObservationEncoder,
+        policy: Arc<Policy>,
+        hold: usize,
+    },
+}
+
+/// A deployable navigation controller: the low level, with weights that are fixed or chosen
+/// by a high level. Cheap to clone (policies are shared); each clone keeps its own hold state.
+#[derive(Debug, Clone)]
+pub struct Navigator {
+    low: LowLevelController,
+    source: WeightSource,
+    current: SkillWeights,
+    steps_left: usize,
+    scratch: Vec<f32>,
+}
+
+impl Navigator {
+    /// The low level alone with fixed weights.
+    pub fn with_fixed_weights(low: LowLevelController, weights: SkillWeights) -> Self {
+        Self {
+            low,
+            source: WeightSource::Fixed,
+            current: weights,
+            steps_left: 0,
+            scratch: Vec::new(),
+        }
+    }
+
+    /// The hierarchy: a high-level policy file (EC-HRL or HRL) over a low-level one. Each
+    /// policy file needs its model card beside it.
+    pub fn load_hierarchy(
+        high_path: &Path,
+        low_path: &Path,
+        device: &sac::Device,
+    ) -> Result<Self, HrlError> {
+        let card = ModelCard::load_beside(high_path)?;
+        let level = card.level();
+        if level == Level::Low {
+            return Err(HrlError::Run {
+                path: high_path.to_path_buf(),
+                problem: "is a low-level policy, expected a high level".into(),
+            });
+        }
+        let encoder = card.encoder(level)?;
+        let policy = Policy::load(high_path, device)?;
+        if policy.layout() != &encoder.layout() || policy.bounds().dim() != WEIGHT_COUNT {
+            return Err(HrlError::Run {
+                path: high_path.to_path_buf(),
+                problem: "its layout does not match its model card".into(),
+            });
+        }
+        let low = LowLevelController::load(low_path, device)?;
+        Ok(Self::hierarchy(low, encoder, Arc::new(policy), card.hold))
+    }
+
+    /// The hierarchy from loaded parts.
+    pub fn hierarchy(
+        low: LowLevelController,
+        encoder: ObservationEncoder,
+        policy: Arc<Policy>,
+        hold: usize,
+    ) -> Self {
+        Self {
+            low,
+            source: WeightSource::HighLevel {
+                encoder,
+                policy,
+                hold: hold.max(1),
+            },
+            current: SkillWeights([0.0; WEIGHT_COUNT]),
+            steps_left: 0,
+            scratch: Vec::new(),
+        }
+    }
+
+    /// Forget the hold state (call at the start of every run).
+    pub fn reset(&mut self) {
+        self.steps_left = 0;
+    }
+
+    /// The weights in force after the last [`Navigator::act`].
+    pub fn weights(&self) -> SkillWeights {
+        self.current
+    }
+
+    /// The action `(v, w)` for `obs`.
+    pub fn act(&mut self, obs: &Observation) -> Result<[f32; 2], HrlError> {
+        if let WeightSource::HighLevel {
+            encoder,
+            policy,
+            hold,
+        } = &self.source
+        {
+            if self.steps_left == 0 {
+                self.scratch.clear();
+                encoder.encode_into(obs, None, &mut self.scratch)?;
+                let w = policy.act_batch(&self.scratch, 1)?;
+                let mut raw = [0.0; WEIGHT_COUNT];
+                raw.copy_from_slice(&w);
+                self.current = SkillWeights::clamped(raw);
+                self.steps_left = *hold;
+            }
+            self.steps_left -= 1;
+        }
+        let actions = self
+            .low
+            .act_batch(&[obs], &[self.current], &mut self.scratch)?;
+        Ok(actions[0])
+    }
+}

@@ -1,0 +1,332 @@
+//! What each level of the hierarchy sees: the simulator's observation turned into the flat
+//! vector that `sac` learns from, and the layout that tells `sac` how to encode it.
+//!
+//! Segments, in order:
+//! - `scan`: the 512 ranges clipped to `[0, scan_clip]` m and normalised as
+//!   `r / scan_clip - 0.5` (the reference's normalisation). `sac` min-pools them into
+//!   `scan_sectors` sectors when a transition is stored, so the networks see the nearest
+//!   obstacle of each sector at a fraction of the cost of the reference's Conv1d encoder.
+//! - `ec` (EC-HRL high level only, Fig. 3's EC module): the 72 features of `ec-metrics`
+//!   (36 directions, neighbourhood 7) on the raw scan, through their own MLP branch.
+//! - `state`: `v / v_max * 2 - 1`, `w / w_max`, `min(d, goal_distance_clip) /
+//!   goal_distance_clip * 2 - 1`, `sin(angle)`, `cos(angle)` of the goal in the robot frame.
+//!   The angle goes in as sine and cosine so that a goal straight behind the robot has no
+//!   jump between -pi and pi.
+//! - `weights` (low level only): the five skill weights mapped to `[-0.5, 0.5]`.
+
+use ec_metrics::{EcConfig, ScanView, features_from_scan};
+use nav_sim::config::RobotLimits;
+use nav_sim::env::Observation;
+use sac::{EncoderConfig, ObsLayout, Pool, Segment};
+use serde::{Deserialize, Serialize};
+
+use crate::error::HrlError;
+use crate::weights::{SkillWeights, WEIGHT_COUNT};
+
+/// Values in the `state` segment.
+pub const STATE_LEN: usize = 5;
+
+/// How observations are encoded; the same for both levels.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ObservationConfig {
+    /// Ranges beyond this many metres are clipped (reference: 6 m).
+    pub scan_clip: f32,
+    /// Sectors the scan is min-pooled into before the networks (default 64, 5.6 degrees each).
+    pub scan_sectors: usize,
+    /// Hidden widths of the MLP on the pooled scan (default none: the sectors go straight to
+    /// the trunk).
+    pub scan_hidden: Vec<usize>,
+    /// Hidden widths of the EC branch (default [64]).
+    pub ec_hidden: Vec<usize>,
+    /// EC directions (Table I: 36, so 72 features).
+    pub ec_directions: usize,
+    /// EC neighbourhood size |N_i| (Table I: 7).
+    pub ec_neighbourhood: usize,
+    /// Goal distances beyond this many metres look the same (default 25 m).
+    pub goal_distance_clip: f32,
+}
+
+impl Default for ObservationConfig {
+    fn default() -> Self {
+        Self {
+            scan_clip: 6.0,
+            scan_sectors: 64,
+            scan_hidden: Vec::new(),
+            ec_hidden: vec![64],
+            ec_directions: 36,
+            ec_neighbourhood: 7,
+            goal_distance_clip: 25.0,
+        }
+    }
+}
+
+/// Which agent an observation is for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Level {
+    /// The reward-conditioned low level: scan, state and skill weights.
+    Low,
+    /// The EC-HRL high level: scan, EC features and state.
+    HighEc,
+    /// The HRL high level (Lee et al.): scan and state, no EC features.
+    HighPlain,
+}
+
+/// Turns simulator observations into one level's flat observation vector.
+#[derive(Debug, Clone)]
+pub struct ObservationEncoder {
+    config: ObservationConfig,
+    level: Level,
+    ec: EcConfig,
+    limits: RobotLimits,
+    beams: usize,
+}
+
+impl ObservationEncoder {
+    /// An encoder for `level`, for a robot with `limits` and a scan of `beams` beams.
+    pub fn new(
+        config: &ObservationConfig,
+        level: Level,
+        limits: RobotLimits,
+        beams: usize,
+    ) -> Result<Self, HrlError> {
+        let bad = |field: &str, problem: String| HrlError::Config {
+            field: format!("observation.{field}"),
+            problem,
+        };
+        if !(config.scan_clip.is_finite() && config.scan_clip > 0.0) {
+            return Err(bad("scan_clip", "must be a finite number > 0".into()));
+        }
+        if config.scan_sectors == 0 || config.scan_sectors > beams {
+            return Err(bad(
+                "scan_sectors",
+                format!("must lie in 1..={beams} (the scan's beams)"),
+            ));
+        }
+        if !(config.goal_distance_clip.is_finite() && config.goal_distance_clip > 0.0) {
+            return Err(bad("goal_distance_clip", "must be a finite number > 0".into()));
+        }
+        let ec = EcConfig::new(config.ec_directions, config.ec_neighbourhood)
+            .map_err(|e| bad("ec_directions / ec_neighbourhood", e.to_string()))?;
+        if config.ec_directions > beams {
+            return Err(bad(
+                "ec_directions",
+                format!("must be at most {beams} (the scan's beams)"),
+            ));
+        }
+        Ok(Self {
+            config: config.clone(),
+            level,
+            ec,
+            limits,
+            beams,
+        })
+    }
+
+    /// The level this encoder serves.
+    pub fn level(&self) -> Level {
+        self.level
+    }
+
+    /// Length of the encoded observation.
+    pub fn len(&self) -> usize {
+        self.layout().raw_dim()
+    }
+
+    /// Always false: an observation has at least a scan.
+    pub fn is_empty(&self) -> bool {
+        false
+    }
+
+    /// The layout `sac` needs to build its networks for this level.
+    pub fn layout(&self) -> ObsLayout {
+        let mut segments = vec![Segment {
+            name: "scan".into(),
+            len: self.beams,
+            encoder: EncoderConfig::Sectors {
+                sectors: self.config.scan_sectors,
+                pool: Pool::Min,
+                hidden: self.config.scan_hidden.clone(),
+            },
+        }];
+        if self.level == Level::HighEc {
+            segments.push(Segment {
+                name: "ec".into(),
+                len: self.ec.feature_len(),
+                encoder: if self.config.ec_hidden.is_empty() {
+                    EncoderConfig::Identity
+                } else {
+                    EncoderConfig::Mlp {
+                        hidden: self.config.ec_hidden.clone(),
+                    }
+                },
+            });
+        }
+        segments.push(Segment {
+            name: "state".into(),
+            len: STATE_LEN,
+            encoder: EncoderConfig::Identity,
+        });
+        if self.level == Level::Low {
+            segments.push(Segment {
+                name: "weights".into(),
+                len: WEIGHT_COUNT,
+                encoder: EncoderConfig::Identity,
+            });
+        }
+        ObsLayout { segments }
+    }
+
+    /// Appends the encoded `obs` to `out`. `weights` is used by the low level only (it must
+    /// be given there).
+    pub fn encode_into(
+        &self,
+        obs: &Observation,
+        weights: Option<&SkillWeights>,
+        out: &mut Vec<f32>,
+    ) -> Result<(), HrlError> {
+        let scan = &obs.scan;
+        if scan.ranges.len() != self.beams {
+            return Err(HrlError::Input(format!(
+                "scan has {} beams, the encoder expects {}",
+                scan.ranges.len(),
+                self.beams
+            )));
+        }
+        let clip = self.config.scan_clip;
+        out.extend(scan.ranges.iter().map(|&r| {
+            let r = if r.is_nan() { clip } else { r.clamp(0.0, clip) };
+            r / clip - 0.5
+        }));
+        if self.level == Level::HighEc {
+            let start = out.len();
+            out.resize(start + self.ec.feature_len(), 0.0);
+            let view = ScanView {
+                ranges: &scan.ranges,
+                angle_min: scan.angle_min,
+                angle_increment: scan.angle_increment,
+                range_max: scan.range_max,
+            };
+            features_from_scan(&view, &self.ec, &mut out[start..])
+                .map_err(|e| HrlError::Input(format!("EC features: {e}")))?;
+        }
+        let [v, w] = obs.velocity;
+        let [distance, angle] = obs.goal;
+        let d_clip = self.config.goal_distance_clip;
+        let finite_or = |x: f32, fallback: f32| if x.is_finite() { x } else { fallback };
+        out.extend([
+            finite_or(v / self.limits.v_max, 0.0).clamp(0.0, 1.0) * 2.0 - 1.0,
+            finite_or(w / self.limits.w_max, 0.0).clamp(-1.0, 1.0),
+            finite_or(distance, d_clip).clamp(0.0, d_clip) / d_clip * 2.0 - 1.0,
+            finite_or(angle, 0.0).sin(),
+            finite_or(angle, 0.0).cos(),
+        ]);
+        if self.level == Level::Low {
+            let weights = weights.ok_or_else(|| {
+                HrlError::Input("the low level's observation needs skill weights".into())
+            })?;
+            out.extend(weights.normalised());
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nav_sim::lidar::LaserScan;
+
+    fn observation(ranges: Vec<f32>) -> Observation {
+        let n = ranges.len();
+        Observation {
+            scan: LaserScan {
+                angle_min: -std::f32::consts::PI,
+                angle_increment: std::f32::consts::TAU / n as f32,
+                range_max: 25.0,
+                ranges,
+            },
+            velocity: [0.25, -0.32],
+            goal: [5.0, std::f32::consts::FRAC_PI_2],
+        }
+    }
+
+    fn encoder(level: Level) -> ObservationEncoder {
+        ObservationEncoder::new(&ObservationConfig::default(), level, RobotLimits::default(), 512)
+            .unwrap()
+    }
+
+    #[test]
+    fn layouts_match_encoded_lengths() {
+        let obs = observation((0..512).map(|i| 1.0 + (i % 13) as f32).collect());
+        let w = SkillWeights([0.1; 5]);
+        for (level, len) in [
+            (Level::Low, 512 + STATE_LEN + 5),
+            (Level::HighEc, 512 + 72 + STATE_LEN),
+            (Level::HighPlain, 512 + STATE_LEN),
+        ] {
+            let e = encoder(level);
+            let mut out = Vec::new();
+            e.encode_into(&obs, Some(&w), &mut out).unwrap();
+            assert_eq!(out.len(), len);
+            assert_eq!(e.layout().raw_dim(), len);
+            assert!(out.iter().all(|x| x.is_finite()));
+        }
+    }
+
+    #[test]
+    fn state_and_scan_are_normalised() {
+        let mut ranges = vec![3.0; 512];
+        ranges[0] = 100.0;
+        ranges[1] = f32::NAN;
+        let obs = observation(ranges);
+        let mut out = Vec::new();
+        let w = SkillWeights([0.0, 0.2, 0.1, 0.05, 0.15]);
+        encoder(Level::Low).encode_into(&obs, Some(&w), &mut out).unwrap();
+        assert_eq!(out[0], 0.5);
+        assert_eq!(out[1], 0.5);
+        assert_eq!(out[2], 0.0);
+        let state = &out[512..512 + STATE_LEN];
+        assert!((state[0] - 0.0).abs() < 1e-6); // v = v_max / 2
+        assert!((state[1] + 0.5).abs() < 1e-6); // w = -w_max / 2
+        assert!((state[2] - (5.0 / 25.0 * 2.0 - 1.0)).abs() < 1e-6);
+        assert!((state[3] - 1.0).abs() < 1e-6 && state[4].abs() < 1e-6);
+        assert_eq!(&out[512 + STATE_LEN..], &[-0.5, 0.5, 0.0, -0.25, 0.25]);
+    }
+
+    #[test]
+    fn ec_segment_equals_ec_metrics_on_the_same_scan() {
+        let ranges: Vec<f32> = (0..512).map(|i| 2.0 + ((i * 7) % 31) as f32 * 0.3).collect();
+        let obs = observation(ranges.clone());
+        let mut out = Vec::new();
+        encoder(Level::HighEc).encode_into(&obs, None, &mut out).unwrap();
+        let mut expected = [0.0f32; 72];
+        let view = ScanView {
+            ranges: &ranges,
+            angle_min: obs.scan.angle_min,
+            angle_increment: obs.scan.angle_increment,
+            range_max: 25.0,
+        };
+        features_from_scan(&view, &EcConfig::paper(), &mut expected).unwrap();
+        assert_eq!(&out[512..512 + 72], &expected[..]);
+    }
+
+    #[test]
+    fn low_level_without_weights_and_bad_configs_are_errors() {
+        let obs = observation(vec![3.0; 512]);
+        assert!(encoder(Level::Low).encode_into(&obs, None, &mut Vec::new()).is_err());
+        let bad = ObservationConfig {
+            scan_sectors: 0,
+            ..ObservationConfig::default()
+        };
+        let err = ObservationEncoder::new(&bad, Level::Low, RobotLimits::default(), 512)
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("observation.scan_sectors"), "{err}");
+        let bad = ObservationConfig {
+            ec_neighbourhood: 6,
+            ..ObservationConfig::default()
+        };
+        assert!(ObservationEncoder::new(&bad, Level::HighEc, RobotLimits::default(), 512).is_err());
+    }
+}

@@ -1,0 +1,81 @@
+//! Skill weights: the five numbers of Eq. 4 that select a navigation behaviour of the
+//! reward-conditioned low level, and the weighted reward they define.
+
+use rand::{Rng, RngExt};
+
+/// Number of weighted reward terms: collision, progress, speed, smoothness, safety.
+pub const WEIGHT_COUNT: usize = 5;
+
+/// Upper end of every weight; weights lie in `[0, WEIGHT_MAX]` (reference setup).
+pub const WEIGHT_MAX: f32 = 0.2;
+
+/// Names of the weighted terms, in order.
+pub const WEIGHT_NAMES: [&str; WEIGHT_COUNT] =
+    ["collision", "progress", "speed", "smoothness", "safety"];
+
+/// The weight vector `w = [w_c, w_p, w_f, w_r, w_d]` of Eq. 4, each in `[0, 0.2]`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SkillWeights(pub [f32; WEIGHT_COUNT]);
+
+impl SkillWeights {
+    /// Draws each weight i.i.d. from `U[0, 0.2]`, as the low level is trained.
+    pub fn sample(rng: &mut impl Rng) -> Self {
+        let mut w = [0.0; WEIGHT_COUNT];
+        for x in &mut w {
+            *x = rng.random_range(0.0..=WEIGHT_MAX);
+        }
+        Self(w)
+    }
+
+    /// Weights from any numbers: NaN becomes 0, everything is clipped to `[0, 0.2]`.
+    pub fn clamped(raw: [f32; WEIGHT_COUNT]) -> Self {
+        Self(raw.map(|x| if x.is_nan() { 0.0 } else { x.clamp(0.0, WEIGHT_MAX) }))
+    }
+
+    /// The weights as the low level sees them: mapped linearly to `[-0.5, 0.5]`.
+    pub fn normalised(&self) -> [f32; WEIGHT_COUNT] {
+        self.0.map(|x| x / WEIGHT_MAX - 0.5)
+    }
+
+    /// Eq. 4: `r = r_success + w . [r_collision, r_progress, r_v, r_w, r_safety]`.
+    ///
+    /// `terms` are the simulator's unweighted terms in the order of [`WEIGHT_NAMES`].
+    pub fn reward(&self, success: f32, terms: &[f32; WEIGHT_COUNT]) -> f32 {
+        success + self.0.iter().zip(terms).map(|(w, t)| w * t).sum::<f32>()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    #[test]
+    fn reward_matches_hand_computation() {
+        let w = SkillWeights([0.1, 0.2, 0.05, 0.0, 0.15]);
+        // collision -15, progress 15 * 0.1 m, speed 15 * 0.5, smoothness -15 * 0.64^2, safety -15 * 0.4
+        let terms = [-15.0, 1.5, 7.5, -6.144, -6.0];
+        let expected = 15.0 + 0.1 * -15.0 + 0.2 * 1.5 + 0.05 * 7.5 + 0.0 * -6.144 + 0.15 * -6.0;
+        assert!((w.reward(15.0, &terms) - expected).abs() < 1e-5);
+        assert!((w.reward(0.0, &terms) - (expected - 15.0)).abs() < 1e-5);
+    }
+
+    #[test]
+    fn samples_lie_in_range_and_are_seeded() {
+        let mut a = ChaCha8Rng::seed_from_u64(7);
+        let mut b = ChaCha8Rng::seed_from_u64(7);
+        for _ in 0..1000 {
+            let w = SkillWeights::sample(&mut a);
+            assert_eq!(w, SkillWeights::sample(&mut b));
+            assert!(w.0.iter().all(|x| (0.0..=WEIGHT_MAX).contains(x)));
+            assert!(w.normalised().iter().all(|x| (-0.5..=0.5).contains(x)));
+        }
+    }
+
+    #[test]
+    fn clamping_removes_nan_and_out_of_range() {
+        let w = SkillWeights::clamped([f32::NAN, -1.0, 0.1, 3.0, f32::INFINITY]);
+        assert_eq!(w.0, [0.0, 0.0, 0.1, WEIGHT_MAX, WEIGHT_MAX]);
+    }
+}
