@@ -8,6 +8,7 @@
 pub mod dwa;
 pub mod dwa_controller;
 pub mod figure;
+pub mod learned;
 pub mod navsim;
 pub mod protocol;
 pub mod runner;

@@ -4,16 +4,13 @@ use crate::methods::Selected;
 use crate::output::write_atomic;
 use crate::progress::RunProgress;
 use anyhow::{Context, Result};
-use bench::dwa_controller::ScanObservation;
 use bench::figure::{DrawnPath, TrajectoryFigure, trajectory_svg};
 use bench::protocol::Protocol;
 use bench::runner::{EvalConfig, EvalEnv, RunRecord, evaluate, outcomes};
 use bench::scenario::TestScenario;
 use bench::stats::{Summary, summarize};
+use nav_sim::env::Observation;
 use std::path::Path;
-
-/// The observation type of a scenario's simulator.
-pub type ObservationOf<S> = <<S as TestScenario>::Env as EvalEnv>::Observation;
 
 /// How much to evaluate.
 #[derive(Debug, Clone)]
@@ -36,12 +33,12 @@ pub struct EvalPlan<'a> {
 pub fn evaluate_scenario<S>(
     name: &str,
     scenario: &S,
-    methods: &Selected<ObservationOf<S>>,
+    methods: &Selected,
     plan: &EvalPlan<'_>,
 ) -> Result<Vec<Summary>>
 where
     S: TestScenario,
-    ObservationOf<S>: ScanObservation + 'static,
+    S::Env: EvalEnv<Observation = Observation>,
 {
     let mut summaries = Vec::new();
     for &protocol in plan.protocols {

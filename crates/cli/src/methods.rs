@@ -4,10 +4,16 @@
 //! [`Method::model_file`] inside the models folder.
 
 use bench::dwa::{DwaConfig, DwaConfigError};
-use bench::dwa_controller::{DwaFactory, ScanObservation};
+use bench::dwa_controller::DwaFactory;
+use bench::learned::NavigatorFactory;
 use bench::runner::ControllerFactory;
 use clap::ValueEnum;
+use hrl::controller::Navigator;
+use nav_sim::env::Observation;
 use std::path::{Path, PathBuf};
+
+/// The low-level policy file that the hierarchical methods drive, inside the models folder.
+pub const LOW_LEVEL_FILE: &str = "low_level.policy";
 
 /// A navigation method of the paper's comparison.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, ValueEnum)]
@@ -49,6 +55,14 @@ pub enum MethodError {
         #[source]
         source: DwaConfigError,
     },
+    /// The model files exist but cannot be used.
+    #[error("{method}: {problem}")]
+    Model {
+        /// Display name of the method.
+        method: &'static str,
+        /// What is wrong (names the file).
+        problem: String,
+    },
     /// The model exists but this build cannot load that kind of policy yet.
     #[error("{method}: loading {} is not supported by this build of nav-eval", path.display())]
     LoaderMissing {
@@ -83,19 +97,19 @@ impl Method {
     /// The file name of its trained model inside the models folder, if it needs one.
     pub fn model_file(self) -> Option<&'static str> {
         match self {
-            Method::EcHrl => Some("ec-hrl.bpk"),
-            Method::Hrl => Some("hrl.bpk"),
-            Method::Long => Some("long.bpk"),
-            Method::Gring => Some("gring.bpk"),
+            Method::EcHrl => Some("ec_hrl.policy"),
+            Method::Hrl => Some("hrl.policy"),
+            Method::Long => Some("long.policy"),
+            Method::Gring => Some("gring.policy"),
             Method::Dwa => None,
         }
     }
 
     /// A factory of this method's controllers, reading its model from `models` if it has one.
-    pub fn load<O: ScanObservation + ?Sized + 'static>(
+    pub fn load(
         self,
         models: &Path,
-    ) -> Result<Box<dyn ControllerFactory<O>>, MethodError> {
+    ) -> Result<Box<dyn ControllerFactory<Observation>>, MethodError> {
         let Some(file) = self.model_file() else {
             let factory =
                 DwaFactory::new(DwaConfig::default()).map_err(|source| MethodError::Settings {
@@ -111,22 +125,40 @@ impl Method {
                 path,
             });
         }
-        Err(MethodError::LoaderMissing {
-            method: self.label(),
-            path,
-        })
+        match self {
+            Method::EcHrl | Method::Hrl => {
+                let low = models.join(LOW_LEVEL_FILE);
+                let device = sac::DeviceChoice::Flex
+                    .device()
+                    .map_err(|e| MethodError::Model {
+                        method: self.label(),
+                        problem: e.to_string(),
+                    })?;
+                let navigator = Navigator::load_hierarchy(&path, &low, &device).map_err(|e| {
+                    MethodError::Model {
+                        method: self.label(),
+                        problem: e.to_string(),
+                    }
+                })?;
+                Ok(Box::new(NavigatorFactory::new(navigator)))
+            }
+            _ => Err(MethodError::LoaderMissing {
+                method: self.label(),
+                path,
+            }),
+        }
     }
 }
 
 /// Methods chosen for an evaluation, each with its controller factory.
-pub type Selected<O> = Vec<(Method, Box<dyn ControllerFactory<O>>)>;
+pub type Selected = Vec<(Method, Box<dyn ControllerFactory<Observation>>)>;
 
 /// The methods to evaluate: those named, each of which must load, or, when none is named,
 /// every method that loads; the others are returned as warnings.
-pub fn select<O: ScanObservation + ?Sized + 'static>(
+pub fn select(
     named: &[Method],
     models: &Path,
-) -> Result<(Selected<O>, Vec<MethodError>), MethodError> {
+) -> Result<(Selected, Vec<MethodError>), MethodError> {
     let mut chosen = Vec::new();
     let mut skipped = Vec::new();
     if named.is_empty() {
@@ -150,48 +182,25 @@ pub fn select<O: ScanObservation + ?Sized + 'static>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use bench::dwa::{DwaInput, ScanView};
-
-    /// An observation with an empty scan.
-    struct Empty;
-
-    impl ScanObservation for Empty {
-        fn dwa_input(&self) -> DwaInput<'_> {
-            DwaInput {
-                scan: ScanView {
-                    ranges: &[],
-                    angle_min: 0.0,
-                    angle_increment: 0.0,
-                    range_max: 1.0,
-                },
-                goal_distance: 1.0,
-                goal_angle: 0.0,
-                v: 0.0,
-                w: 0.0,
-            }
-        }
-    }
 
     #[test]
     fn unnamed_methods_without_models_are_skipped_named_ones_fail() {
         let models = Path::new("no-such-models-folder");
-        let (chosen, skipped) = select::<Empty>(&[], models).unwrap();
+        let (chosen, skipped) = select(&[], models).unwrap();
         assert_eq!(chosen.len(), 1);
         assert_eq!(chosen[0].0, Method::Dwa);
         assert_eq!(skipped.len(), 4);
-        let err = select::<Empty>(&[Method::Dwa, Method::EcHrl], models)
-            .err()
-            .unwrap();
+        let err = select(&[Method::Dwa, Method::EcHrl], models).err().unwrap();
         let text = err.to_string();
         assert!(
-            text.contains("EC-HRL") && text.contains("ec-hrl.bpk"),
+            text.contains("EC-HRL") && text.contains("ec_hrl.policy"),
             "{text}"
         );
     }
 
     #[test]
     fn named_methods_come_in_table_order_once() {
-        let (chosen, _) = select::<Empty>(&[Method::Dwa, Method::Dwa], Path::new(".")).unwrap();
+        let (chosen, _) = select(&[Method::Dwa, Method::Dwa], Path::new(".")).unwrap();
         assert_eq!(chosen.len(), 1);
     }
 }

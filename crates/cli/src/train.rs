@@ -66,7 +66,11 @@ pub fn run(args: TrainArgs) -> Result<()> {
         (Some(file), None) => {
             let config = TrainConfig::from_file(file)?;
             let out = args.out.clone().unwrap_or_else(|| {
-                PathBuf::from(format!("runs/{}-seed{}", config.stage.name(), args.seed.unwrap_or(config.seed)))
+                PathBuf::from(format!(
+                    "runs/{}-seed{}",
+                    config.stage.name(),
+                    args.seed.unwrap_or(config.seed)
+                ))
             });
             (config, RunDir::new(out), false)
         }
@@ -230,7 +234,11 @@ fn plot_learning_curve(run: &RunDir) -> Result<()> {
     let (r_min, r_max) = returns
         .iter()
         .fold((f64::MAX, f64::MIN), |(a, b), &(_, y)| (a.min(y), b.max(y)));
-    let (r_min, r_max) = if r_max > r_min { (r_min, r_max) } else { (r_min - 1.0, r_min + 1.0) };
+    let (r_min, r_max) = if r_max > r_min {
+        (r_min, r_max)
+    } else {
+        (r_min - 1.0, r_min + 1.0)
+    };
     let out = run.root().join("curve.svg");
     let tmp = run.root().join(".curve.svg.tmp");
     {
@@ -242,7 +250,11 @@ fn plot_learning_curve(run: &RunDir) -> Result<()> {
             .x_label_area_size(30)
             .y_label_area_size(50)
             .build_cartesian_2d(0.0..x_max, 0.0..1.0)?;
-        rates.configure_mesh().x_desc("environment steps").y_desc("rate").draw()?;
+        rates
+            .configure_mesh()
+            .x_desc("environment steps")
+            .y_desc("rate")
+            .draw()?;
         rates
             .draw_series(LineSeries::new(col(5), &GREEN))?
             .label("success")
@@ -257,7 +269,10 @@ fn plot_learning_curve(run: &RunDir) -> Result<()> {
             .x_label_area_size(30)
             .y_label_area_size(50)
             .build_cartesian_2d(0.0..x_max, r_min..r_max)?;
-        ret.configure_mesh().x_desc("environment steps").y_desc("mean return").draw()?;
+        ret.configure_mesh()
+            .x_desc("environment steps")
+            .y_desc("mean return")
+            .draw()?;
         ret.draw_series(LineSeries::new(returns, &BLUE))?;
         root.present()?;
     }

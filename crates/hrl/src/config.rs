@@ -242,7 +242,8 @@ mod tests {
 
     #[test]
     fn unknown_keys_are_rejected_with_their_name() {
-        let err = TrainConfig::from_toml_str("stage = \"hrl\"\nsteps = 1\nstepz = 3\n").unwrap_err();
+        let err =
+            TrainConfig::from_toml_str("stage = \"hrl\"\nsteps = 1\nstepz = 3\n").unwrap_err();
         assert!(err.contains("stepz"), "{err}");
         let err =
             TrainConfig::from_toml_str("stage = \"hrl\"\nsteps = 1\n[sac]\nlearning_rat = 1e-3\n")

@@ -23,7 +23,9 @@ impl LowLevelController {
     /// Wraps a low-level policy; its layout must be the encoder's.
     pub fn new(encoder: ObservationEncoder, policy: Arc<Policy>) -> Result<Self, HrlError> {
         if encoder.level() != Level::Low {
-            return Err(HrlError::Input("a low-level controller needs a low-level encoder".into()));
+            return Err(HrlError::Input(
+                "a low-level controller needs a low-level encoder".into(),
+            ));
         }
         if policy.layout() != &encoder.layout() || policy.bounds().dim() != 2 {
             return Err(HrlError::Input(

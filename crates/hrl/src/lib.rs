@@ -5,7 +5,6 @@
 //! without them (HRL), and the loops that train both levels in `nav-sim` with `sac`.
 //! What it is not for: terminals, progress bars or argument parsing (the CLIs do that).
 
-pub mod weights;
 pub mod config;
 pub mod controller;
 pub mod error;
@@ -13,3 +12,4 @@ pub mod model;
 pub mod observation;
 pub mod run;
 pub mod train;
+pub mod weights;

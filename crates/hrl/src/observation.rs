@@ -105,7 +105,10 @@ impl ObservationEncoder {
             ));
         }
         if !(config.goal_distance_clip.is_finite() && config.goal_distance_clip > 0.0) {
-            return Err(bad("goal_distance_clip", "must be a finite number > 0".into()));
+            return Err(bad(
+                "goal_distance_clip",
+                "must be a finite number > 0".into(),
+            ));
         }
         let ec = EcConfig::new(config.ec_directions, config.ec_neighbourhood)
             .map_err(|e| bad("ec_directions / ec_neighbourhood", e.to_string()))?;
@@ -252,8 +255,13 @@ mod tests {
     }
 
     fn encoder(level: Level) -> ObservationEncoder {
-        ObservationEncoder::new(&ObservationConfig::default(), level, RobotLimits::default(), 512)
-            .unwrap()
+        ObservationEncoder::new(
+            &ObservationConfig::default(),
+            level,
+            RobotLimits::default(),
+            512,
+        )
+        .unwrap()
     }
 
     #[test]
@@ -282,7 +290,9 @@ mod tests {
         let obs = observation(ranges);
         let mut out = Vec::new();
         let w = SkillWeights([0.0, 0.2, 0.1, 0.05, 0.15]);
-        encoder(Level::Low).encode_into(&obs, Some(&w), &mut out).unwrap();
+        encoder(Level::Low)
+            .encode_into(&obs, Some(&w), &mut out)
+            .unwrap();
         assert_eq!(out[0], 0.5);
         assert_eq!(out[1], 0.5);
         assert_eq!(out[2], 0.0);
@@ -296,10 +306,14 @@ mod tests {
 
     #[test]
     fn ec_segment_equals_ec_metrics_on_the_same_scan() {
-        let ranges: Vec<f32> = (0..512).map(|i| 2.0 + ((i * 7) % 31) as f32 * 0.3).collect();
+        let ranges: Vec<f32> = (0..512)
+            .map(|i| 2.0 + ((i * 7) % 31) as f32 * 0.3)
+            .collect();
         let obs = observation(ranges.clone());
         let mut out = Vec::new();
-        encoder(Level::HighEc).encode_into(&obs, None, &mut out).unwrap();
+        encoder(Level::HighEc)
+            .encode_into(&obs, None, &mut out)
+            .unwrap();
         let mut expected = [0.0f32; 72];
         let view = ScanView {
             ranges: &ranges,
@@ -314,7 +328,11 @@ mod tests {
     #[test]
     fn low_level_without_weights_and_bad_configs_are_errors() {
         let obs = observation(vec![3.0; 512]);
-        assert!(encoder(Level::Low).encode_into(&obs, None, &mut Vec::new()).is_err());
+        assert!(
+            encoder(Level::Low)
+                .encode_into(&obs, None, &mut Vec::new())
+                .is_err()
+        );
         let bad = ObservationConfig {
             scan_sectors: 0,
             ..ObservationConfig::default()

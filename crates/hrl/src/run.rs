@@ -15,10 +15,9 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), HrlError> {
     if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
         fs::create_dir_all(parent).map_err(|e| HrlError::io(parent, e))?;
     }
-    let name = path.file_name().map_or_else(
-        || "file".into(),
-        |n| n.to_string_lossy().into_owned(),
-    );
+    let name = path
+        .file_name()
+        .map_or_else(|| "file".into(), |n| n.to_string_lossy().into_owned());
     let tmp = path.with_file_name(format!(".{name}.tmp-{}", std::process::id()));
     fs::write(&tmp, bytes).map_err(|e| HrlError::io(&tmp, e))?;
     fs::rename(&tmp, path).map_err(|e| HrlError::io(path, e))
@@ -210,13 +209,20 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("hrl-metrics-test-{}", std::process::id()));
         let run = RunDir::new(&dir);
         run.append_metrics(&MetricsRow::default()).unwrap();
-        run.append_metrics(&MetricsRow { env_steps: 5, ..Default::default() }).unwrap();
+        run.append_metrics(&MetricsRow {
+            env_steps: 5,
+            ..Default::default()
+        })
+        .unwrap();
         let text = fs::read_to_string(run.metrics_path()).unwrap();
         let lines: Vec<_> = text.lines().collect();
         assert_eq!(lines.len(), 3);
         assert_eq!(lines[0], METRICS_HEADER);
         assert!(lines[2].starts_with("5,"));
-        assert_eq!(lines[1].split(',').count(), METRICS_HEADER.split(',').count());
+        assert_eq!(
+            lines[1].split(',').count(),
+            METRICS_HEADER.split(',').count()
+        );
         fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -90,7 +90,8 @@ impl TrainedLevel {
     /// A new episode in `world`: the low level draws its skill weights.
     fn begin_episode(&mut self, world: usize, seed: u64, episode: u64) {
         if let Self::Low { weights, .. } = self {
-            let mut rng = ChaCha8Rng::seed_from_u64(episode_seed(seed ^ WEIGHT_SALT, world, episode));
+            let mut rng =
+                ChaCha8Rng::seed_from_u64(episode_seed(seed ^ WEIGHT_SALT, world, episode));
             weights[world] = SkillWeights::sample(&mut rng);
         }
     }
@@ -109,7 +110,10 @@ impl TrainedLevel {
         decisions: &[Decision],
     ) -> Result<Vec<[f32; 2]>, HrlError> {
         match self {
-            Self::Low { .. } => Ok(decisions.iter().map(|d| [d.action[0], d.action[1]]).collect()),
+            Self::Low { .. } => Ok(decisions
+                .iter()
+                .map(|d| [d.action[0], d.action[1]])
+                .collect()),
             Self::High {
                 low,
                 weights,
@@ -181,7 +185,9 @@ pub fn train(
     let layout = encoder.layout();
     let (low_bounds, high_bounds) = match level {
         Level::Low => (vec![0.0, -limits.w_max], vec![limits.v_max, limits.w_max]),
-        Level::HighEc | Level::HighPlain => (vec![0.0; WEIGHT_COUNT], vec![WEIGHT_MAX; WEIGHT_COUNT]),
+        Level::HighEc | Level::HighPlain => {
+            (vec![0.0; WEIGHT_COUNT], vec![WEIGHT_MAX; WEIGHT_COUNT])
+        }
     };
     let n = config.envs;
 
@@ -204,7 +210,12 @@ pub fn train(
         }
         let buffer = match buffer {
             Some(b) => b,
-            None => ReplayBuffer::new(config.sac.buffer_size, &layout, low_bounds.len(), config.storage.into())?,
+            None => ReplayBuffer::new(
+                config.sac.buffer_size,
+                &layout,
+                low_bounds.len(),
+                config.storage.into(),
+            )?,
         };
         state.resumes += 1;
         state.commits.push(commit.to_string());
@@ -212,8 +223,19 @@ pub fn train(
     } else {
         std::fs::create_dir_all(run.root()).map_err(|e| HrlError::io(run.root(), e))?;
         crate::run::write_atomic(&run.config_path(), config.to_toml().as_bytes())?;
-        let agent = Sac::new(&config.sac, &layout, &low_bounds, &high_bounds, &device, config.seed)?;
-        let capacity = config.sac.buffer_size.min(config.steps as usize + 1).max(config.sac.batch_size);
+        let agent = Sac::new(
+            &config.sac,
+            &layout,
+            &low_bounds,
+            &high_bounds,
+            &device,
+            config.seed,
+        )?;
+        let capacity = config
+            .sac
+            .buffer_size
+            .min(config.steps as usize + 1)
+            .max(config.sac.batch_size);
         let buffer = ReplayBuffer::new(capacity, &layout, low_bounds.len(), config.storage.into())?;
         let state = LoopState {
             env_steps: 0,
@@ -268,13 +290,16 @@ pub fn train(
     let wall_before = state.wall_seconds;
     let mut interval_start = (Instant::now(), state.env_steps);
     let mut next_log = (state.env_steps / config.log_every + 1) * config.log_every;
-    let mut next_checkpoint = (state.env_steps / config.checkpoint_every + 1) * config.checkpoint_every;
+    let mut next_checkpoint =
+        (state.env_steps / config.checkpoint_every + 1) * config.checkpoint_every;
 
     while state.env_steps < config.steps {
         if stop.load(Ordering::Relaxed) {
             state.wall_seconds = wall_before + started.elapsed().as_secs_f64();
             state.recent = recent.iter().copied().collect();
-            save_checkpoint(config, run, &mut agent, &buffer, &state, &recent, last_stats, false)?;
+            save_checkpoint(
+                config, run, &mut agent, &buffer, &state, &recent, last_stats, false,
+            )?;
             return Ok(Finish::Interrupted);
         }
         // 1. decisions for the worlds that need one
@@ -300,7 +325,10 @@ pub fn train(
             }
         }
         // 2. commands, 3. step
-        let open: Vec<Decision> = decisions.iter().map(|d| d.clone().unwrap_or_default()).collect();
+        let open: Vec<Decision> = decisions
+            .iter()
+            .map(|d| d.clone().unwrap_or_default())
+            .collect();
         let commands = logic.commands(&observations, &open)?;
         let results = envs.step(&commands)?;
         // 4. rewards and transitions
@@ -312,7 +340,9 @@ pub fn train(
             tally.length += 1;
             tally.collided |= step.info.crashed;
             let done = step.terminated || step.truncated;
-            let decision = decisions[w].as_mut().expect("every world has an open decision");
+            let decision = decisions[w]
+                .as_mut()
+                .expect("every world has an open decision");
             decision.reward += r;
             decision.steps_left -= 1;
             if decision.steps_left == 0 || done {
@@ -335,7 +365,9 @@ pub fn train(
                 state.episodes += 1;
                 state.world_episodes[w] += 1;
                 logic.begin_episode(w, config.seed, state.world_episodes[w]);
-                observations[w] = result.reset_observation.unwrap_or_else(|| step.observation.clone());
+                observations[w] = result
+                    .reset_observation
+                    .unwrap_or_else(|| step.observation.clone());
             } else {
                 observations[w] = result.step.observation;
             }
@@ -347,8 +379,11 @@ pub fn train(
             c.episodes = state.episodes;
         }
         // 5. updates
-        if state.env_steps as usize >= config.sac.learning_starts && buffer.len() >= config.sac.batch_size {
-            state.updates_due += n as f64 * config.sac.updates_per_step as f64 / config.sac.train_every as f64;
+        if state.env_steps as usize >= config.sac.learning_starts
+            && buffer.len() >= config.sac.batch_size
+        {
+            state.updates_due +=
+                n as f64 * config.sac.updates_per_step as f64 / config.sac.train_every as f64;
             while state.updates_due >= 1.0 {
                 last_stats = Some(agent.update(&buffer)?);
                 state.updates_due -= 1.0;
@@ -369,12 +404,16 @@ pub fn train(
             next_checkpoint += config.checkpoint_every;
             state.wall_seconds = wall_before + started.elapsed().as_secs_f64();
             state.recent = recent.iter().copied().collect();
-            save_checkpoint(config, run, &mut agent, &buffer, &state, &recent, last_stats, false)?;
+            save_checkpoint(
+                config, run, &mut agent, &buffer, &state, &recent, last_stats, false,
+            )?;
         }
     }
     state.wall_seconds = wall_before + started.elapsed().as_secs_f64();
     state.recent = recent.iter().copied().collect();
-    save_checkpoint(config, run, &mut agent, &buffer, &state, &recent, last_stats, true)?;
+    save_checkpoint(
+        config, run, &mut agent, &buffer, &state, &recent, last_stats, true,
+    )?;
     let policy_path = run.policy_path(config.stage.name());
     agent.save_actor(&policy_path)?;
     ModelCard {

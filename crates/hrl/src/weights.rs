@@ -29,19 +29,18 @@ impl SkillWeights {
 
     /// Weights from any numbers: NaN becomes 0, everything is clipped to `[0, 0.2]`.
     pub fn clamped(raw: [f32; WEIGHT_COUNT]) -> Self {
-        Self(raw.map(|x| if x.is_nan() { 0.0 } else { x.clamp(0.0, WEIGHT_MAX) }))
+        Self(raw.map(|x| {
+            if x.is_nan() {
+                0.0
+            } else {
+                x.clamp(0.0, WEIGHT_MAX)
+            }
+        }))
     }
 
     /// The weights as the low level sees them: mapped linearly to `[-0.5, 0.5]`.
     pub fn normalised(&self) -> [f32; WEIGHT_COUNT] {
         self.0.map(|x| x / WEIGHT_MAX - 0.5)
-    }
-
-    /// Eq. 4: `r = r_success + w . [r_collision, r_progress, r_v, r_w, r_safety]`.
-    ///
-    /// `terms` are the simulator's unweighted terms in the order of [`WEIGHT_NAMES`].
-    pub fn reward(&self, success: f32, terms: &[f32; WEIGHT_COUNT]) -> f32 {
-        success + self.0.iter().zip(terms).map(|(w, t)| w * t).sum::<f32>()
     }
 }
 
@@ -52,13 +51,25 @@ mod tests {
     use rand_chacha::ChaCha8Rng;
 
     #[test]
-    fn reward_matches_hand_computation() {
+    fn eq4_reward_matches_hand_computation() {
+        // The low level's reward is the simulator's terms weighted by these weights.
         let w = SkillWeights([0.1, 0.2, 0.05, 0.0, 0.15]);
-        // collision -15, progress 15 * 0.1 m, speed 15 * 0.5, smoothness -15 * 0.64^2, safety -15 * 0.4
-        let terms = [-15.0, 1.5, 7.5, -6.144, -6.0];
-        let expected = 15.0 + 0.1 * -15.0 + 0.2 * 1.5 + 0.05 * 7.5 + 0.0 * -6.144 + 0.15 * -6.0;
-        assert!((w.reward(15.0, &terms) - expected).abs() < 1e-5);
-        assert!((w.reward(0.0, &terms) - (expected - 15.0)).abs() < 1e-5);
+        // A crash while 0.1 m closer, at v = 0.5 and w = 0.64, 40 % into the safety zone.
+        let terms = nav_sim::reward::RewardTerms {
+            success: 0.0,
+            collision: -15.0,
+            progress: 1.5,
+            speed: 7.5,
+            smoothness: -6.144,
+            safety: -6.0,
+        };
+        // 0.1 * -15 + 0.2 * 1.5 + 0.05 * 7.5 + 0 * -6.144 + 0.15 * -6 = -1.725
+        assert!((terms.weighted(w.0) + 1.725).abs() < 1e-5);
+        let reached = nav_sim::reward::RewardTerms {
+            success: 15.0,
+            ..terms
+        };
+        assert!((reached.weighted(w.0) - 13.275).abs() < 1e-5);
     }
 
     #[test]

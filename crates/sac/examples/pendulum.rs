@@ -70,7 +70,7 @@ fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
     let mut episodes = Vec::new();
     trainer.run(&mut agent, &mut buffer, args.steps, |r| {
         episodes.push(r);
-        if episodes.len() % 10 == 0 {
+        if episodes.len().is_multiple_of(10) {
             eprintln!("episode {}: return {r:.1}", episodes.len());
         }
     })?;

@@ -249,7 +249,11 @@ impl Sac {
 
         // 5. target <- (1 - tau) target + tau online.
         self.counters.updates += 1;
-        if self.counters.updates % self.config.target_update_every as u64 == 0 {
+        if self
+            .counters
+            .updates
+            .is_multiple_of(self.config.target_update_every as u64)
+        {
             self.targets = polyak_update(&self.critics, self.targets.clone(), self.config.tau);
         }
         let stats = UpdateStats {
@@ -421,7 +425,8 @@ mod tests {
             params(&agent.targets),
         );
 
-        agent.critic_step(&t, agent.clone_noise(32), 0.5).unwrap();
+        let noise = agent.clone_noise(32);
+        agent.critic_step(&t, noise, 0.5).unwrap();
         let critics1 = params(&agent.critics);
         assert_eq!(params(&agent.actor), actor0, "critic step moved the actor");
         assert_ne!(critics1, critics0, "critic step did not move the critics");

@@ -72,15 +72,25 @@ impl Default for SacConfig {
     }
 }
 
+/// The key a TOML error span points at: the span itself for an unknown key, the text
+/// before `=` on its line for a bad value.
+fn key_at(text: &str, span: std::ops::Range<usize>) -> String {
+    let line_start = text[..span.start.min(text.len())]
+        .rfind('\n')
+        .map_or(0, |i| i + 1);
+    let before = &text[line_start..span.start.min(text.len())];
+    match before.split_once('=') {
+        Some((key, _)) => key.trim().to_string(),
+        None => text.get(span).unwrap_or_default().trim().to_string(),
+    }
+}
+
 impl SacConfig {
     /// Parse and validate a TOML document; `source_name` (a file name) goes into errors.
     pub fn from_toml_str(text: &str, source_name: &str) -> Result<Self> {
         let config: Self = toml::from_str(text).map_err(|e| SacError::Config {
             source_name: source_name.to_string(),
-            key: e
-                .span()
-                .and_then(|s| text.get(s))
-                .map_or_else(String::new, |k| k.trim().to_string()),
+            key: e.span().map_or_else(String::new, |span| key_at(text, span)),
             message: e.message().to_string(),
         })?;
         config.validate_named(source_name)?;

@@ -423,14 +423,13 @@ mod tests {
         let (act, log_prob) = squashed_gaussian(t(&mean), t(&log_std), t(&noise));
         let act = act.into_data().as_slice::<f32>().unwrap().to_vec();
         let log_prob = log_prob.into_data().as_slice::<f32>().unwrap().to_vec();
-        for row in 0..3 {
+        for (row, &got) in log_prob.iter().enumerate() {
             let r = 2 * row..2 * row + 2;
             let expected =
                 reference_log_prob(&mean[r.clone()], &log_std[r.clone()], &noise[r.clone()]);
             assert!(
-                (f64::from(log_prob[row]) - expected).abs() < 2e-3 * expected.abs().max(1.0),
-                "row {row}: {} vs {expected}",
-                log_prob[row]
+                (f64::from(got) - expected).abs() < 2e-3 * expected.abs().max(1.0),
+                "row {row}: {got} vs {expected}"
             );
             for i in r {
                 let u = mean[i] + log_std[i].exp() * noise[i];

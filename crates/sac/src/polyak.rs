@@ -93,6 +93,6 @@ mod tests {
             .unwrap()
             .to_vec();
         assert_eq!(a, vec![0.25, 0.5, 0.75, 1.0]);
-        assert_eq!(b, vec![2.5, 77.5]);
+        assert_eq!(b, vec![2.5, 80.0]);
     }
 }

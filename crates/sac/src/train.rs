@@ -80,7 +80,7 @@ impl<E: Env> Trainer<E> {
             let counters = agent.counters_mut();
             counters.env_steps += 1;
             let t = counters.env_steps;
-            if t > config.learning_starts as u64 && t % config.train_every as u64 == 0 {
+            if t > config.learning_starts as u64 && t.is_multiple_of(config.train_every as u64) {
                 for _ in 0..config.updates_per_step {
                     agent.update(buffer)?;
                 }

@@ -1,0 +1,133 @@
+//! The whole training pipeline on the tiny config: low level, then both high levels over
+//! it; interruption and resume; the trained hierarchy driving the simulator.
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use hrl::config::{Stage, TrainConfig};
+use hrl::controller::Navigator;
+use hrl::run::{MetricsRow, RunDir};
+use hrl::train::{Finish, train};
+use nav_sim::env::{EnvSource, NavEnv};
+
+fn smoke_config() -> TrainConfig {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/smoke.toml");
+    TrainConfig::from_file(&path).expect("configs/smoke.toml is valid")
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("hrl-pipeline-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+fn run_to_end(config: &TrainConfig, dir: &Path) -> RunDir {
+    let run = RunDir::new(dir);
+    let stop = AtomicBool::new(false);
+    let finish = train(config, &run, false, "test", &stop, &mut |_, _| {}).unwrap();
+    assert_eq!(finish, Finish::Completed);
+    run
+}
+
+#[test]
+fn every_stage_trains_and_the_hierarchy_drives() {
+    let root = scratch("stages");
+    let low_config = smoke_config();
+    let low = run_to_end(&low_config, &root.join("low"));
+    let low_policy = low.policy_path("low_level");
+    assert!(low_policy.is_file());
+    let meta = low.load_meta().unwrap();
+    assert!(meta.finished);
+    assert_eq!(meta.env_steps, low_config.steps);
+    assert!(meta.updates > 0, "the learner was updated");
+    let csv = std::fs::read_to_string(low.metrics_path()).unwrap();
+    assert_eq!(
+        csv.lines().count(),
+        1 + (low_config.steps / low_config.log_every) as usize
+    );
+
+    for stage in [Stage::EcHrl, Stage::Hrl] {
+        let mut config = smoke_config();
+        config.stage = stage;
+        config.high_level.low_level_policy = low_policy.clone();
+        let run = run_to_end(&config, &root.join(stage.name()));
+        let high_policy = run.policy_path(stage.name());
+        let device = config.device.device().unwrap();
+        let mut navigator = Navigator::load_hierarchy(&high_policy, &low_policy, &device).unwrap();
+        let mut env = NavEnv::new(config.env.clone(), EnvSource::TrainingMaps).unwrap();
+        let mut obs = env.reset(3).unwrap();
+        for _ in 0..20 {
+            let [v, w] = navigator.act(&obs).unwrap();
+            assert!((0.0..=config.env.robot.v_max).contains(&v), "v = {v}");
+            assert!(w.abs() <= config.env.robot.w_max, "w = {w}");
+            let weights = navigator.weights().0;
+            assert!(
+                weights.iter().all(|x| (0.0..=0.2).contains(x)),
+                "{weights:?}"
+            );
+            obs = env.step([v, w]).unwrap().observation;
+        }
+        // A high-level policy is not a low-level one, and the other way round.
+        assert!(Navigator::load_hierarchy(&low_policy, &low_policy, &device).is_err());
+        assert!(Navigator::load_hierarchy(&high_policy, &high_policy, &device).is_err());
+    }
+    std::fs::remove_dir_all(&root).unwrap();
+}
+
+#[test]
+fn same_seed_same_policy_bit_for_bit() {
+    let root = scratch("determinism");
+    let config = smoke_config();
+    let a = run_to_end(&config, &root.join("a"));
+    let b = run_to_end(&config, &root.join("b"));
+    // Policy files carry random parameter ids, so compare what the policies do.
+    let device = config.device.device().unwrap();
+    let probe: Vec<f32> = (0..4 * (512 + 10))
+        .map(|i| ((i * 37 % 101) as f32 / 101.0) - 0.5)
+        .collect();
+    let actions = |r: &RunDir| {
+        let policy = sac::Policy::load(&r.policy_path("low_level"), &device).unwrap();
+        policy.act_batch(&probe, 4).unwrap()
+    };
+    let (from_a, from_b) = (actions(&a), actions(&b));
+    assert_eq!(
+        from_a.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+        from_b.iter().map(|x| x.to_bits()).collect::<Vec<_>>()
+    );
+    let mut other = config.clone();
+    other.seed = 1;
+    let c = run_to_end(&other, &root.join("c"));
+    assert_ne!(from_a, actions(&c));
+    std::fs::remove_dir_all(&root).unwrap();
+}
+
+#[test]
+fn an_interrupted_run_resumes_to_its_budget() {
+    let root = scratch("resume");
+    let config = smoke_config();
+    let run = RunDir::new(root.join("run"));
+    let stop = AtomicBool::new(false);
+    // Raise the stop flag at the first log row, as Ctrl-C does.
+    let mut on_row = |_: &MetricsRow, _: u64| stop.store(true, Ordering::SeqCst);
+    let finish = train(&config, &run, false, "test", &stop, &mut on_row).unwrap();
+    assert_eq!(finish, Finish::Interrupted);
+    let meta = run.load_meta().unwrap();
+    assert!(!meta.finished);
+    assert!(meta.env_steps > 0 && meta.env_steps < config.steps);
+    assert!(!run.policy_path("low_level").exists());
+
+    let stop = AtomicBool::new(false);
+    let finish = train(&config, &run, true, "test2", &stop, &mut |_, _| {}).unwrap();
+    assert_eq!(finish, Finish::Completed);
+    let meta = run.load_meta().unwrap();
+    assert!(meta.finished);
+    assert_eq!(meta.env_steps, config.steps);
+    assert_eq!(meta.commits, vec!["test".to_string(), "test2".to_string()]);
+    assert!(run.policy_path("low_level").is_file());
+
+    // A damaged loop state is an error that names the file.
+    std::fs::write(run.loop_state_path(), b"{ not json").unwrap();
+    let err = train(&config, &run, true, "test3", &stop, &mut |_, _| {}).unwrap_err();
+    assert!(err.to_string().contains("loop_state.json"), "{err}");
+    std::fs::remove_dir_all(&root).unwrap();
+}
