@@ -34,7 +34,7 @@ use crate::run::{MetricsRow, RunDir, RunMeta};
 use crate::weights::{SkillWeights, WEIGHT_COUNT, WEIGHT_MAX};
 
 /// Salt of the per-episode skill-weight streams, so they differ from the simulator's.
-const WEIGHT_SALT: u64 = 0x5EED_0F_5C11_u64;
+const WEIGHT_SALT: u64 = 0x005E_ED0F_5C11_u64;
 
 /// How a training call ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
