@@ -58,7 +58,7 @@ fn a_named_method_without_its_model_is_an_error_naming_the_file() {
     assert!(!o.status.success());
     let e = stderr(&o);
     assert!(
-        e.contains("no-such-folder") && e.contains("ec-hrl.bpk"),
+        e.contains("no-such-folder") && e.contains("ec_hrl.policy"),
         "{e}"
     );
 }
