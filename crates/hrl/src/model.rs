@@ -21,7 +21,7 @@ pub struct Provenance {
     pub seed: u64,
     /// The source commit the run was built from.
     pub commit: String,
-    /// Wall-clock seconds of training (all sessions of a resumed run).
+    /// Wall-clock seconds of training (all invocations of a resumed run).
     pub wall_seconds: f64,
     /// Environment steps trained.
     pub env_steps: u64,

@@ -38,7 +38,7 @@ pub struct MetricsRow {
     pub episodes: u64,
     /// Gradient updates so far.
     pub updates: u64,
-    /// Wall-clock seconds so far (all sessions).
+    /// Wall-clock seconds so far (all invocations of the run).
     pub wall_seconds: f64,
     /// Environment steps per second over the last interval.
     pub steps_per_s: f64,
@@ -92,9 +92,9 @@ pub struct RunMeta {
     pub stage: String,
     /// The run's seed.
     pub seed: u64,
-    /// Source commit of every session of the run, oldest first.
+    /// Source commit of every invocation of the run, oldest first.
     pub commits: Vec<String>,
-    /// Wall-clock seconds of training over all sessions.
+    /// Wall-clock seconds of training over all invocations.
     pub wall_seconds: f64,
     /// Environment steps done.
     pub env_steps: u64,
