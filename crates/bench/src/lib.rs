@@ -5,6 +5,7 @@
 //! their Markdown, CSV and JSON-lines tables, and trajectory figures (SVG text). What it is not for: learning, terminals
 //! or files; the CLI reads and writes files and draws progress bars.
 
+pub mod behaviour;
 pub mod dwa;
 pub mod dwa_controller;
 pub mod figure;

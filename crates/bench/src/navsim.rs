@@ -74,16 +74,10 @@ impl TestScenario for NavScenario {
             crash: crash_protocol(protocol),
             ..self.config.clone()
         };
-        let beams = config.lidar.beams;
-        let range_max = config.lidar.range_max;
-        Ok(ScenarioEnv {
-            env: NavEnv::new(config, EnvSource::Scenario(self.scenario.clone()))?,
-            observation: Observation {
-                scan: LaserScan::empty(beams, range_max),
-                velocity: [0.0; 2],
-                goal: [0.0; 2],
-            },
-        })
+        Ok(ScenarioEnv::new(NavEnv::new(
+            config,
+            EnvSource::Scenario(self.scenario.clone()),
+        )?))
     }
 
     fn layout(&self) -> ScenarioLayout<'_> {
@@ -107,6 +101,35 @@ pub struct ScenarioEnv {
 }
 
 impl ScenarioEnv {
+    /// Wraps `env` (a scenario or the randomised training maps); call `reset` before use.
+    pub fn new(env: NavEnv) -> Self {
+        let lidar = &env.config().lidar;
+        let observation = Observation {
+            scan: LaserScan::empty(lidar.beams, lidar.range_max),
+            velocity: [0.0; 2],
+            goal: [0.0; 2],
+        };
+        Self { env, observation }
+    }
+
+    /// An environment over the randomised training maps under `config`: run `k` of an
+    /// evaluation is the training map drawn from its episode seed.
+    pub fn training_maps(config: EnvConfig) -> Result<Self, EnvError> {
+        Ok(Self::new(NavEnv::new(config, EnvSource::TrainingMaps)?))
+    }
+
+    /// The gap between the footprint and the nearest return of the current scan, in metres:
+    /// the smallest range minus the footprint's extent along that beam.
+    pub fn clearance_m(&self) -> f32 {
+        self.observation
+            .scan
+            .ranges
+            .iter()
+            .zip(self.env.crash_thresholds())
+            .map(|(r, t)| r - t)
+            .fold(f32::INFINITY, f32::min)
+    }
+
     /// The wrapped environment (pedestrians, noise level, ...).
     pub fn env(&self) -> &NavEnv {
         &self.env
@@ -133,6 +156,7 @@ impl EvalEnv for ScenarioEnv {
             crashed: step.info.crashed,
             reached_goal: step.info.reached_goal,
             done: step.terminated || step.truncated,
+            clearance_m: self.clearance_m(),
         })
     }
 

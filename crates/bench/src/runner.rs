@@ -41,6 +41,9 @@ pub struct StepReport {
     pub reached_goal: bool,
     /// The episode ended for any reason (goal, crash under the strict protocol, step limit).
     pub done: bool,
+    /// Gap in metres between the robot's footprint and the nearest obstacle after the step
+    /// (negative inside an obstacle), as the robot's sensor sees it.
+    pub clearance_m: f32,
 }
 
 /// What the runner needs from a simulator.
@@ -90,6 +93,8 @@ pub struct RunRecord {
     pub poses: Vec<[f32; 3]>,
     /// Robot positions at which a crash was reported.
     pub crash_points: Vec<[f32; 2]>,
+    /// The clearance after each step ([`StepReport::clearance_m`]), one per step.
+    pub clearances_m: Vec<f32>,
 }
 
 /// An evaluation that could not run.
@@ -194,6 +199,7 @@ fn run_one<E: EvalEnv>(
     let dt = f64::from(env.dt());
     let mut poses = vec![env.robot_pose()];
     let mut crash_points = Vec::new();
+    let mut clearances_m = Vec::new();
     let mut path_length_m = 0.0f64;
     let (mut success, mut crashes, mut steps) = (false, 0u32, 0u32);
     let mut done = false;
@@ -210,6 +216,7 @@ fn run_one<E: EvalEnv>(
         let last = poses[poses.len() - 1];
         path_length_m += f64::from((pose[0] - last[0]).hypot(pose[1] - last[1]));
         poses.push(pose);
+        clearances_m.push(report.clearance_m);
         if report.crashed {
             crashes += 1;
             crash_points.push([pose[0], pose[1]]);
@@ -232,6 +239,7 @@ fn run_one<E: EvalEnv>(
         },
         poses,
         crash_points,
+        clearances_m,
     })
 }
 

@@ -41,6 +41,9 @@ impl Stage {
     }
 }
 
+/// Largest `high_level.hindsight_goals`.
+const MAX_HINDSIGHT_GOALS: usize = 16;
+
 /// Settings of the high-level stages.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -50,6 +53,10 @@ pub struct HighLevelConfig {
     pub low_level_policy: PathBuf,
     /// Low-level steps each high-level decision is held for (reference: 1).
     pub hold: usize,
+    /// Hindsight relabelling: for every stored decision, this many extra copies whose goal
+    /// is a position the robot reached later in the same episode ("future" strategy). 0
+    /// turns it off; 4 relabels 80 % of the stored decisions, as the reference does.
+    pub hindsight_goals: usize,
 }
 
 impl Default for HighLevelConfig {
@@ -57,6 +64,7 @@ impl Default for HighLevelConfig {
         Self {
             low_level_policy: PathBuf::from("../models/low_level.policy"),
             hold: 1,
+            hindsight_goals: 0,
         }
     }
 }
@@ -215,6 +223,18 @@ impl TrainConfig {
         if self.high_level.hold == 0 {
             return bad("high_level.hold", "must be at least 1");
         }
+        if self.high_level.hindsight_goals > MAX_HINDSIGHT_GOALS {
+            return bad(
+                "high_level.hindsight_goals",
+                "must be at most 16 (each one stores another copy of every decision)",
+            );
+        }
+        if self.high_level.hindsight_goals > 0 && self.stage == Stage::LowLevel {
+            return bad(
+                "high_level.hindsight_goals",
+                "applies to the high levels only (the low level's reward is not goal-only)",
+            );
+        }
         self.sac.validate().map_err(|e| HrlError::Config {
             field: "sac".into(),
             problem: e.to_string(),
@@ -261,5 +281,22 @@ mod tests {
         c.envs = 2;
         c.sac.tau = 2.0;
         assert!(c.validate().unwrap_err().to_string().contains("tau"));
+        c.sac.tau = 0.005;
+        c.high_level.hindsight_goals = 17;
+        assert!(
+            c.validate()
+                .unwrap_err()
+                .to_string()
+                .contains("hindsight_goals")
+        );
+        c.high_level.hindsight_goals = 4;
+        c.validate().unwrap();
+        c.stage = Stage::LowLevel;
+        assert!(
+            c.validate()
+                .unwrap_err()
+                .to_string()
+                .contains("hindsight_goals")
+        );
     }
 }

@@ -8,6 +8,7 @@
 pub mod config;
 pub mod controller;
 pub mod error;
+pub mod hindsight;
 pub mod model;
 pub mod observation;
 pub mod run;

@@ -215,16 +215,11 @@ impl ObservationEncoder {
                 .map_err(|e| HrlError::Input(format!("EC features: {e}")))?;
         }
         let [v, w] = obs.velocity;
-        let [distance, angle] = obs.goal;
-        let d_clip = self.config.goal_distance_clip;
-        let finite_or = |x: f32, fallback: f32| if x.is_finite() { x } else { fallback };
         out.extend([
             finite_or(v / self.limits.v_max, 0.0).clamp(0.0, 1.0) * 2.0 - 1.0,
             finite_or(w / self.limits.w_max, 0.0).clamp(-1.0, 1.0),
-            finite_or(distance, d_clip).clamp(0.0, d_clip) / d_clip * 2.0 - 1.0,
-            finite_or(angle, 0.0).sin(),
-            finite_or(angle, 0.0).cos(),
         ]);
+        out.extend(self.goal_features(obs.goal));
         if self.level == Level::Low {
             let weights = weights.ok_or_else(|| {
                 HrlError::Input("the low level's observation needs skill weights".into())
@@ -233,6 +228,46 @@ impl ObservationEncoder {
         }
         Ok(())
     }
+}
+
+impl ObservationEncoder {
+    /// The three goal entries of the state segment for a goal at `(distance, angle)` in the
+    /// robot frame.
+    fn goal_features(&self, [distance, angle]: [f32; 2]) -> [f32; 3] {
+        let d_clip = self.config.goal_distance_clip;
+        let angle = finite_or(angle, 0.0);
+        [
+            finite_or(distance, d_clip).clamp(0.0, d_clip) / d_clip * 2.0 - 1.0,
+            angle.sin(),
+            angle.cos(),
+        ]
+    }
+
+    /// Replaces the goal in an observation this encoder wrote (`encoded`, one observation)
+    /// by `goal` = `(distance, angle)` in the robot frame: hindsight relabelling.
+    pub fn rewrite_goal(&self, encoded: &mut [f32], goal: [f32; 2]) -> Result<(), HrlError> {
+        if encoded.len() != self.len() {
+            return Err(HrlError::Input(format!(
+                "an encoded observation has {} numbers, this encoder writes {}",
+                encoded.len(),
+                self.len()
+            )));
+        }
+        let ec = if self.level == Level::HighEc {
+            self.ec.feature_len()
+        } else {
+            0
+        };
+        // scan, EC features, then (v, w) before the goal entries.
+        let start = self.beams + ec + 2;
+        encoded[start..start + 3].copy_from_slice(&self.goal_features(goal));
+        Ok(())
+    }
+}
+
+/// `x` when finite, else `fallback`.
+fn finite_or(x: f32, fallback: f32) -> f32 {
+    if x.is_finite() { x } else { fallback }
 }
 
 #[cfg(test)]
@@ -279,6 +314,27 @@ mod tests {
             assert_eq!(out.len(), len);
             assert_eq!(e.layout().raw_dim(), len);
             assert!(out.iter().all(|x| x.is_finite()));
+        }
+    }
+
+    #[test]
+    fn rewritten_goal_equals_encoding_with_that_goal() {
+        let obs = observation((0..512).map(|i| 1.0 + (i % 7) as f32).collect());
+        let w = SkillWeights([0.1; 5]);
+        for level in [Level::Low, Level::HighEc, Level::HighPlain] {
+            let e = encoder(level);
+            let mut relabelled = Vec::new();
+            e.encode_into(&obs, Some(&w), &mut relabelled).unwrap();
+            let new_goal = [2.5, -3.0];
+            e.rewrite_goal(&mut relabelled, new_goal).unwrap();
+            let mut direct = Vec::new();
+            let moved = Observation {
+                goal: new_goal,
+                ..obs.clone()
+            };
+            e.encode_into(&moved, Some(&w), &mut direct).unwrap();
+            assert_eq!(relabelled, direct, "{level:?}");
+            assert!(e.rewrite_goal(&mut relabelled[1..], new_goal).is_err());
         }
     }
 

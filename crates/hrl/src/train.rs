@@ -13,6 +13,11 @@
 //!    stored as one transition (bootstrapping cut only when the episode terminated);
 //! 5. the agent does its share of gradient updates (`updates_per_step / train_every` per
 //!    environment step).
+//!
+//! With `high_level.hindsight_goals > 0`, a high level's closed decisions of each episode are
+//! also kept, and when the episode ends they are stored again with goals the robot reached
+//! later ([`crate::hindsight`]). Decisions of episodes still open at a checkpoint are not
+//! relabelled after a resume (the worlds restart).
 
 use std::collections::VecDeque;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -28,6 +33,7 @@ use serde::{Deserialize, Serialize};
 use crate::config::TrainConfig;
 use crate::controller::LowLevelController;
 use crate::error::HrlError;
+use crate::hindsight::{ClosedDecision, relabel_episode};
 use crate::model::{ModelCard, Provenance};
 use crate::observation::{Level, ObservationEncoder};
 use crate::run::{MetricsRow, RunDir, RunMeta};
@@ -35,6 +41,9 @@ use crate::weights::{SkillWeights, WEIGHT_COUNT, WEIGHT_MAX};
 
 /// Salt of the per-episode skill-weight streams, so they differ from the simulator's.
 const WEIGHT_SALT: u64 = 0x005E_ED0F_5C11_u64;
+
+/// Salt of the per-episode hindsight streams.
+const HINDSIGHT_SALT: u64 = 0x0000_4E1D_5167_u64;
 
 /// How a training call ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -83,6 +92,9 @@ enum TrainedLevel {
         low: LowLevelController,
         weights: Vec<SkillWeights>,
         scratch: Vec<f32>,
+        /// Closed decisions of each world's open episode, kept for hindsight relabelling
+        /// (empty and unused when `hindsight_goals` is 0).
+        episodes: Vec<Vec<ClosedDecision>>,
     },
 }
 
@@ -154,6 +166,10 @@ struct Decision {
     action: Vec<f32>,
     reward: f32,
     steps_left: usize,
+    /// Low-level steps taken so far.
+    steps: u32,
+    /// Robot pose when the decision was made.
+    pose: [f32; 3],
 }
 
 /// Per-world episode bookkeeping.
@@ -231,10 +247,13 @@ pub fn train(
             &device,
             config.seed,
         )?;
+        // Every environment step stores at most one decision, plus its hindsight copies.
+        let stored =
+            (config.steps as usize + 1).saturating_mul(1 + config.high_level.hindsight_goals);
         let capacity = config
             .sac
             .buffer_size
-            .min(config.steps as usize + 1)
+            .min(stored)
             .max(config.sac.batch_size);
         let buffer = ReplayBuffer::new(capacity, &layout, low_bounds.len(), config.storage.into())?;
         let state = LoopState {
@@ -263,6 +282,7 @@ pub fn train(
                 low,
                 weights: vec![SkillWeights([0.0; WEIGHT_COUNT]); n],
                 scratch: Vec::new(),
+                episodes: vec![Vec::new(); n],
             }
         }
     };
@@ -270,6 +290,7 @@ pub fn train(
         Level::Low => 1,
         _ => config.high_level.hold,
     };
+    let hindsight_goals = config.high_level.hindsight_goals;
 
     // Each resume restarts the worlds on fresh seeds derived from the run seed.
     let env_seed = episode_seed(config.seed, usize::MAX, state.resumes);
@@ -321,6 +342,8 @@ pub fn train(
                     action: actions[k * a..(k + 1) * a].to_vec(),
                     reward: 0.0,
                     steps_left: hold,
+                    steps: 0,
+                    pose: envs.envs()[w].robot_pose().unwrap_or_default(),
                 });
             }
         }
@@ -345,11 +368,48 @@ pub fn train(
                 .expect("every world has an open decision");
             decision.reward += r;
             decision.steps_left -= 1;
+            decision.steps += 1;
             if decision.steps_left == 0 || done {
                 next_obs.clear();
                 logic.encode(w, &step.observation, &mut next_obs)?;
                 let d = decisions[w].take().expect("open decision");
                 buffer.push(&d.obs, &d.action, d.reward, &next_obs, step.terminated)?;
+                if let (TrainedLevel::High { episodes, .. }, true) =
+                    (&mut logic, hindsight_goals > 0)
+                {
+                    episodes[w].push(ClosedDecision {
+                        obs: d.obs,
+                        action: d.action,
+                        next_obs: next_obs.clone(),
+                        steps: d.steps,
+                        before: d.pose,
+                        after: result.pose,
+                    });
+                }
+            }
+            if let (
+                TrainedLevel::High {
+                    encoder, episodes, ..
+                },
+                true,
+            ) = (&mut logic, done)
+            {
+                let episode = std::mem::take(&mut episodes[w]);
+                let mut rng = ChaCha8Rng::seed_from_u64(episode_seed(
+                    config.seed ^ HINDSIGHT_SALT,
+                    w,
+                    state.world_episodes[w],
+                ));
+                let relabelled = relabel_episode(
+                    &episode,
+                    hindsight_goals,
+                    config.env.goal_radius,
+                    encoder,
+                    &mut rng,
+                )?;
+                for t in relabelled {
+                    buffer.push(&t.obs, &t.action, t.reward, &t.next_obs, t.terminated)?;
+                }
             }
             if done {
                 recent.push_back(EpisodeSummary {

@@ -50,6 +50,8 @@ fn every_stage_trains_and_the_hierarchy_drives() {
         let mut config = smoke_config();
         config.stage = stage;
         config.high_level.low_level_policy = low_policy.clone();
+        // One high level with hindsight relabelling, one without.
+        config.high_level.hindsight_goals = if stage == Stage::EcHrl { 2 } else { 0 };
         let run = run_to_end(&config, &root.join(stage.name()));
         let high_policy = run.policy_path(stage.name());
         let device = config.device.device().unwrap();

@@ -26,6 +26,8 @@ pub struct VecStep {
     pub step: Step,
     /// When the episode ended: the first observation of the next one, already reset.
     pub reset_observation: Option<Observation>,
+    /// The robot's pose `(x, y, heading)` right after the step (before any reset).
+    pub pose: [f32; 3],
 }
 
 /// `N` independent worlds.
@@ -92,6 +94,7 @@ impl VecEnv {
             .enumerate()
             .map(|(i, ((env, episode), &action))| {
                 let step = env.step(action)?;
+                let pose = env.robot_pose().ok_or(EnvError::NotReset)?;
                 let reset_observation = if step.terminated || step.truncated {
                     *episode += 1;
                     Some(env.reset(episode_seed(base, i, *episode))?)
@@ -101,6 +104,7 @@ impl VecEnv {
                 Ok(VecStep {
                     step,
                     reset_observation,
+                    pose,
                 })
             })
             .collect()

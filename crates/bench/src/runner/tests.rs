@@ -68,6 +68,7 @@ impl EvalEnv for ToyEnv {
             crashed,
             reached_goal,
             done: reached_goal || self.steps >= self.limit,
+            clearance_m: 1.0 - self.obs.x,
         })
     }
 
