@@ -1,5 +1,7 @@
-//! Trajectories drawn on the map as SVG (the layout of the paper's Fig. 7).
+//! Trajectories drawn on the map as SVG (the layout of the paper's Fig. 7), and the same
+//! drawing rasterised to PNG.
 
+use nav_sim::render::xml_escape;
 use nav_sim::walls::WallBox;
 use std::fmt::Write;
 
@@ -147,15 +149,66 @@ pub fn bounding_view(points: impl IntoIterator<Item = [f32; 2]>, margin: f32) ->
     ]
 }
 
-fn xml_escape(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
+/// Why an SVG drawing could not be rasterised.
+#[derive(Debug, thiserror::Error)]
+pub enum PngError {
+    /// The SVG text does not parse.
+    #[error("the drawing is not valid SVG: {0}")]
+    Svg(String),
+    /// The drawing has no area, or is too large to allocate.
+    #[error("the drawing's size {0} x {1} px cannot be rasterised")]
+    Size(u32, u32),
+    /// PNG encoding failed.
+    #[error("PNG encoding failed: {0}")]
+    Encode(String),
+}
+
+/// Rasterises SVG text (as [`trajectory_svg`] writes it) to PNG bytes at its own size. Text
+/// is left out: no fonts are bundled, so titles appear in the SVG only.
+pub fn svg_to_png(svg: &str) -> Result<Vec<u8>, PngError> {
+    use resvg::{tiny_skia, usvg};
+    let tree = usvg::Tree::from_str(svg, &usvg::Options::default())
+        .map_err(|e| PngError::Svg(e.to_string()))?;
+    let size = tree.size().to_int_size();
+    let mut pixmap = tiny_skia::Pixmap::new(size.width(), size.height())
+        .ok_or(PngError::Size(size.width(), size.height()))?;
+    resvg::render(&tree, tiny_skia::Transform::default(), &mut pixmap.as_mut());
+    pixmap
+        .encode_png()
+        .map_err(|e| PngError::Encode(e.to_string()))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn png_is_the_drawing_rasterised() {
+        let svg = trajectory_svg(&TrajectoryFigure {
+            title: "t",
+            walls: &[WallBox {
+                min: [0.0, 0.0],
+                max: [10.0, 1.0],
+            }],
+            view: [[0.0, 0.0], [10.0, 5.0]],
+            start: [1.0, 2.0],
+            goal: ([9.0, 4.0], 0.5),
+            paths: &[],
+        });
+        let png = svg_to_png(&svg).unwrap();
+        assert_eq!(&png[1..4], b"PNG");
+        // Width and height (big-endian, in the IHDR chunk) are the SVG's own, to a pixel.
+        let attribute = |name: &str| -> f32 {
+            let start = svg.find(&format!(" {name}=\"")).unwrap() + name.len() + 3;
+            let end = start + svg[start..].find('"').unwrap();
+            svg[start..end].parse().unwrap()
+        };
+        let width = u32::from_be_bytes(png[16..20].try_into().unwrap()) as f32;
+        let height = u32::from_be_bytes(png[20..24].try_into().unwrap()) as f32;
+        assert!((width - attribute("width")).abs() <= 1.0, "{width}");
+        assert!((height - attribute("height")).abs() <= 1.0, "{height}");
+        assert!(matches!(svg_to_png("<svg"), Err(PngError::Svg(_))));
+    }
 
     #[test]
     fn svg_has_walls_paths_start_and_goal_in_pixel_space() {

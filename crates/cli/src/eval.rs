@@ -4,7 +4,7 @@ use crate::methods::Selected;
 use crate::output::write_atomic;
 use crate::progress::RunProgress;
 use anyhow::{Context, Result};
-use bench::figure::{DrawnPath, TrajectoryFigure, trajectory_svg};
+use bench::figure::{DrawnPath, TrajectoryFigure, svg_to_png, trajectory_svg};
 use bench::protocol::Protocol;
 use bench::runner::{EvalConfig, EvalEnv, RunRecord, evaluate, outcomes};
 use bench::scenario::TestScenario;
@@ -62,13 +62,15 @@ where
                 100.0 * summary.timeout_rate
             ));
             if plan.figure_runs > 0 {
-                let file = format!("{name}-{protocol}-{}.svg", method.label().to_lowercase());
+                let file = format!("{name}-{protocol}-{}", method.slug());
                 let svg = figure(
                     &label,
                     scenario,
                     &records[..plan.figure_runs.min(records.len())],
                 );
-                write_atomic(&plan.out.join(file), svg.as_bytes())?;
+                let png = svg_to_png(&svg).with_context(|| format!("drawing {file}.png"))?;
+                write_atomic(&plan.out.join(format!("{file}.svg")), svg.as_bytes())?;
+                write_atomic(&plan.out.join(format!("{file}.png")), &png)?;
             }
             summaries.push(summary);
         }

@@ -8,7 +8,8 @@ use bench::dwa_controller::DwaFactory;
 use bench::learned::NavigatorFactory;
 use bench::runner::ControllerFactory;
 use clap::ValueEnum;
-use hrl::controller::Navigator;
+use hrl::controller::{LowLevelController, Navigator};
+use hrl::weights::SkillWeights;
 use nav_sim::env::Observation;
 use std::path::{Path, PathBuf};
 
@@ -33,7 +34,14 @@ pub enum Method {
     /// GRING (Guldenring et al.), a learned end-to-end baseline (needs a trained model).
     #[value(name = "gring")]
     Gring,
+    /// The low level alone with every skill weight at 0.1, the middle of its range: what
+    /// the hierarchy would do without a high level (evaluated only when named).
+    #[value(name = "low-level")]
+    LowLevel,
 }
+
+/// The skill weights of [`Method::LowLevel`].
+pub const FIXED_WEIGHTS: [f32; 5] = [0.1; 5];
 
 /// Why a method cannot be evaluated.
 #[derive(Debug, thiserror::Error)]
@@ -74,14 +82,20 @@ pub enum MethodError {
 }
 
 impl Method {
-    /// Every method, in the order of the paper's tables.
-    pub const ALL: [Method; 5] = [
+    /// Every method, in the order of the tables (the paper's, then the ablation).
+    pub const ALL: [Method; 6] = [
         Method::Gring,
         Method::Long,
         Method::Dwa,
         Method::Hrl,
         Method::EcHrl,
+        Method::LowLevel,
     ];
+
+    /// Whether `nav-eval` evaluates the method when no method is named (the paper's).
+    pub fn by_default(self) -> bool {
+        self != Method::LowLevel
+    }
 
     /// The name used in tables.
     pub fn label(self) -> &'static str {
@@ -91,6 +105,19 @@ impl Method {
             Method::Dwa => "DWA",
             Method::Long => "LONG",
             Method::Gring => "GRING",
+            Method::LowLevel => "Low level (w = 0.1)",
+        }
+    }
+
+    /// Its name on the command line and in file names.
+    pub fn slug(self) -> &'static str {
+        match self {
+            Method::EcHrl => "ec-hrl",
+            Method::Hrl => "hrl",
+            Method::Dwa => "dwa",
+            Method::Long => "long",
+            Method::Gring => "gring",
+            Method::LowLevel => "low-level",
         }
     }
 
@@ -101,6 +128,7 @@ impl Method {
             Method::Hrl => Some("hrl.policy"),
             Method::Long => Some("long.policy"),
             Method::Gring => Some("gring.policy"),
+            Method::LowLevel => Some(LOW_LEVEL_FILE),
             Method::Dwa => None,
         }
     }
@@ -125,21 +153,23 @@ impl Method {
                 path,
             });
         }
+        let model_error = |e: &dyn std::fmt::Display| MethodError::Model {
+            method: self.label(),
+            problem: e.to_string(),
+        };
         match self {
-            Method::EcHrl | Method::Hrl => {
-                let low = models.join(LOW_LEVEL_FILE);
+            Method::EcHrl | Method::Hrl | Method::LowLevel => {
                 let device = sac::DeviceChoice::Flex
                     .device()
-                    .map_err(|e| MethodError::Model {
-                        method: self.label(),
-                        problem: e.to_string(),
-                    })?;
-                let navigator = Navigator::load_hierarchy(&path, &low, &device).map_err(|e| {
-                    MethodError::Model {
-                        method: self.label(),
-                        problem: e.to_string(),
-                    }
-                })?;
+                    .map_err(|e| model_error(&e))?;
+                let navigator = if self == Method::LowLevel {
+                    let low =
+                        LowLevelController::load(&path, &device).map_err(|e| model_error(&e))?;
+                    Navigator::with_fixed_weights(low, SkillWeights(FIXED_WEIGHTS))
+                } else {
+                    let low = models.join(LOW_LEVEL_FILE);
+                    Navigator::load_hierarchy(&path, &low, &device).map_err(|e| model_error(&e))?
+                };
                 Ok(Box::new(NavigatorFactory::new(navigator)))
             }
             _ => Err(MethodError::LoaderMissing {
@@ -162,7 +192,7 @@ pub fn select(
     let mut chosen = Vec::new();
     let mut skipped = Vec::new();
     if named.is_empty() {
-        for m in Method::ALL {
+        for m in Method::ALL.into_iter().filter(|m| m.by_default()) {
             match m.load(models) {
                 Ok(f) => chosen.push((m, f)),
                 Err(e) => skipped.push(e),
@@ -196,6 +226,23 @@ mod tests {
             text.contains("EC-HRL") && text.contains("ec_hrl.policy"),
             "{text}"
         );
+    }
+
+    #[test]
+    fn slugs_are_the_command_line_names() {
+        for m in Method::ALL {
+            let value = m.to_possible_value().unwrap();
+            assert_eq!(value.get_name(), m.slug());
+        }
+    }
+
+    #[test]
+    fn the_low_level_ablation_runs_only_when_named() {
+        let models = Path::new("no-such-models-folder");
+        let (_, skipped) = select(&[], models).unwrap();
+        assert!(skipped.iter().all(|e| !e.to_string().contains("Low level")));
+        let err = select(&[Method::LowLevel], models).err().unwrap();
+        assert!(err.to_string().contains("low_level.policy"), "{err}");
     }
 
     #[test]

@@ -90,7 +90,13 @@ fn a_tiny_evaluation_writes_tables_and_figures() {
         line.contains("\"method\":\"DWA\"") && line.contains("\"protocol\":\"strict\""),
         "{line}"
     );
-    assert!(out.join("summary.md").is_file() && out.join("summary.csv").is_file());
+    assert!(out.join("summary.csv").is_file());
+    let report = std::fs::read_to_string(out.join("summary.md")).unwrap();
+    assert!(
+        report.starts_with("### corridor, strict protocol") && report.contains("| DWA |"),
+        "{report}"
+    );
     assert!(out.join("corridor-strict-dwa.svg").is_file());
+    assert!(out.join("corridor-strict-dwa.png").is_file());
     std::fs::remove_dir_all(&out).unwrap();
 }

@@ -150,7 +150,7 @@ pub fn render_svg(grid: &OccupancyGrid, scene: &Scene, pixels_per_metre: f32) ->
         r#"<text x="{}" y="{}" font-size="{font}" font-family="sans-serif">{}</text>"#,
         ox + font,
         -(oy + ey) + 1.3 * font,
-        escape(scene.title)
+        xml_escape(scene.title)
     );
     for (k, t) in scene.trajectories.iter().enumerate() {
         let y = -(oy + ey) + (2.6 + 1.2 * k as f32) * font;
@@ -163,14 +163,15 @@ pub fn render_svg(grid: &OccupancyGrid, scene: &Scene, pixels_per_metre: f32) ->
             t.colour,
             ox + 2.4 * font,
             0.9 * font,
-            escape(t.label)
+            xml_escape(t.label)
         );
     }
     s.push_str("</svg>\n");
     s
 }
 
-fn escape(text: &str) -> String {
+/// `text` with the characters that XML reserves in text content escaped.
+pub fn xml_escape(text: &str) -> String {
     text.replace('&', "&amp;")
         .replace('<', "&lt;")
         .replace('>', "&gt;")

@@ -20,7 +20,8 @@ struct Args {
     /// Scenario names (files SCENARIOS/NAME.toml) or paths to scenario files.
     #[arg(long, value_delimiter = ',', default_values = ["corridor", "mall"])]
     scenario: Vec<String>,
-    /// Methods to evaluate; by default every method whose model is present.
+    /// Methods to evaluate; by default every method of the paper whose model is present
+    /// (`low-level`, the low level alone with fixed weights, only when named).
     #[arg(long, value_enum, value_delimiter = ',', ignore_case = true)]
     method: Vec<Method>,
     /// Runs per method, scenario and protocol.
@@ -107,6 +108,8 @@ fn run(args: Args) -> Result<()> {
         out: &args.out,
     };
     let mut all: Vec<Summary> = Vec::new();
+    // The Markdown report: one headed table per scenario and protocol.
+    let mut report = String::new();
     for (name, file) in &files {
         let scenario = NavScenario::load(file, EnvConfig::default())?;
         let summaries = evaluate_scenario(name, &scenario, &methods, &plan)?;
@@ -116,13 +119,16 @@ fn run(args: Args) -> Result<()> {
                 .filter(|s| s.protocol == protocol)
                 .cloned()
                 .collect();
+            let section = format!(
+                "\n### {name}, {protocol} protocol ({} runs, seed {})\n\n{}",
+                plan.runs,
+                plan.seed,
+                markdown(&group)
+            );
             if args.format == Format::Markdown {
-                println!(
-                    "\n### {name}, {protocol} protocol ({} runs, seed {})\n",
-                    plan.runs, plan.seed
-                );
-                print!("{}", markdown(&group));
+                print!("{section}");
             }
+            report.push_str(&section);
         }
         all.extend(summaries);
     }
@@ -131,7 +137,7 @@ fn run(args: Args) -> Result<()> {
         Format::Csv => print!("{}", csv(&all)),
         Format::Json => print!("{}", json_lines(&all)),
     }
-    write_atomic(&args.out.join("summary.md"), markdown(&all).as_bytes())?;
+    write_atomic(&args.out.join("summary.md"), report.trim_start().as_bytes())?;
     write_atomic(&args.out.join("summary.csv"), csv(&all).as_bytes())?;
     write_atomic(&args.out.join("summary.jsonl"), json_lines(&all).as_bytes())?;
     Ok(())
