@@ -14,22 +14,11 @@ use hrl::controller::Navigator;
 use hrl::weights::{WEIGHT_COUNT, WEIGHT_NAMES};
 use nav_sim::config::EnvConfig;
 use std::path::{Path, PathBuf};
-use std::process::ExitCode;
 
 /// Steps this close to the goal (m) count as "near the goal".
 const NEAR_GOAL_M: f32 = 5.0;
 
-fn main() -> ExitCode {
-    match run() {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("error: {e}");
-            ExitCode::FAILURE
-        }
-    }
-}
-
-fn run() -> Result<(), Box<dyn std::error::Error>> {
+fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let models = PathBuf::from(args.first().map_or("models", String::as_str));
     let scenario_name = args.get(1).map_or("corridor", String::as_str);

@@ -16,7 +16,6 @@ use hrl::config::TrainConfig;
 use hrl::controller::{LowLevelController, Navigator};
 use hrl::weights::SkillWeights;
 use std::path::{Path, PathBuf};
-use std::process::ExitCode;
 
 /// The weight vectors studied: a middle setting, then one weight at a time pushed to its
 /// ends (order: collision, progress, speed, smoothness, safety).
@@ -32,17 +31,7 @@ const PRESETS: [(&str, [f32; 5]); 9] = [
     ("safety 0.2", [0.1, 0.1, 0.1, 0.1, 0.2]),
 ];
 
-fn main() -> ExitCode {
-    match run() {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("error: {e}");
-            ExitCode::FAILURE
-        }
-    }
-}
-
-fn run() -> Result<(), Box<dyn std::error::Error>> {
+fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let models = PathBuf::from(args.first().map_or("models", String::as_str));
     let runs: usize = match args.get(1) {
