@@ -10,7 +10,14 @@ use std::time::Instant;
 
 use clap::Parser;
 use sac::envs::{Env, Pendulum};
-use sac::{DeviceChoice, ObsLayout, ReplayBuffer, Sac, SacConfig, Storage, Trainer, evaluate};
+use sac::{
+    DeviceChoice, ObsLayout, ReplayBuffer, Sac, SacConfig, Storage, Trainer, UpdateOrder, evaluate,
+};
+
+/// burn-flex allocates every tensor it makes; mimalloc reuses freed blocks where the system
+/// allocator returns large ones to the kernel and faults them in again.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
 #[derive(Parser, Debug)]
 #[command(about = "Train SAC on Pendulum-v1 and evaluate it")]
@@ -24,6 +31,9 @@ struct Args {
     /// CPU threads for the tensor kernels.
     #[arg(long, default_value_t = 1)]
     threads: usize,
+    /// Update order, sequential or simultaneous (overrides the configuration's).
+    #[arg(long)]
+    update_order: Option<UpdateOrder>,
     /// Backend: flex, ndarray, cuda or wgpu.
     #[arg(long, default_value = "flex")]
     device: String,
@@ -54,10 +64,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
 
 fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
     let device = args.device.parse::<DeviceChoice>()?.device()?;
-    let config = match &args.config {
+    let mut config = match &args.config {
         Some(path) => SacConfig::from_toml_file(path)?,
         None => sb3_config(),
     };
+    if let Some(order) = args.update_order {
+        config.update_order = order;
+    }
     let mut env = Pendulum::new();
     let layout = ObsLayout::flat(env.obs_dim());
     let (low, high) = env.action_bounds();
@@ -91,6 +104,7 @@ fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
             "steps": args.steps,
             "seed": args.seed,
             "threads": args.threads,
+            "update_order": format!("{:?}", config.update_order).to_lowercase(),
             "device": args.device,
             "train_seconds": (train_seconds * 100.0).round() / 100.0,
             "steps_per_s": (args.steps as f64 / train_seconds * 10.0).round() / 10.0,

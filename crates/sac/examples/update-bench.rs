@@ -9,7 +9,12 @@ use std::time::Instant;
 use clap::Parser;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use sac::{DeviceChoice, ObsLayout, ReplayBuffer, Sac, SacConfig, Storage};
+use sac::{DeviceChoice, ObsLayout, ReplayBuffer, Sac, SacConfig, Storage, UpdateOrder};
+
+/// burn-flex allocates every tensor it makes; mimalloc reuses freed blocks where the system
+/// allocator returns large ones to the kernel and faults them in again.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
 #[derive(Parser, Debug)]
 #[command(about = "Time SAC gradient updates")]
@@ -26,6 +31,9 @@ struct Args {
     /// CPU threads for the tensor kernels.
     #[arg(long, default_value_t = 1)]
     threads: usize,
+    /// Update order: sequential (Stable-Baselines3's) or simultaneous (two threads).
+    #[arg(long, default_value = "sequential")]
+    update_order: UpdateOrder,
     /// Backend: flex, ndarray, cuda or wgpu.
     #[arg(long, default_value = "flex")]
     device: String,
@@ -62,6 +70,7 @@ fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
         hidden: args.hidden.clone(),
         batch_size: args.batch,
         buffer_size: FILL,
+        update_order: args.update_order,
         ..SacConfig::default()
     };
     let layout = ObsLayout::flat(args.obs_dim);
@@ -111,6 +120,7 @@ fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
             "hidden": args.hidden,
             "batch": args.batch,
             "threads": args.threads,
+            "update_order": format!("{:?}", args.update_order).to_lowercase(),
             "device": args.device,
             "ms_per_update": (ms * 1000.0).round() / 1000.0,
             "updates_per_s": (1000.0 / ms * 10.0).round() / 10.0,

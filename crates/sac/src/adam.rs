@@ -74,8 +74,8 @@ impl Adam {
         }
         let (b1, b2, eps) = (self.beta1, self.beta2, self.epsilon);
         for (((p, &g), m), v) in p.iter_mut().zip(g).zip(m.iter_mut()).zip(v.iter_mut()) {
-            *m = b1 * *m + (1.0 - b1) * g;
-            *v = b2 * *v + (1.0 - b2) * g * g;
+            *m = flush_tiny(b1 * *m + (1.0 - b1) * g);
+            *v = flush_tiny(b2 * *v + (1.0 - b2) * flush_tiny(g * g));
             *p -= step_size * *m / (v.sqrt() * inv_sqrt_bias2 + eps);
         }
     }
@@ -135,6 +135,20 @@ impl Adam {
             v,
         })
     }
+}
+
+/// Moments below this magnitude are set to zero.
+///
+/// Such a moment cannot move a parameter: `m` contributes at most about 1e-22 of the
+/// step size (the denominator is at least `eps`), and `sqrt(v)` below 1e-15 vanishes next
+/// to any `eps` that is not itself tiny. Left alone, a moment of a parameter whose gradient
+/// has become (nearly) zero decays through the subnormal numbers, where x86 arithmetic is
+/// about a hundred times slower.
+const TINY: f32 = 1e-30;
+
+#[inline(always)]
+fn flush_tiny(x: f32) -> f32 {
+    if x.abs() < TINY { 0.0 } else { x }
 }
 
 struct StepMapper<'a> {
@@ -219,5 +233,28 @@ mod tests {
         assert!(module.w.val().is_require_grad());
         let back = Adam::from_bytes(Path::new("adam.bin"), &adam.to_bytes()).unwrap();
         assert_eq!(back, adam);
+    }
+
+    #[test]
+    fn moments_of_a_vanished_gradient_reach_zero_without_subnormals() {
+        let mut adam = Adam::new(1e-8);
+        let mut p = vec![1.0f32];
+        adam.update(0, &mut p, &[1e-3], 1e-3, 1.0);
+        let moved = p[0];
+        for _ in 0..60_000 {
+            adam.update(0, &mut p, &[0.0], 1e-3, 1.0);
+            for x in [adam.m[0][0], adam.v[0][0]] {
+                assert!(x == 0.0 || x.is_normal(), "subnormal moment {x}");
+            }
+        }
+        assert_eq!((adam.m[0][0], adam.v[0][0]), (0.0, 0.0));
+        assert!(
+            p[0] < moved,
+            "the decaying first moment keeps moving the parameter"
+        );
+        // A gradient whose square underflows leaves v at zero, not subnormal.
+        adam.update(0, &mut p, &[1e-20], 1e-3, 1.0);
+        assert_eq!(adam.v[0][0], 0.0);
+        assert!(adam.m[0][0].is_normal());
     }
 }

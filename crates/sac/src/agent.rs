@@ -2,10 +2,13 @@
 //!
 //! One update (Haarnoja et al. 2018, "Soft Actor-Critic Algorithms and Applications"), in the
 //! order Stable-Baselines3 uses:
-//! 1. sample a minibatch and an action `a~ ~ pi(.|s)` with its log-density (kept on the tape);
-//! 2. temperature step on `log alpha` ([`Sac::temperature_step`]);
-//! 3. critic step ([`Sac::critic_step`]);
-//! 4. actor step through the updated critics ([`Sac::actor_step`]);
+//! 1. sample a minibatch;
+//! 2. critic step ([`critic_step`]);
+//! 3. actor step ([`actor_step`]) through the updated critics, or, with
+//!    [`UpdateOrder::Simultaneous`], through the critics before step 2, on a second thread
+//!    at the same time as step 2;
+//! 4. temperature step on `log alpha` ([`Sac::temperature_step`]), with the log-density of
+//!    step 3's sample (alpha in steps 2 and 3 is the value before this step);
 //! 5. Polyak update of the target critics ([`crate::polyak`]).
 
 use burn::module::Module;
@@ -18,7 +21,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::adam::Adam;
 use crate::buffer::{Batch, ReplayBuffer};
-use crate::config::SacConfig;
+use crate::config::{SacConfig, UpdateOrder};
 use crate::error::{Result, SacError};
 use crate::layout::ObsLayout;
 use crate::nets::{Actor, Critics};
@@ -231,21 +234,74 @@ impl Sac {
         let mut batch = std::mem::take(&mut self.batch);
         buffer.sample_into(&mut self.rng, b, &mut batch)?;
         let a = self.bounds.dim();
-        let pi_noise = self.normal_noise(b * a);
-        let next_noise = self.normal_noise(b * a);
+        let pi_noise = Tensor::from_data(
+            TensorData::new(self.normal_noise(b * a), [b, a]),
+            &self.device,
+        );
+        let next_noise = Tensor::from_data(
+            TensorData::new(self.normal_noise(b * a), [b, a]),
+            &self.plain,
+        );
         let t = self.to_device(&mut batch);
         self.batch = batch;
+        let step = StepInputs {
+            batch: &t,
+            alpha: self.temperature.alpha(),
+            config: &self.config,
+        };
 
-        // 1. a~ = tanh(mu(s) + sigma(s) eps), log pi(a~|s), on the actor's tape.
-        let noise = Tensor::from_data(TensorData::new(pi_noise, [b, a]), &self.device);
-        let (act_pi, log_prob_pi) = self.actor.sample(t.obs.clone(), noise);
-        let mean_log_prob = to_host(log_prob_pi.clone().detach().mean())?[0];
-        let alpha = self.temperature.alpha();
+        // 1.-3. critic step, actor step (each samples its own a~ or a').
+        let (critic, actor) = match self.config.update_order {
+            UpdateOrder::Sequential => {
+                let critic = critic_step(
+                    &mut self.critics,
+                    &mut self.critic_optim,
+                    &self.targets,
+                    &self.actor.valid(),
+                    next_noise,
+                    &step,
+                )?;
+                let fixed = self.critics.clone().no_grad();
+                let actor = actor_step(
+                    &mut self.actor,
+                    &mut self.actor_optim,
+                    &fixed,
+                    pi_noise,
+                    &step,
+                )?;
+                (critic, actor)
+            }
+            UpdateOrder::Simultaneous => {
+                let next_actor = self.actor.valid();
+                let fixed = self.critics.clone().no_grad();
+                let critic_job = || {
+                    critic_step(
+                        &mut self.critics,
+                        &mut self.critic_optim,
+                        &self.targets,
+                        &next_actor,
+                        next_noise,
+                        &step,
+                    )
+                };
+                let actor_job = || {
+                    actor_step(
+                        &mut self.actor,
+                        &mut self.actor_optim,
+                        &fixed,
+                        pi_noise,
+                        &step,
+                    )
+                };
+                // On a pool of one thread, `join` runs the two jobs one after the other.
+                let (critic, actor) = rayon::join(critic_job, actor_job);
+                (critic?, actor?)
+            }
+        };
+        let alpha = step.alpha;
 
-        // 2.-4. the three steps.
-        let alpha_loss = self.temperature_step(f64::from(mean_log_prob));
-        let (critic_loss, q_mean) = self.critic_step(&t, next_noise, alpha)?;
-        let actor_loss = self.actor_step(t.obs, act_pi, log_prob_pi, alpha)?;
+        // 4. temperature step, with the log-density of the actor step's sample.
+        let alpha_loss = self.temperature_step(f64::from(actor.mean_log_prob));
 
         // 5. target <- (1 - tau) target + tau online.
         self.counters.updates += 1;
@@ -257,16 +313,21 @@ impl Sac {
             self.targets = polyak_update(&self.critics, self.targets.clone(), self.config.tau);
         }
         let stats = UpdateStats {
-            critic_loss,
-            actor_loss,
+            critic_loss: critic.loss,
+            actor_loss: actor.loss,
             alpha: alpha as f32,
             alpha_loss: alpha_loss as f32,
-            q_mean,
-            entropy: -mean_log_prob,
+            q_mean: critic.q_mean,
+            entropy: -actor.mean_log_prob,
         };
-        if [critic_loss, actor_loss, q_mean, stats.entropy]
-            .iter()
-            .any(|x| !x.is_finite())
+        if [
+            stats.critic_loss,
+            stats.actor_loss,
+            stats.q_mean,
+            stats.entropy,
+        ]
+        .iter()
+        .any(|x| !x.is_finite())
         {
             return Err(SacError::input(format!(
                 "update {}: non-finite loss ({stats:?}); check rewards and observations",
@@ -314,61 +375,88 @@ impl Sac {
         self.temperature
             .step(mean_log_prob, self.config.learning_rate)
     }
+}
 
-    /// Critic step. With `a' ~ pi(.|s')` and the target critics `Q'_k`,
-    ///
-    /// `y = r + gamma (1 - terminated) (min_k Q'_k(s', a') - alpha log pi(a'|s'))`
-    /// `L_Q = 1/2 sum_k mean_batch (Q_k(s, a) - y)^2`
-    ///
-    /// `y` is computed off the tape. Returns `L_Q` and the mean of `Q_k(s, a)`.
-    fn critic_step(
-        &mut self,
-        t: &DeviceBatch,
-        next_noise: Vec<f32>,
-        alpha: f64,
-    ) -> Result<(f32, f32)> {
-        let (b, a) = (self.config.batch_size, self.bounds.dim());
-        let noise = Tensor::from_data(TensorData::new(next_noise, [b, a]), &self.plain);
-        let (next_act, next_log_prob) = self.actor.valid().sample(t.next_obs.clone(), noise);
-        let next_q = self.targets.min_q(t.next_obs.clone(), next_act);
-        let soft_value = next_q - next_log_prob.mul_scalar(alpha);
-        let y =
-            t.reward.clone() + t.not_terminated.clone() * soft_value.mul_scalar(self.config.gamma);
-        let y = y.autodiff().unsqueeze_dim::<3>(0);
+/// What both losses of one update read.
+struct StepInputs<'a> {
+    batch: &'a DeviceBatch,
+    /// The temperature before this update's temperature step.
+    alpha: f64,
+    config: &'a SacConfig,
+}
 
-        let q = self.critics.forward(t.obs.clone(), t.act.clone());
-        let q_mean = to_host(q.clone().detach().mean())?[0];
-        let critics = crate::nets::CRITICS as f64;
-        let loss = (q - y).powi_scalar(2).mean().mul_scalar(0.5 * critics);
-        let loss_value = to_host(loss.clone().detach())?[0];
-        let grads = GradientsParams::from_grads(loss.backward(), &self.critics);
-        self.critics =
-            self.critic_optim
-                .step(self.config.learning_rate, self.critics.clone(), grads);
-        Ok((loss_value, q_mean))
-    }
+/// Figures of a critic step.
+struct CriticFigures {
+    loss: f32,
+    q_mean: f32,
+}
 
-    /// Actor step, through the reparameterised sample `a~` and the updated critics (whose
-    /// weights are held fixed here):
-    ///
-    /// `L_pi = mean_batch [ alpha log pi(a~|s) - min_k Q_k(s, a~) ]`
-    fn actor_step(
-        &mut self,
-        obs: Tensor<3>,
-        act_pi: Tensor<2>,
-        log_prob_pi: Tensor<2>,
-        alpha: f64,
-    ) -> Result<f32> {
-        let critics = self.critics.clone().no_grad();
-        let q_pi = critics.min_q(obs, act_pi);
-        let loss = (log_prob_pi.mul_scalar(alpha) - q_pi).mean();
-        let loss_value = to_host(loss.clone().detach())?[0];
-        let grads = GradientsParams::from_grads(loss.backward(), &self.actor);
-        self.actor = self
-            .actor_optim
-            .step(self.config.learning_rate, self.actor.clone(), grads);
-        Ok(loss_value)
-    }
+/// Figures of an actor step.
+struct ActorFigures {
+    loss: f32,
+    mean_log_prob: f32,
+}
+
+/// Critic step. With `a' ~ pi(.|s')` from `next_actor` (off the tape) and the target
+/// critics `Q'_k`,
+///
+/// `y = r + gamma (1 - terminated) (min_k Q'_k(s', a') - alpha log pi(a'|s'))`
+/// `L_Q = 1/2 sum_k mean_batch (Q_k(s, a) - y)^2`
+///
+/// `y` is computed off the tape; one Adam step on the critics.
+fn critic_step(
+    critics: &mut Critics,
+    optim: &mut Adam,
+    targets: &Critics,
+    next_actor: &Actor,
+    next_noise: Tensor<2>,
+    step: &StepInputs,
+) -> Result<CriticFigures> {
+    let t = step.batch;
+    let (next_act, next_log_prob) = next_actor.sample(t.next_obs.clone(), next_noise);
+    let next_q = targets.min_q(t.next_obs.clone(), next_act);
+    let soft_value = next_q - next_log_prob.mul_scalar(step.alpha);
+    let y = t.reward.clone() + t.not_terminated.clone() * soft_value.mul_scalar(step.config.gamma);
+    let y = y.autodiff().unsqueeze_dim::<3>(0);
+
+    let q = critics.forward(t.obs.clone(), t.act.clone());
+    let q_mean = to_host(q.clone().detach().mean())?[0];
+    let members = crate::nets::CRITICS as f64;
+    let loss = (q - y).powi_scalar(2).mean().mul_scalar(0.5 * members);
+    let loss_value = to_host(loss.clone().detach())?[0];
+    let grads = GradientsParams::from_grads(loss.backward(), &*critics);
+    *critics = optim.step(step.config.learning_rate, critics.clone(), grads);
+    Ok(CriticFigures {
+        loss: loss_value,
+        q_mean,
+    })
+}
+
+/// Actor step, through a reparameterised sample `a~ = tanh(mu(s) + sigma(s) eps)` and the
+/// critics `fixed` (no gradient reaches their weights):
+///
+/// `L_pi = mean_batch [ alpha log pi(a~|s) - min_k Q_k(s, a~) ]`
+///
+/// One Adam step on the actor; also returns `mean_batch log pi(a~|s)` for the temperature.
+fn actor_step(
+    actor: &mut Actor,
+    optim: &mut Adam,
+    fixed: &Critics,
+    noise: Tensor<2>,
+    step: &StepInputs,
+) -> Result<ActorFigures> {
+    let obs = step.batch.obs.clone();
+    let (act_pi, log_prob_pi) = actor.sample(obs.clone(), noise);
+    let mean_log_prob = to_host(log_prob_pi.clone().detach().mean())?[0];
+    let q_pi = fixed.min_q(obs, act_pi);
+    let loss = (log_prob_pi.mul_scalar(step.alpha) - q_pi).mean();
+    let loss_value = to_host(loss.clone().detach())?[0];
+    let grads = GradientsParams::from_grads(loss.backward(), &*actor);
+    *actor = optim.step(step.config.learning_rate, actor.clone(), grads);
+    Ok(ActorFigures {
+        loss: loss_value,
+        mean_log_prob,
+    })
 }
 
 #[cfg(test)]
@@ -391,11 +479,12 @@ mod tests {
         flat.0
     }
 
-    fn small_agent(seed: u64) -> (Sac, ReplayBuffer) {
+    fn small_agent(seed: u64, update_order: UpdateOrder) -> (Sac, ReplayBuffer) {
         let config = SacConfig {
             hidden: vec![16, 16],
             batch_size: 32,
             buffer_size: 128,
+            update_order,
             ..SacConfig::default()
         };
         let layout = ObsLayout::flat(3);
@@ -415,29 +504,50 @@ mod tests {
 
     #[test]
     fn each_step_changes_only_its_own_network() {
-        let (mut agent, buffer) = small_agent(0);
+        let (mut agent, buffer) = small_agent(0, UpdateOrder::Sequential);
         let mut batch = Batch::default();
         buffer.sample_into(&mut agent.rng, 32, &mut batch).unwrap();
         let t = agent.to_device(&mut batch);
+        let step = StepInputs {
+            batch: &t,
+            alpha: 0.5,
+            config: &agent.config.clone(),
+        };
         let (actor0, critics0, targets0) = (
             params(&agent.actor),
             params(&agent.critics),
             params(&agent.targets),
         );
 
-        let noise = agent.clone_noise(32);
-        agent.critic_step(&t, noise, 0.5).unwrap();
+        let noise = |agent: &mut Sac, device: &Device| {
+            Tensor::from_data(TensorData::new(agent.clone_noise(32), [32, 1]), device)
+        };
+        let (plain, device) = (agent.plain.clone(), agent.device.clone());
+        let next_noise = noise(&mut agent, &plain);
+        critic_step(
+            &mut agent.critics,
+            &mut agent.critic_optim,
+            &agent.targets,
+            &agent.actor.valid(),
+            next_noise,
+            &step,
+        )
+        .unwrap();
         let critics1 = params(&agent.critics);
         assert_eq!(params(&agent.actor), actor0, "critic step moved the actor");
         assert_ne!(critics1, critics0, "critic step did not move the critics");
         assert_eq!(params(&agent.targets), targets0);
 
-        let noise = Tensor::from_data(
-            TensorData::new(agent.clone_noise(32), [32, 1]),
-            &agent.device,
-        );
-        let (act, log_prob) = agent.actor.sample(t.obs.clone(), noise);
-        agent.actor_step(t.obs, act, log_prob, 0.5).unwrap();
+        let pi_noise = noise(&mut agent, &device);
+        let fixed = agent.critics.clone().no_grad();
+        actor_step(
+            &mut agent.actor,
+            &mut agent.actor_optim,
+            &fixed,
+            pi_noise,
+            &step,
+        )
+        .unwrap();
         assert_eq!(
             params(&agent.critics),
             critics1,
@@ -453,7 +563,7 @@ mod tests {
 
     #[test]
     fn actor_loss_computes_no_critic_weight_gradients() {
-        let (mut agent, buffer) = small_agent(2);
+        let (mut agent, buffer) = small_agent(2, UpdateOrder::Sequential);
         let mut batch = Batch::default();
         buffer.sample_into(&mut agent.rng, 32, &mut batch).unwrap();
         let t = agent.to_device(&mut batch);
@@ -474,17 +584,30 @@ mod tests {
         }
     }
 
+    /// 30 updates of a small agent on a pool of `threads` threads.
+    fn thirty_updates(
+        order: UpdateOrder,
+        threads: usize,
+    ) -> (Vec<UpdateStats>, f64, Vec<f32>, Vec<f32>) {
+        crate::with_cpu_threads(threads, || {
+            let (mut agent, buffer) = small_agent(7, order);
+            let stats: Vec<UpdateStats> = (0..30).map(|_| agent.update(&buffer).unwrap()).collect();
+            (
+                stats,
+                agent.alpha(),
+                params(&agent.actor),
+                params(&agent.targets),
+            )
+        })
+        .unwrap()
+    }
+
     #[test]
     fn updates_are_reproducible_and_move_alpha_down_from_high_entropy() {
-        let run = || {
-            let (mut agent, buffer) = small_agent(7);
-            let stats: Vec<UpdateStats> = (0..30).map(|_| agent.update(&buffer).unwrap()).collect();
-            (stats, agent.alpha(), params(&agent.targets))
-        };
-        let (a, alpha, targets) = run();
-        let (b, _, targets_b) = run();
+        let (a, alpha, actor, targets) = thirty_updates(UpdateOrder::Sequential, 1);
+        let (b, _, actor_b, targets_b) = thirty_updates(UpdateOrder::Sequential, 1);
         assert_eq!(a, b);
-        assert_eq!(targets, targets_b);
+        assert_eq!((actor, targets), (actor_b, targets_b));
         // A fresh 1-D policy has entropy well above the target -1: alpha must fall.
         assert!(a[0].entropy > -1.0);
         assert!(alpha < 1.0, "alpha {alpha}");
@@ -495,8 +618,21 @@ mod tests {
     }
 
     #[test]
+    fn simultaneous_updates_do_not_depend_on_the_thread_count() {
+        let one = thirty_updates(UpdateOrder::Simultaneous, 1);
+        let two = thirty_updates(UpdateOrder::Simultaneous, 2);
+        assert_eq!(one, two);
+        // The first update's critic step is the same in both orders; its actor step reads
+        // other critics, so the actors part.
+        let sequential = thirty_updates(UpdateOrder::Sequential, 1);
+        assert_eq!(one.0[0].critic_loss, sequential.0[0].critic_loss);
+        assert_ne!(one.0[0].actor_loss, sequential.0[0].actor_loss);
+        assert_ne!(one.2, sequential.2);
+    }
+
+    #[test]
     fn acting_checks_shapes_and_scales_to_bounds() {
-        let (mut agent, _) = small_agent(1);
+        let (mut agent, _) = small_agent(1, UpdateOrder::Sequential);
         assert!(agent.act_batch(&[0.0; 5], 2, Mode::Deterministic).is_err());
         assert!(
             agent

@@ -47,6 +47,22 @@ pub struct SacConfig {
     pub log_std_max: f64,
     /// Adam epsilon (default 1e-8, as PyTorch).
     pub adam_epsilon: f64,
+    /// Which critics the actor's loss goes through (default sequential).
+    pub update_order: UpdateOrder,
+}
+
+/// The order of the critic and actor steps within one update.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum UpdateOrder {
+    /// Critic step first, then the actor step through the updated critics, as
+    /// Stable-Baselines3 and CleanRL do.
+    #[default]
+    Sequential,
+    /// The actor's loss goes through the critics as they were before this update's critic
+    /// step. The two steps then share no state and run at the same time on two threads;
+    /// the results do not depend on the thread count.
+    Simultaneous,
 }
 
 impl Default for SacConfig {
@@ -68,6 +84,21 @@ impl Default for SacConfig {
             log_std_min: -20.0,
             log_std_max: 2.0,
             adam_epsilon: 1e-8,
+            update_order: UpdateOrder::Sequential,
+        }
+    }
+}
+
+impl std::str::FromStr for UpdateOrder {
+    type Err = SacError;
+
+    fn from_str(s: &str) -> Result<Self> {
+        match s {
+            "sequential" => Ok(Self::Sequential),
+            "simultaneous" => Ok(Self::Simultaneous),
+            other => Err(SacError::input(format!(
+                "unknown update order `{other}`: expected sequential or simultaneous"
+            ))),
         }
     }
 }
@@ -174,6 +205,9 @@ mod tests {
         assert_eq!(c.tau, 0.005);
         assert_eq!(c.hidden, vec![64, 64]);
         assert_eq!(c.batch_size, 256);
+        assert_eq!(c.update_order, UpdateOrder::Sequential);
+        let c = SacConfig::from_toml_str("update_order = \"simultaneous\"\n", "t.toml").unwrap();
+        assert_eq!(c.update_order, UpdateOrder::Simultaneous);
     }
 
     #[test]
@@ -196,6 +230,7 @@ mod tests {
             ("hidden = []", "hidden"),
             ("train_every = 0", "train_every"),
             ("learning_rate = -1.0", "learning_rate"),
+            ("update_order = \"parallel\"", "update_order"),
         ] {
             let err = SacConfig::from_toml_str(text, "sac.toml")
                 .unwrap_err()

@@ -45,7 +45,7 @@ mod train;
 pub use agent::{Counters, Sac, UpdateStats};
 pub use buffer::{Batch, ReplayBuffer, Storage};
 pub use burn::tensor::Device;
-pub use config::SacConfig;
+pub use config::{SacConfig, UpdateOrder};
 pub use device::{DeviceChoice, with_cpu_threads};
 pub use error::{Result, SacError};
 pub use layout::{ConvLayer, EncoderConfig, ObsLayout, Pool, Segment};

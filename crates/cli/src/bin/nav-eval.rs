@@ -13,6 +13,10 @@ use nav_sim::config::EnvConfig;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
+/// The learned policies allocate every tensor; mimalloc reuses freed blocks.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 /// Evaluate navigation methods on the test scenarios (paired runs, both crash protocols).
 #[derive(Debug, Parser)]
 #[command(version)]

@@ -2,6 +2,10 @@
 
 use clap::Parser;
 
+/// The learners allocate every tensor; mimalloc reuses freed blocks (docs/BENCHMARKS.md).
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 fn main() -> std::process::ExitCode {
     match nav_cli::train::run(nav_cli::train::TrainArgs::parse()) {
         Ok(()) => std::process::ExitCode::SUCCESS,
