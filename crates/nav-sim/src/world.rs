@@ -21,12 +21,23 @@ pub struct StaticWorld {
 }
 
 impl StaticWorld {
-    /// Precomputes everything for `grid`.
+    /// Precomputes everything for `grid`. The three parts are independent and built with
+    /// `rayon::join`, so that an idle thread of a vectorised env helps a world that resets
+    /// (the result does not depend on the thread count).
     pub fn new(grid: OccupancyGrid, planner: &PlannerConfig) -> Self {
+        let (caster, (walls, planner)) = rayon::join(
+            || GridRayCaster::new(&grid),
+            || {
+                rayon::join(
+                    || StaticWalls::new(&grid),
+                    || CoarsePlanner::new(&grid, planner),
+                )
+            },
+        );
         Self {
-            caster: GridRayCaster::new(&grid),
-            walls: StaticWalls::new(&grid),
-            planner: CoarsePlanner::new(&grid, planner),
+            caster,
+            walls,
+            planner,
             grid,
         }
     }
