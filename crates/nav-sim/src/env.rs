@@ -122,6 +122,11 @@ struct Episode {
     crowd_rng: ChaCha8Rng,
     noise_rng: ChaCha8Rng,
     discs: Vec<Disc>,
+    /// The static part of the scan (walls only) and the pose it was cast from: a step that
+    /// leaves the pose unchanged (a crash that restores the previous pose, or standing
+    /// still) reuses it instead of casting again.
+    static_ranges: Vec<f32>,
+    static_pose: Option<[f32; 3]>,
     scan: LaserScan,
     done: bool,
 }
@@ -243,6 +248,8 @@ impl NavEnv {
             crowd_rng: stream(seed, CROWD_STREAM),
             noise_rng: stream(seed, NOISE_STREAM),
             discs: Vec::with_capacity(radii.len()),
+            static_ranges: vec![cfg.lidar.range_max; cfg.lidar.beams],
+            static_pose: None,
             scan: LaserScan::empty(cfg.lidar.beams, cfg.lidar.range_max),
             done: false,
         };
@@ -372,10 +379,14 @@ impl NavEnv {
 impl Episode {
     /// Casts the scan at the current pose: walls, pedestrians, noise.
     fn sense(&mut self, beams: &BeamGeometry, range_max: f32) {
+        if self.static_pose != Some(self.pose) {
+            self.world
+                .caster
+                .scan_into(self.pose, &beams.dirs, range_max, &mut self.static_ranges);
+            self.static_pose = Some(self.pose);
+        }
         let ranges = &mut self.scan.ranges;
-        self.world
-            .caster
-            .scan_into(self.pose, &beams.dirs, range_max, ranges);
+        ranges.copy_from_slice(&self.static_ranges);
         self.discs.clear();
         self.discs
             .extend(self.crowd.pedestrians().iter().map(|p| Disc {

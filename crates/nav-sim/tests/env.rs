@@ -8,6 +8,7 @@ use nav_sim::config::{CrashProtocol, EnvConfig};
 use nav_sim::env::{EnvSource, NavEnv};
 use nav_sim::footprint::Footprint;
 use nav_sim::grid::OccupancyGrid;
+use nav_sim::lidar::{Disc, add_discs, beam_directions};
 use nav_sim::planner::disc_clear;
 use nav_sim::reward::{StepOutcome, reward_terms};
 use nav_sim::scenario::Scenario;
@@ -121,6 +122,61 @@ fn crash_protocols_restore_pose_or_end_the_episode() {
             }
         }
     }
+}
+
+/// The scan a fresh cast at the robot's pose gives (walls, then pedestrians; no noise).
+fn fresh_scan(env: &NavEnv, beams: usize, range_max: f32) -> Vec<f32> {
+    let pose = env.robot_pose().unwrap();
+    let mut ranges = vec![0.0; beams];
+    env.world()
+        .unwrap()
+        .caster
+        .scan_into(pose, &beam_directions(beams), range_max, &mut ranges);
+    let discs: Vec<Disc> = env
+        .pedestrians()
+        .iter()
+        .map(|p| Disc {
+            center: p.position,
+            radius: p.radius,
+        })
+        .collect();
+    add_discs(pose, -std::f32::consts::PI, &discs, &mut ranges);
+    ranges
+}
+
+#[test]
+fn steps_that_keep_the_pose_reuse_the_static_scan_exactly() {
+    let mut cfg = EnvConfig {
+        crash: CrashProtocol::RestorePose,
+        ..EnvConfig::default()
+    };
+    cfg.lidar.noise_sigma_max = 0.0;
+    let (beams, range_max) = (cfg.lidar.beams, cfg.lidar.range_max);
+    let mut env = NavEnv::new(cfg.clone(), corridor(&cfg)).unwrap();
+    env.reset(3).unwrap();
+    let mut kept = 0;
+    for i in 0..300 {
+        // Turn towards the wall and drive into it: crashes restore the previous pose;
+        // every fifth step stands still.
+        let before = env.robot_pose().unwrap();
+        let action = if i % 5 == 0 {
+            [0.0, 0.0]
+        } else if before[2] > -1.5 {
+            [0.5, -0.64]
+        } else {
+            [0.5, 0.0]
+        };
+        let step = env.step(action).unwrap();
+        if env.robot_pose().unwrap() == before {
+            kept += 1;
+        }
+        assert_eq!(
+            step.observation.scan.ranges,
+            fresh_scan(&env, beams, range_max),
+            "step {i}"
+        );
+    }
+    assert!(kept > 50, "only {kept} steps kept the pose");
 }
 
 #[test]
