@@ -21,23 +21,12 @@ pub struct StaticWorld {
 }
 
 impl StaticWorld {
-    /// Precomputes everything for `grid`. The three parts are independent and built with
-    /// `rayon::join`, so that an idle thread of a vectorised env helps a world that resets
-    /// (the result does not depend on the thread count).
+    /// Precomputes everything for `grid`.
     pub fn new(grid: OccupancyGrid, planner: &PlannerConfig) -> Self {
-        let (caster, (walls, planner)) = rayon::join(
-            || GridRayCaster::new(&grid),
-            || {
-                rayon::join(
-                    || StaticWalls::new(&grid),
-                    || CoarsePlanner::new(&grid, planner),
-                )
-            },
-        );
         Self {
-            caster,
-            walls,
-            planner,
+            caster: GridRayCaster::new(&grid),
+            walls: StaticWalls::new(&grid),
+            planner: CoarsePlanner::new(&grid, planner),
             grid,
         }
     }
