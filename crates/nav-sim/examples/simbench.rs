@@ -9,7 +9,8 @@
 //!
 //! `env-step` runs one thread with random actions, 512 beams, on 50 x 50 m indoor training
 //! maps with 15 pedestrians (a new map per episode, resets timed too) and on the corridor
-//! scenario. `vec-env` times the vectorised env on one thread and on `--threads` threads, and
+//! scenario; `us_per_moving_step` is the mean time of the steps without a crash (the robot
+//! moved and a new scan was cast), resets excluded. `vec-env` times the vectorised env on one thread and on `--threads` threads, and
 //! reports the process CPU time per step for both (where `/proc/self/stat` exists), which
 //! shows the work the threads add when the machine is too busy for wall-clock speed-ups.
 
@@ -207,10 +208,17 @@ fn env_step(args: &[String]) -> Result<(), String> {
         env.reset(seed).map_err(|e| e.to_string())?;
         reset_time += t0.elapsed().as_secs_f64();
         let (mut crashes, mut pedestrians) = (0usize, env.pedestrians().len());
+        // Steps without a crash move the robot and cast a new scan; crash steps put it back
+        // and reuse the last one. Their times are kept apart.
+        let mut moving_time = 0.0f64;
         for _ in 0..steps {
+            let t = Instant::now();
             let step = env
                 .step(random_action(&mut rng))
                 .map_err(|e| e.to_string())?;
+            if !step.info.crashed {
+                moving_time += t.elapsed().as_secs_f64();
+            }
             crashes += usize::from(step.info.crashed);
             if step.terminated || step.truncated {
                 episode += 1;
@@ -229,11 +237,12 @@ fn env_step(args: &[String]) -> Result<(), String> {
             _ => String::new(),
         };
         println!(
-            "{{\"bench\":\"env-step\",\"source\":\"{name}\",\"threads\":1,\"beams\":{},\"pedestrians\":{pedestrians},\"steps\":{steps},\"episodes_reset\":{episode},\"crashes\":{crashes},\"reset_share\":{:.3},\"us_per_step\":{:.2},\"steps_per_s\":{:.0}{cpu}}}",
+            "{{\"bench\":\"env-step\",\"source\":\"{name}\",\"threads\":1,\"beams\":{},\"pedestrians\":{pedestrians},\"steps\":{steps},\"episodes_reset\":{episode},\"crashes\":{crashes},\"reset_share\":{:.3},\"us_per_step\":{:.2},\"steps_per_s\":{:.0},\"us_per_moving_step\":{:.2}{cpu}}}",
             cfg.lidar.beams,
             reset_time / total,
             total / steps as f64 * 1e6,
-            steps as f64 / total
+            steps as f64 / total,
+            moving_time / (steps - crashes).max(1) as f64 * 1e6
         );
     }
     Ok(())
