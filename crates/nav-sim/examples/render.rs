@@ -8,6 +8,7 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 use nav_sim::config::EnvConfig;
+use nav_sim::crowd::Pedestrian;
 use nav_sim::env::{EnvSource, NavEnv};
 use nav_sim::lidar::Disc;
 use nav_sim::render::{Scene, Trajectory, render_svg, write_svg};
@@ -32,14 +33,7 @@ fn run() -> Result<(), String> {
         .map_err(|e| e.to_string())?;
     let first = env.reset(0).map_err(|e| e.to_string())?;
     let start = env.robot_pose().ok_or("no pose")?;
-    let peds: Vec<Disc> = env
-        .pedestrians()
-        .iter()
-        .map(|p| Disc {
-            center: p.position,
-            radius: p.radius,
-        })
-        .collect();
+    let peds: Vec<Disc> = env.pedestrians().iter().map(Pedestrian::disc).collect();
     // A short run of a greedy controller: turn towards the goal, drive when roughly facing it.
     let mut path = vec![[start[0], start[1]]];
     let mut obs = first.clone();

@@ -42,6 +42,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::grid::OccupancyGrid;
+use crate::lidar::Disc;
 use crate::planner::{CoarsePlanner, disc_clear, dist};
 
 /// Pedestrian model settings; `Default` gives the reference values and Helbing's force constants.
@@ -277,6 +278,14 @@ pub struct Pedestrian {
 }
 
 impl Pedestrian {
+    /// The disc the LiDAR sees.
+    pub fn disc(&self) -> Disc {
+        Disc {
+            center: self.position,
+            radius: self.radius,
+        }
+    }
+
     /// Preferred walking speed in m/s.
     pub fn preferred_speed(&self) -> f32 {
         self.preferred_speed

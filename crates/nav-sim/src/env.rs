@@ -389,10 +389,7 @@ impl Episode {
         ranges.copy_from_slice(&self.static_ranges);
         self.discs.clear();
         self.discs
-            .extend(self.crowd.pedestrians().iter().map(|p| Disc {
-                center: p.position,
-                radius: p.radius,
-            }));
+            .extend(self.crowd.pedestrians().iter().map(Pedestrian::disc));
         add_discs(self.pose, self.scan.angle_min, &self.discs, ranges);
         add_noise(ranges, self.noise_sigma, range_max, &mut self.noise_rng);
     }

@@ -5,6 +5,7 @@ use std::sync::Arc;
 
 use nav_sim::collision::{MovingBodies, StaticWalls};
 use nav_sim::config::{CrashProtocol, EnvConfig};
+use nav_sim::crowd::Pedestrian;
 use nav_sim::env::{EnvSource, NavEnv};
 use nav_sim::footprint::Footprint;
 use nav_sim::grid::OccupancyGrid;
@@ -132,14 +133,7 @@ fn fresh_scan(env: &NavEnv, beams: usize, range_max: f32) -> Vec<f32> {
         .unwrap()
         .caster
         .scan_into(pose, &beam_directions(beams), range_max, &mut ranges);
-    let discs: Vec<Disc> = env
-        .pedestrians()
-        .iter()
-        .map(|p| Disc {
-            center: p.position,
-            radius: p.radius,
-        })
-        .collect();
+    let discs: Vec<Disc> = env.pedestrians().iter().map(Pedestrian::disc).collect();
     add_discs(pose, -std::f32::consts::PI, &discs, &mut ranges);
     ranges
 }
