@@ -37,6 +37,8 @@ pub(crate) struct BlockSums {
     sum: Lanes,
     /// sum over N_i of rho_j log2 rho_j.
     sum_rho_log2: Lanes,
+    /// log2 |N_i|, the entropy's upper bound.
+    bound: Lanes,
 }
 
 impl BlockSums {
@@ -91,6 +93,7 @@ impl BlockSums {
             }; LANES],
             sum: centre,
             sum_rho_log2: [0.0; LANES],
+            bound: [angles.full_window_log2; LANES],
         };
         for (sum, &rho) in sums.sum_rho_log2.iter_mut().zip(&centre) {
             *sum = rho * log2(rho);
@@ -101,6 +104,11 @@ impl BlockSums {
             for (offset, sin) in [(offset, sin), (-offset, -sin)] {
                 let (raw, used) = gather::<CUT, WRAP>(scan, beams, offset);
                 sums.add::<CUT>(&relative_lanes(scan, &raw), &used, versine, sin);
+            }
+        }
+        if CUT {
+            for (bound, &count) in sums.bound.iter_mut().zip(&sums.count) {
+                *bound = log2(count);
             }
         }
         sums
@@ -149,7 +157,7 @@ impl BlockSums {
         for (lane, entropy) in entropies.iter_mut().enumerate() {
             let sum = self.sum[lane];
             let h = log2(sum) - self.sum_rho_log2[lane] / sum;
-            *entropy = h.max(0.0).min(log2(self.count[lane]));
+            *entropy = h.max(0.0).min(self.bound[lane]);
         }
         for (out, &entropy) in out.iter_mut().zip(&entropies) {
             *out = entropy;

@@ -11,6 +11,8 @@ pub(crate) struct OffsetAngles {
     increment: f32,
     /// [versine, sine] of m * increment at index m - 1.
     table: [[f32; 2]; TABLED],
+    /// log2(2k + 1): the entropy bound of a window that is not cut.
+    pub(crate) full_window_log2: f32,
 }
 
 impl OffsetAngles {
@@ -23,7 +25,11 @@ impl OffsetAngles {
             angle = angle.plus(&step);
             *entry = [angle.versine() as f32, angle.sin as f32];
         }
-        Self { increment, table }
+        Self {
+            increment,
+            table,
+            full_window_log2: crate::fast_log2::log2((2 * half_width + 1) as f32),
+        }
     }
 
     /// 1 - cos and sin of `m` times the increment, for m in 1..=`half_width`.
