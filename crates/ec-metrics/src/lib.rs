@@ -82,7 +82,7 @@
 #![no_std]
 mod config;
 mod error;
-mod fast_log2;
+mod fast_math;
 mod metrics;
 mod points;
 mod scan;

@@ -10,7 +10,7 @@
 //! without a scalar tail. Blocks whose windows neither wrap nor get cut (almost all of
 //! them) take a path without the index checks of the ends.
 
-use crate::fast_log2::log2;
+use crate::fast_math::{log2, sqrt};
 use crate::scan::ValidScan;
 use crate::step_angles::OffsetAngles;
 use crate::window::Topology;
@@ -141,9 +141,14 @@ impl BlockSums {
     /// `f32::MAX`.
     #[inline(always)]
     pub(crate) fn write_variation_rates(&self, out: &mut [f32]) {
-        for (lane, rate) in out.iter_mut().enumerate().take(LANES) {
-            let norm = libm::sqrtf(self.x[lane] * self.x[lane] + self.y[lane] * self.y[lane]);
+        // All lanes as whole vectors first (lanes past `out.len()` repeat a real centre).
+        let mut rates = [0.0_f32; LANES];
+        for (lane, rate) in rates.iter_mut().enumerate() {
+            let norm = sqrt(self.x[lane] * self.x[lane] + self.y[lane] * self.y[lane]);
             *rate = (norm / (self.count[lane] * self.centre[lane])).min(f32::MAX);
+        }
+        for (out, &rate) in out.iter_mut().zip(&rates) {
+            *out = rate;
         }
     }
 

@@ -28,7 +28,7 @@ impl OffsetAngles {
         Self {
             increment,
             table,
-            full_window_log2: crate::fast_log2::log2((2 * half_width + 1) as f32),
+            full_window_log2: crate::fast_math::log2((2 * half_width + 1) as f32),
         }
     }
 

@@ -1,5 +1,6 @@
-//! A branch-free base-2 logarithm for positive normal `f32`, written so that loops over
-//! arrays of it vectorise.
+//! A branch-free base-2 logarithm and square root for `f32`, written so that loops over
+//! arrays of them vectorise (libm's `sqrtf` is a scalar instruction in inline assembly,
+//! which the compiler can neither vectorise nor encode for AVX).
 
 /// Bits of sqrt(1/2): the mantissa is reduced into [sqrt(1/2), sqrt(2)).
 const SQRT_HALF_BITS: u32 = 0x3f35_04f3;
@@ -27,9 +28,70 @@ pub(crate) fn log2(x: f32) -> f32 {
     exponent as f32 + s * (a0 + s2 * (a1 + s2 * (a2 + s2 * a3)))
 }
 
+/// Bits whose shift by one approximates 1 / sqrt(x) to within 3.5 % (the classic
+/// inverse-square-root constant, refined by Lomont).
+const INVERSE_SQRT_MAGIC: u32 = 0x5f37_5a86;
+
+/// Inputs below this are scaled by 2^100 first, so that the initial guess is taken from a
+/// normal number.
+const TINY: f32 = 1.0e-30;
+
+/// sqrt(x) for a finite `x >= 0`, within about 2 units in the last place; 0 for 0.
+///
+/// 1 / sqrt(x) from the bits, three Newton steps r (3 - x r^2) / 2 (the relative error
+/// goes 3.5e-2, 1.8e-3, 5e-6, 4e-11 before rounding), then sqrt(x) = x / sqrt(x).
+#[inline(always)]
+pub(crate) fn sqrt(x: f32) -> f32 {
+    let tiny = x < TINY;
+    let scaled = if tiny {
+        x * f32::from_bits(0x7180_0000)
+    } else {
+        x
+    };
+    let half = 0.5 * scaled;
+    let mut inverse = f32::from_bits(INVERSE_SQRT_MAGIC.wrapping_sub(scaled.to_bits() >> 1));
+    for _ in 0..3 {
+        inverse *= 1.5 - half * inverse * inverse;
+    }
+    let root = scaled * inverse;
+    let root = if tiny {
+        root * f32::from_bits(0x2680_0000)
+    } else {
+        root
+    };
+    if x > 0.0 { root } else { 0.0 }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn square_root_is_close_to_libm_from_zero_to_large() {
+        assert_eq!(sqrt(0.0), 0.0);
+        // Every 9973rd float from the smallest subnormal up to 1e30.
+        for bits in (1..1.0e30_f32.to_bits()).step_by(9973) {
+            let x = f32::from_bits(bits);
+            let expected = libm::sqrt(f64::from(x));
+            let got = f64::from(sqrt(x));
+            assert!(
+                ((got - expected) / expected).abs() <= 3.0 * f64::from(f32::EPSILON),
+                "sqrt({x}) = {got}, expected {expected}"
+            );
+        }
+    }
+
+    #[test]
+    fn squares_give_their_roots_back() {
+        for k in 1..10_000 {
+            let root = k as f32 * 0.01;
+            let got = sqrt(root * root);
+            assert!(
+                (got - root).abs() <= 2.0 * f32::EPSILON * root,
+                "sqrt({root}^2) = {got}"
+            );
+        }
+    }
 
     #[test]
     fn powers_of_two_are_exact() {
