@@ -7,12 +7,15 @@
 //! farther of the two exits, so a ray crosses open space in a few long steps and slides along
 //! a wall row by row, never cell by cell. Every step lands in free space or exactly on a cell
 //! face, so the returned range is the distance to the first occupied cell, as a ray cast
-//! against the cell boxes gives it (up to float rounding). Several rays are in flight at
-//! once so that their memory accesses overlap.
+//! against the cell boxes gives it (up to float rounding). Eight rays move in lockstep, one
+//! SIMD lane each: a step reads the eight rays' cells (the only per-ray work) and then
+//! decides every ray's next position with branch-free vector operations; a lane whose ray
+//! ended takes the next beam.
 
 use rand::Rng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
+use wide::f32x8;
 
 use crate::grid::OccupancyGrid;
 
@@ -101,9 +104,16 @@ pub struct GridRayCaster {
     resolution: f32,
 }
 
-/// Rays cast together by [`GridRayCaster::scan_into`], so that the processor overlaps the
-/// memory accesses of independent rays.
+/// Rays cast in lockstep by [`GridRayCaster::scan_into`]: each step advances all of them
+/// at once, with one vector operation per quantity and no branch on a single ray, so the
+/// processor neither waits on one ray's memory access nor mispredicts its path.
 const LANES: usize = 8;
+
+/// One number per ray in flight.
+type Lanes = [f32; LANES];
+
+/// Marks a lane without a ray; such a lane sits on the padded grid's corner (a wall cell).
+const IDLE: usize = usize::MAX;
 
 impl GridRayCaster {
     /// Precomputes the clearance field and the free runs of `grid` (linear in the number of
@@ -158,178 +168,241 @@ impl GridRayCaster {
     /// Casts one ray from `from` along the unit vector `dir`; returns the distance to the first
     /// wall, or `max_range` if there is none that close. A start inside a wall gives 0.
     pub fn cast(&self, from: [f32; 2], dir: [f32; 2], max_range: f32) -> f32 {
-        let Some(start) = self.to_cells(from) else {
-            return 0.0;
-        };
-        let max_t = max_range / self.resolution;
-        let mut ray = Ray::new(start, dir, self.width, 0);
-        loop {
-            if let Some(t) = self.advance(&mut ray, max_t) {
-                return t * self.resolution;
-            }
-        }
+        let mut range = [0.0];
+        self.cast_rays(from, &[dir], max_range, &mut range);
+        range[0]
     }
 
     /// Fills `ranges` with the static scan of a sensor at `pose` (x, y, heading): beam `i` at
     /// `heading + angle_min + i * 2 pi / ranges.len()`. `dirs` holds the beam directions in
     /// the sensor frame (see [`beam_directions`]).
     pub fn scan_into(&self, pose: [f32; 3], dirs: &[[f32; 2]], max_range: f32, ranges: &mut [f32]) {
-        let Some(start) = self.to_cells([pose[0], pose[1]]) else {
+        let (s, c) = pose[2].sin_cos();
+        let beams = ranges.len().min(dirs.len());
+        let mut world = [[0.0_f32; 2]; 1024];
+        if beams > world.len() {
+            // More beams than the stack buffer holds: cast them in chunks.
+            for (dirs, ranges) in dirs.chunks(world.len()).zip(ranges.chunks_mut(world.len())) {
+                self.scan_into(pose, dirs, max_range, ranges);
+            }
+            return;
+        }
+        for (world, d) in world.iter_mut().zip(&dirs[..beams]) {
+            *world = [c * d[0] - s * d[1], s * d[0] + c * d[1]];
+        }
+        self.cast_rays(
+            [pose[0], pose[1]],
+            &world[..beams],
+            max_range,
+            &mut ranges[..beams],
+        );
+    }
+
+    /// Casts rays from `from` along the unit vectors `dirs` (world frame) into `ranges`.
+    fn cast_rays(&self, from: [f32; 2], dirs: &[[f32; 2]], max_range: f32, ranges: &mut [f32]) {
+        let Some(start) = self.to_cells(from) else {
             ranges.fill(0.0);
             return;
         };
-        let (s, c) = pose[2].sin_cos();
-        let ray = |beam: usize| {
-            let d = dirs[beam];
-            let dir = [c * d[0] - s * d[1], s * d[0] + c * d[1]];
-            Ray::new(start, dir, self.width, beam)
-        };
         let max_t = max_range / self.resolution;
-        let beams = ranges.len().min(dirs.len());
-        // A pool of rays in flight: a finished ray's lane takes the next beam.
-        let mut lanes = [Ray::default(); LANES];
-        let mut live = beams.min(LANES);
-        for (beam, lane) in lanes.iter_mut().enumerate().take(live) {
-            *lane = ray(beam);
+        let mut batch = RayBatch::idle();
+        let mut next = 0;
+        for lane in 0..LANES {
+            if next < dirs.len() {
+                batch.launch(lane, next, start, dirs[next], self.width);
+                next += 1;
+            }
         }
-        let mut next = live;
+        let mut live = next;
         while live > 0 {
-            let mut i = 0;
-            while i < live {
-                let Some(t) = self.advance(&mut lanes[i], max_t) else {
-                    i += 1;
-                    continue;
-                };
-                ranges[lanes[i].beam] = t * self.resolution;
-                if next < beams {
-                    lanes[i] = ray(next);
+            let Some(ended) = self.step(&mut batch, max_t) else {
+                continue;
+            };
+            for lane in 0..LANES {
+                let Some(t) = ended[lane] else { continue };
+                ranges[batch.beam[lane]] = t * self.resolution;
+                if next < dirs.len() {
+                    batch.launch(lane, next, start, dirs[next], self.width);
                     next += 1;
-                    i += 1;
                 } else {
+                    batch.park(lane);
                     live -= 1;
-                    lanes[i] = lanes[live];
                 }
             }
         }
     }
 
-    /// One step of `ray`: `Some(range in cells)` when it ends (a wall or `max_t`), else it
-    /// moves to the end of the free region it can see from its cell: the clearance disc, or
-    /// the run of free cells in its row (column) up to where it leaves that row.
+    /// One step of every ray of `batch`; `None` when none ended, else the range (in cells)
+    /// of each ray that ended at a wall or at `max_t`. A ray that goes on moves to the end of
+    /// the free region it can see from its cell: the clearance disc, or the run of free cells
+    /// in its row (column) up to where it leaves that row. Idle lanes never end.
     #[inline(always)]
-    fn advance(&self, ray: &mut Ray, max_t: f32) -> Option<f32> {
-        let index = ray.major * ray.stride_major + ray.minor * ray.stride_minor;
-        let Some(cell) = self.cells.get(index) else {
-            return Some(ray.t.min(max_t));
-        };
-        if cell[CLEARANCE] == 0 {
-            return Some(ray.t.min(max_t));
+    fn step(&self, batch: &mut RayBatch, max_t: f32) -> Option<[Option<f32>; LANES]> {
+        // The only per-ray part: reading each ray's cell (outside the grid reads as a wall).
+        // Cell coordinates are whole, non-negative and far below 2^31, so the plain vector
+        // truncation is exact.
+        let major_cells = f32x8::new(batch.major).fast_trunc_int().to_array();
+        let minor_cells = f32x8::new(batch.minor).fast_trunc_int().to_array();
+        let (mut clearance, mut run) = ([0.0_f32; LANES], [0.0_f32; LANES]);
+        for lane in 0..LANES {
+            let index = major_cells[lane] as usize * batch.stride_major[lane]
+                + minor_cells[lane] as usize * batch.stride_minor[lane];
+            if let Some(cell) = self.cells.get(index) {
+                clearance[lane] = f32::from(cell[CLEARANCE]);
+                run[lane] = f32::from(cell[batch.run_byte[lane]]);
+            }
         }
-        let clearance = f32::from(cell[CLEARANCE] - 1);
-        let run = cell[ray.run_byte];
+        let (clearance, run) = (f32x8::new(clearance), f32x8::new(run));
+        let load = f32x8::new;
+        let (t_before, major, minor) = (load(batch.t), load(batch.major), load(batch.minor));
+        let (sign_major, one) = (load(batch.sign_major), f32x8::ONE);
+        let wall = clearance.simd_eq(f32x8::ZERO);
+        let free = clearance - one;
         // When the ray reaches the end of the run, and when it leaves the row.
-        let t_run =
-            (ray.major as f32 + ray.sign_major * f32::from(run) + ray.run_offset) * ray.inv_major;
-        let t_row = (ray.minor as f32 + ray.row_offset) * ray.inv_minor;
-        let t_face = t_run.min(t_row);
-        let t_free = ray.t + clearance;
+        let t_run = (major + sign_major * run + load(batch.run_offset)) * load(batch.inv_major);
+        let t_row = (minor + load(batch.row_offset)) * load(batch.inv_minor);
+        let t_face = t_row.simd_lt(t_run).select(t_row, t_run);
+        let t_free = t_before + free;
         // A disc step moves at least one cell, so rays always make progress; the face steps
         // set the next cell exactly rather than from a rounded position.
-        let by_disc = clearance >= 1.0 && t_free > t_face;
-        let by_row = !by_disc && t_row <= t_run;
-        let t = if by_disc { t_free } else { t_face.max(ray.t) };
-        if t >= max_t {
-            return Some(max_t);
+        let by_disc = free.simd_ge(one) & t_free.simd_gt(t_face);
+        let by_row = by_disc.select(f32x8::ZERO, t_row.simd_le(t_run));
+        let t_on = t_face.simd_gt(t_before).select(t_face, t_before);
+        let t = by_disc.select(t_free, t_on);
+        let far = wall.select(f32x8::ZERO, t.simd_ge(f32x8::splat(max_t)));
+        let major_at = floor_cell(load(batch.origin_major) + t * load(batch.dir_major));
+        let minor_at = floor_cell(load(batch.origin_minor) + t * load(batch.dir_minor));
+        let past_run = major + sign_major * run;
+        let next_row = minor + load(batch.step_minor);
+        let moved_major = (by_disc | by_row).select(major_at, past_run);
+        let moved_minor = by_disc.select(minor_at, by_row.select(next_row, minor));
+        batch.major = wall.select(major, moved_major).to_array();
+        batch.minor = wall.select(minor, moved_minor).to_array();
+        batch.t = wall.select(t_before, t).to_array();
+        if !(wall | far).any() {
+            return None;
         }
-        let major_at = (ray.origin_major + t * ray.dir_major) as usize;
-        let minor_at = (ray.origin_minor + t * ray.dir_minor) as usize;
-        let past_run = ray
-            .major
-            .wrapping_add_signed(ray.step_major * isize::from(run));
-        ray.major = if by_disc || by_row {
-            major_at
-        } else {
-            past_run
-        };
-        ray.minor = if by_disc {
-            minor_at
-        } else if by_row {
-            ray.minor.wrapping_add_signed(ray.step_minor)
-        } else {
-            ray.minor
-        };
-        ray.t = t;
-        None
+        let (wall, far) = (wall.to_bitmask(), far.to_bitmask());
+        let mut ended = [None; LANES];
+        for (lane, ended) in ended.iter_mut().enumerate() {
+            if batch.beam[lane] == IDLE {
+                continue;
+            }
+            if wall & (1 << lane) != 0 {
+                *ended = Some(batch.t[lane].min(max_t));
+            } else if far & (1 << lane) != 0 {
+                *ended = Some(max_t);
+            }
+        }
+        Some(ended)
     }
 }
 
-/// One ray in flight, in a frame whose major axis is the one the ray moves along faster (so
-/// that its inverse speed there is at most sqrt 2). Positions are in padded cells.
-#[derive(Debug, Clone, Copy, Default)]
-struct Ray {
-    /// Beam index, for writing the result.
-    beam: usize,
-    /// Distance travelled so far (cells).
-    t: f32,
-    /// Current cell along the major and the minor axis.
-    major: usize,
-    minor: usize,
-    /// Index strides of the two axes in the padded grid.
-    stride_major: usize,
-    stride_minor: usize,
-    /// Start point.
-    origin_major: f32,
-    origin_minor: f32,
-    /// Unit direction.
-    dir_major: f32,
-    dir_minor: f32,
-    /// Inverse direction (infinite for a zero minor component).
-    inv_major: f32,
-    inv_minor: f32,
-    /// The run of `n` cells from cell `i` ends at the face `i + sign_major * n + run_offset +
-    /// origin_major` (`sign_major` is +1 or -1).
-    run_offset: f32,
-    sign_major: f32,
-    /// The face ahead of cell `j` along the minor axis lies at `j + row_offset + origin_minor`.
-    row_offset: f32,
-    step_major: isize,
-    step_minor: isize,
-    /// Byte of [`CellInfo`] with the run along the ray's major direction.
-    run_byte: usize,
+/// floor(x) for 0 <= x < 2^23 (a cell coordinate), in float operations only: adding and
+/// removing 2^23 rounds to the nearest whole number, and a result above `x` is one too
+/// high.
+#[inline(always)]
+fn floor_cell(x: f32x8) -> f32x8 {
+    let two_23 = f32x8::splat(8_388_608.0);
+    let nearest = (x + two_23) - two_23;
+    nearest.simd_gt(x).select(nearest - f32x8::ONE, nearest)
 }
 
-impl Ray {
-    /// A ray from `start` (padded cells, inside the grid) along the unit vector `dir`.
+/// The rays in flight, one per lane, each in a frame whose major axis is the one the ray
+/// moves along faster (so that its inverse speed there is at most sqrt 2). Positions are in
+/// padded cells; cell coordinates are whole numbers kept as `f32`.
+#[derive(Debug, Clone, Copy)]
+struct RayBatch {
+    /// Beam index, for writing the result, or [`IDLE`].
+    beam: [usize; LANES],
+    /// Distance travelled so far (cells).
+    t: Lanes,
+    /// Current cell along the major and the minor axis.
+    major: Lanes,
+    minor: Lanes,
+    /// Index strides of the two axes in the padded grid.
+    stride_major: [usize; LANES],
+    stride_minor: [usize; LANES],
+    /// Start point.
+    origin_major: Lanes,
+    origin_minor: Lanes,
+    /// Unit direction.
+    dir_major: Lanes,
+    dir_minor: Lanes,
+    /// Inverse direction (infinite for a zero minor component).
+    inv_major: Lanes,
+    inv_minor: Lanes,
+    /// The run of `n` cells from cell `i` ends at the face `i + sign_major * n + run_offset +
+    /// origin_major` (`sign_major` is +1 or -1).
+    run_offset: Lanes,
+    sign_major: Lanes,
+    /// The face ahead of cell `j` along the minor axis lies at `j + row_offset + origin_minor`.
+    row_offset: Lanes,
+    /// +1 or -1: the next row along the minor axis.
+    step_minor: Lanes,
+    /// Byte of [`CellInfo`] with the run along the ray's major direction.
+    run_byte: [usize; LANES],
+}
+
+impl RayBatch {
+    /// A batch with every lane idle.
+    fn idle() -> Self {
+        Self {
+            beam: [IDLE; LANES],
+            t: [0.0; LANES],
+            major: [0.0; LANES],
+            minor: [0.0; LANES],
+            stride_major: [0; LANES],
+            stride_minor: [0; LANES],
+            origin_major: [0.0; LANES],
+            origin_minor: [0.0; LANES],
+            dir_major: [0.0; LANES],
+            dir_minor: [0.0; LANES],
+            inv_major: [0.0; LANES],
+            inv_minor: [0.0; LANES],
+            run_offset: [0.0; LANES],
+            sign_major: [0.0; LANES],
+            row_offset: [0.0; LANES],
+            step_minor: [0.0; LANES],
+            run_byte: [CLEARANCE; LANES],
+        }
+    }
+
+    /// Starts beam `beam` in `lane`: a ray from `start` (padded cells, inside the grid) along
+    /// the unit vector `dir`.
     #[inline(always)]
-    fn new(start: [f32; 2], dir: [f32; 2], width: usize, beam: usize) -> Self {
+    fn launch(&mut self, lane: usize, beam: usize, start: [f32; 2], dir: [f32; 2], width: usize) {
         let x_major = dir[0].abs() >= dir[1].abs();
         let (a, b) = if x_major { (0, 1) } else { (1, 0) };
         let (dm, dn) = (dir[a], dir[b]);
         let forward = dm > 0.0;
         let up = dn >= 0.0;
-        let run_byte = 1 + 2 * usize::from(!x_major) + usize::from(!forward);
-        let (stride_major, stride_minor) = if x_major { (1, width) } else { (width, 1) };
-        Self {
-            beam,
-            t: 0.0,
-            major: start[a] as usize,
-            minor: start[b] as usize,
-            stride_major,
-            stride_minor,
-            origin_major: start[a],
-            origin_minor: start[b],
-            dir_major: dm,
-            dir_minor: dn,
-            inv_major: if dm == 0.0 { f32::INFINITY } else { 1.0 / dm },
-            inv_minor: if dn == 0.0 { f32::INFINITY } else { 1.0 / dn },
-            // Forward, the run of n cells from i ends at i + n; backward at i + 1 - n.
-            run_offset: if forward { 0.0 } else { 1.0 } - start[a],
-            sign_major: if forward { 1.0 } else { -1.0 },
-            row_offset: if up { 1.0 } else { 0.0 } - start[b],
-            step_major: if forward { 1 } else { -1 },
-            step_minor: if up { 1 } else { -1 },
-            run_byte,
-        }
+        self.beam[lane] = beam;
+        self.t[lane] = 0.0;
+        self.major[lane] = (start[a] as usize) as f32;
+        self.minor[lane] = (start[b] as usize) as f32;
+        (self.stride_major[lane], self.stride_minor[lane]) =
+            if x_major { (1, width) } else { (width, 1) };
+        self.origin_major[lane] = start[a];
+        self.origin_minor[lane] = start[b];
+        self.dir_major[lane] = dm;
+        self.dir_minor[lane] = dn;
+        self.inv_major[lane] = if dm == 0.0 { f32::INFINITY } else { 1.0 / dm };
+        self.inv_minor[lane] = if dn == 0.0 { f32::INFINITY } else { 1.0 / dn };
+        // Forward, the run of n cells from i ends at i + n; backward at i + 1 - n.
+        self.run_offset[lane] = if forward { 0.0 } else { 1.0 } - start[a];
+        self.sign_major[lane] = if forward { 1.0 } else { -1.0 };
+        self.row_offset[lane] = if up { 1.0 } else { 0.0 } - start[b];
+        self.step_minor[lane] = if up { 1.0 } else { -1.0 };
+        self.run_byte[lane] = 1 + 2 * usize::from(!x_major) + usize::from(!forward);
+    }
+
+    /// Makes `lane` idle: it sits on cell 0, a wall of the padding, and never moves.
+    fn park(&mut self, lane: usize) {
+        self.beam[lane] = IDLE;
+        self.major[lane] = 0.0;
+        self.minor[lane] = 0.0;
+        self.t[lane] = 0.0;
     }
 }
 
