@@ -115,6 +115,9 @@ type Lanes = [f32; LANES];
 /// Marks a lane without a ray; such a lane sits on the padded grid's corner (a wall cell).
 const IDLE: usize = usize::MAX;
 
+/// A lane of a SIMD mask that is set: all 32 bits one.
+const MASK_SET: f32 = f32::from_bits(u32::MAX);
+
 impl GridRayCaster {
     /// Precomputes the clearance field and the free runs of `grid` (linear in the number of
     /// cells).
@@ -209,20 +212,19 @@ impl GridRayCaster {
         let mut next = 0;
         for lane in 0..LANES {
             if next < dirs.len() {
-                batch.launch(lane, next, start, dirs[next], self.width);
+                batch.launch(lane, next, start, dirs[next]);
                 next += 1;
             }
         }
         let mut live = next;
         while live > 0 {
-            let Some(ended) = self.step(&mut batch, max_t) else {
-                continue;
-            };
-            for lane in 0..LANES {
-                let Some(t) = ended[lane] else { continue };
-                ranges[batch.beam[lane]] = t * self.resolution;
+            let (mut ended, end_t) = self.step(&mut batch, max_t);
+            while ended != 0 {
+                let lane = ended.trailing_zeros() as usize;
+                ended &= ended - 1;
+                ranges[batch.beam[lane]] = end_t[lane] * self.resolution;
                 if next < dirs.len() {
-                    batch.launch(lane, next, start, dirs[next], self.width);
+                    batch.launch(lane, next, start, dirs[next]);
                     next += 1;
                 } else {
                     batch.park(lane);
@@ -232,30 +234,32 @@ impl GridRayCaster {
         }
     }
 
-    /// One step of every ray of `batch`; `None` when none ended, else the range (in cells)
-    /// of each ray that ended at a wall or at `max_t`. A ray that goes on moves to the end of
+    /// One step of every ray of `batch`: a bit mask of the lanes whose ray ended at a wall or
+    /// at `max_t`, and each such ray's range in cells. A ray that goes on moves to the end of
     /// the free region it can see from its cell: the clearance disc, or the run of free cells
     /// in its row (column) up to where it leaves that row. Idle lanes never end.
     #[inline(always)]
-    fn step(&self, batch: &mut RayBatch, max_t: f32) -> Option<[Option<f32>; LANES]> {
+    fn step(&self, batch: &mut RayBatch, max_t: f32) -> (u32, Lanes) {
+        let load = f32x8::new;
+        let (t_before, major, minor) = (load(batch.t), load(batch.major), load(batch.minor));
         // The only per-ray part: reading each ray's cell (outside the grid reads as a wall).
         // Cell coordinates are whole, non-negative and far below 2^31, so the plain vector
         // truncation is exact.
-        let major_cells = f32x8::new(batch.major).fast_trunc_int().to_array();
-        let minor_cells = f32x8::new(batch.minor).fast_trunc_int().to_array();
+        let x_major = load(batch.x_major);
+        let x = x_major.select(major, minor).fast_trunc_int().to_array();
+        let y = x_major.select(minor, major).fast_trunc_int().to_array();
         let (mut clearance, mut run) = ([0.0_f32; LANES], [0.0_f32; LANES]);
         for lane in 0..LANES {
-            let index = major_cells[lane] as usize * batch.stride_major[lane]
-                + minor_cells[lane] as usize * batch.stride_minor[lane];
+            let index = (y[lane] as usize)
+                .wrapping_mul(self.width)
+                .wrapping_add(x[lane] as usize);
             if let Some(cell) = self.cells.get(index) {
                 clearance[lane] = f32::from(cell[CLEARANCE]);
                 run[lane] = f32::from(cell[batch.run_byte[lane]]);
             }
         }
-        let (clearance, run) = (f32x8::new(clearance), f32x8::new(run));
-        let load = f32x8::new;
-        let (t_before, major, minor) = (load(batch.t), load(batch.major), load(batch.minor));
-        let (sign_major, one) = (load(batch.sign_major), f32x8::ONE);
+        let (clearance, run) = (load(clearance), load(run));
+        let (sign_major, one, max_t) = (load(batch.sign_major), f32x8::ONE, f32x8::splat(max_t));
         let wall = clearance.simd_eq(f32x8::ZERO);
         let free = clearance - one;
         // When the ray reaches the end of the run, and when it leaves the row.
@@ -269,7 +273,7 @@ impl GridRayCaster {
         let by_row = by_disc.select(f32x8::ZERO, t_row.simd_le(t_run));
         let t_on = t_face.simd_gt(t_before).select(t_face, t_before);
         let t = by_disc.select(t_free, t_on);
-        let far = wall.select(f32x8::ZERO, t.simd_ge(f32x8::splat(max_t)));
+        let far = wall.select(f32x8::ZERO, t.simd_ge(max_t));
         let major_at = floor_cell(load(batch.origin_major) + t * load(batch.dir_major));
         let minor_at = floor_cell(load(batch.origin_minor) + t * load(batch.dir_minor));
         let past_run = major + sign_major * run;
@@ -279,22 +283,9 @@ impl GridRayCaster {
         batch.major = wall.select(major, moved_major).to_array();
         batch.minor = wall.select(minor, moved_minor).to_array();
         batch.t = wall.select(t_before, t).to_array();
-        if !(wall | far).any() {
-            return None;
-        }
-        let (wall, far) = (wall.to_bitmask(), far.to_bitmask());
-        let mut ended = [None; LANES];
-        for (lane, ended) in ended.iter_mut().enumerate() {
-            if batch.beam[lane] == IDLE {
-                continue;
-            }
-            if wall & (1 << lane) != 0 {
-                *ended = Some(batch.t[lane].min(max_t));
-            } else if far & (1 << lane) != 0 {
-                *ended = Some(max_t);
-            }
-        }
-        Some(ended)
+        let ended = (wall | far) & load(batch.active);
+        let at_wall = t_before.simd_lt(max_t).select(t_before, max_t);
+        (ended.to_bitmask(), wall.select(at_wall, max_t).to_array())
     }
 }
 
@@ -320,9 +311,10 @@ struct RayBatch {
     /// Current cell along the major and the minor axis.
     major: Lanes,
     minor: Lanes,
-    /// Index strides of the two axes in the padded grid.
-    stride_major: [usize; LANES],
-    stride_minor: [usize; LANES],
+    /// All bits set where the ray is in flight, zero in an idle lane (a SIMD mask).
+    active: Lanes,
+    /// All bits set where the major axis is x, zero where it is y (a SIMD mask).
+    x_major: Lanes,
     /// Start point.
     origin_major: Lanes,
     origin_minor: Lanes,
@@ -352,8 +344,8 @@ impl RayBatch {
             t: [0.0; LANES],
             major: [0.0; LANES],
             minor: [0.0; LANES],
-            stride_major: [0; LANES],
-            stride_minor: [0; LANES],
+            active: [0.0; LANES],
+            x_major: [0.0; LANES],
             origin_major: [0.0; LANES],
             origin_minor: [0.0; LANES],
             dir_major: [0.0; LANES],
@@ -371,7 +363,7 @@ impl RayBatch {
     /// Starts beam `beam` in `lane`: a ray from `start` (padded cells, inside the grid) along
     /// the unit vector `dir`.
     #[inline(always)]
-    fn launch(&mut self, lane: usize, beam: usize, start: [f32; 2], dir: [f32; 2], width: usize) {
+    fn launch(&mut self, lane: usize, beam: usize, start: [f32; 2], dir: [f32; 2]) {
         let x_major = dir[0].abs() >= dir[1].abs();
         let (a, b) = if x_major { (0, 1) } else { (1, 0) };
         let (dm, dn) = (dir[a], dir[b]);
@@ -381,8 +373,8 @@ impl RayBatch {
         self.t[lane] = 0.0;
         self.major[lane] = (start[a] as usize) as f32;
         self.minor[lane] = (start[b] as usize) as f32;
-        (self.stride_major[lane], self.stride_minor[lane]) =
-            if x_major { (1, width) } else { (width, 1) };
+        self.active[lane] = MASK_SET;
+        self.x_major[lane] = if x_major { MASK_SET } else { 0.0 };
         self.origin_major[lane] = start[a];
         self.origin_minor[lane] = start[b];
         self.dir_major[lane] = dm;
@@ -400,6 +392,7 @@ impl RayBatch {
     /// Makes `lane` idle: it sits on cell 0, a wall of the padding, and never moves.
     fn park(&mut self, lane: usize) {
         self.beam[lane] = IDLE;
+        self.active[lane] = 0.0;
         self.major[lane] = 0.0;
         self.minor[lane] = 0.0;
         self.t[lane] = 0.0;
