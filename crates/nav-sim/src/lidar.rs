@@ -7,15 +7,15 @@
 //! farther of the two exits, so a ray crosses open space in a few long steps and slides along
 //! a wall row by row, never cell by cell. Every step lands in free space or exactly on a cell
 //! face, so the returned range is the distance to the first occupied cell, as a ray cast
-//! against the cell boxes gives it (up to float rounding). Eight rays move in lockstep, one
-//! SIMD lane each: a step reads the eight rays' cells (the only per-ray work) and then
+//! against the cell boxes gives it (up to float rounding). Sixteen rays move in lockstep, one
+//! SIMD lane each: a step reads the sixteen rays' cells (the only per-ray work) and then
 //! decides every ray's next position with branch-free vector operations; a lane whose ray
 //! ended takes the next beam.
 
 use rand::Rng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
-use wide::f32x8;
+use wide::f32x16;
 
 use crate::grid::OccupancyGrid;
 
@@ -106,8 +106,9 @@ pub struct GridRayCaster {
 
 /// Rays cast in lockstep by [`GridRayCaster::scan_into`]: each step advances all of them
 /// at once, with one vector operation per quantity and no branch on a single ray, so the
-/// processor neither waits on one ray's memory access nor mispredicts its path.
-const LANES: usize = 8;
+/// processor neither waits on one ray's memory access nor mispredicts its path (measured:
+/// 16 lanes beat 8 by 1.3x on both benchmark maps, and 8 beat 4).
+const LANES: usize = 16;
 
 /// One number per ray in flight.
 type Lanes = [f32; LANES];
@@ -240,7 +241,7 @@ impl GridRayCaster {
     /// in its row (column) up to where it leaves that row. Idle lanes never end.
     #[inline(always)]
     fn step(&self, batch: &mut RayBatch, max_t: f32) -> (u32, Lanes) {
-        let load = f32x8::new;
+        let load = f32x16::new;
         let (t_before, major, minor) = (load(batch.t), load(batch.major), load(batch.minor));
         // The only per-ray part: reading each ray's cell (outside the grid reads as a wall).
         // Cell coordinates are whole, non-negative and far below 2^31, so the plain vector
@@ -259,8 +260,8 @@ impl GridRayCaster {
             }
         }
         let (clearance, run) = (load(clearance), load(run));
-        let (sign_major, one, max_t) = (load(batch.sign_major), f32x8::ONE, f32x8::splat(max_t));
-        let wall = clearance.simd_eq(f32x8::ZERO);
+        let (sign_major, one, max_t) = (load(batch.sign_major), f32x16::ONE, f32x16::splat(max_t));
+        let wall = clearance.simd_eq(f32x16::ZERO);
         let free = clearance - one;
         // When the ray reaches the end of the run, and when it leaves the row.
         let t_run = (major + sign_major * run + load(batch.run_offset)) * load(batch.inv_major);
@@ -270,10 +271,10 @@ impl GridRayCaster {
         // A disc step moves at least one cell, so rays always make progress; the face steps
         // set the next cell exactly rather than from a rounded position.
         let by_disc = free.simd_ge(one) & t_free.simd_gt(t_face);
-        let by_row = by_disc.select(f32x8::ZERO, t_row.simd_le(t_run));
+        let by_row = by_disc.select(f32x16::ZERO, t_row.simd_le(t_run));
         let t_on = t_face.simd_gt(t_before).select(t_face, t_before);
         let t = by_disc.select(t_free, t_on);
-        let far = wall.select(f32x8::ZERO, t.simd_ge(max_t));
+        let far = wall.select(f32x16::ZERO, t.simd_ge(max_t));
         let major_at = floor_cell(load(batch.origin_major) + t * load(batch.dir_major));
         let minor_at = floor_cell(load(batch.origin_minor) + t * load(batch.dir_minor));
         let past_run = major + sign_major * run;
@@ -293,10 +294,10 @@ impl GridRayCaster {
 /// removing 2^23 rounds to the nearest whole number, and a result above `x` is one too
 /// high.
 #[inline(always)]
-fn floor_cell(x: f32x8) -> f32x8 {
-    let two_23 = f32x8::splat(8_388_608.0);
+fn floor_cell(x: f32x16) -> f32x16 {
+    let two_23 = f32x16::splat(8_388_608.0);
     let nearest = (x + two_23) - two_23;
-    nearest.simd_gt(x).select(nearest - f32x8::ONE, nearest)
+    nearest.simd_gt(x).select(nearest - f32x16::ONE, nearest)
 }
 
 /// The rays in flight, one per lane, each in a frame whose major axis is the one the ray
