@@ -209,11 +209,22 @@ impl GridRayCaster {
             return;
         };
         let max_t = max_range / self.resolution;
+        // Every ray's first disc step is the same: the clearance of the sensor's own cell.
+        // Taking it at launch saves a step per ray, and changes no range: a ray's range is
+        // set by the cell face it ends on, not by the free space it crossed to get there.
+        let origin = (start[1] as usize) * self.width + start[0] as usize;
+        let first_step = match self.cells.get(origin).map(|cell| cell[CLEARANCE]) {
+            None | Some(0) => {
+                ranges.fill(0.0);
+                return;
+            }
+            Some(clearance) => f32::from(clearance - 1),
+        };
         let mut batch = RayBatch::idle();
         let mut next = 0;
         for lane in 0..LANES {
             if next < dirs.len() {
-                batch.launch(lane, next, start, dirs[next]);
+                batch.launch(lane, next, start, dirs[next], first_step);
                 next += 1;
             }
         }
@@ -225,7 +236,7 @@ impl GridRayCaster {
                 ended &= ended - 1;
                 ranges[batch.beam[lane]] = end_t[lane] * self.resolution;
                 if next < dirs.len() {
-                    batch.launch(lane, next, start, dirs[next]);
+                    batch.launch(lane, next, start, dirs[next], first_step);
                     next += 1;
                 } else {
                     batch.park(lane);
@@ -362,18 +373,26 @@ impl RayBatch {
     }
 
     /// Starts beam `beam` in `lane`: a ray from `start` (padded cells, inside the grid) along
-    /// the unit vector `dir`.
+    /// the unit vector `dir`, `first_step` cells along it already (free space all around the
+    /// start, at most the start cell's clearance).
     #[inline(always)]
-    fn launch(&mut self, lane: usize, beam: usize, start: [f32; 2], dir: [f32; 2]) {
+    fn launch(
+        &mut self,
+        lane: usize,
+        beam: usize,
+        start: [f32; 2],
+        dir: [f32; 2],
+        first_step: f32,
+    ) {
         let x_major = dir[0].abs() >= dir[1].abs();
         let (a, b) = if x_major { (0, 1) } else { (1, 0) };
         let (dm, dn) = (dir[a], dir[b]);
         let forward = dm > 0.0;
         let up = dn >= 0.0;
         self.beam[lane] = beam;
-        self.t[lane] = 0.0;
-        self.major[lane] = (start[a] as usize) as f32;
-        self.minor[lane] = (start[b] as usize) as f32;
+        self.t[lane] = first_step;
+        self.major[lane] = ((start[a] + first_step * dm) as usize) as f32;
+        self.minor[lane] = ((start[b] + first_step * dn) as usize) as f32;
         self.active[lane] = MASK_SET;
         self.x_major[lane] = if x_major { MASK_SET } else { 0.0 };
         self.origin_major[lane] = start[a];
