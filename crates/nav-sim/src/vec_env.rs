@@ -91,6 +91,10 @@ impl VecEnv {
             .par_iter_mut()
             .zip(self.episodes.par_iter_mut())
             .zip(actions.par_iter())
+            // One task per world: steps cost from a few microseconds (a crash) to
+            // milliseconds (a reset), and rayon's default halves leave one thread idle, and
+            // then asleep, while the other finishes.
+            .with_max_len(1)
             .enumerate()
             .map(|(i, ((env, episode), &action))| {
                 let step = env.step(action)?;
