@@ -1,6 +1,5 @@
 //! A branch-free base-2 logarithm and square root for `f32`, written so that loops over
-//! arrays of them vectorise (libm's `sqrtf` is a scalar instruction in inline assembly,
-//! which the compiler can neither vectorise nor encode for AVX).
+//! arrays of them vectorise.
 
 /// Bits of sqrt(1/2): the mantissa is reduced into [sqrt(1/2), sqrt(2)).
 const SQRT_HALF_BITS: u32 = 0x3f35_04f3;
@@ -30,18 +29,40 @@ pub(crate) fn log2(x: f32) -> f32 {
 
 /// Bits whose shift by one approximates 1 / sqrt(x) to within 3.5 % (the classic
 /// inverse-square-root constant, refined by Lomont).
+#[cfg(any(test, target_feature = "avx"))]
 const INVERSE_SQRT_MAGIC: u32 = 0x5f37_5a86;
 
 /// Inputs below this are scaled by 2^100 first, so that the initial guess is taken from a
 /// normal number.
+#[cfg(any(test, target_feature = "avx"))]
 const TINY: f32 = 1.0e-30;
 
-/// sqrt(x) for a finite `x >= 0`, within about 2 units in the last place; 0 for 0.
+/// sqrt(x) for a finite `x >= 0`.
+///
+/// libm's `sqrtf` is the SSE instruction `sqrtss` in inline assembly: correctly rounded and
+/// the fastest choice in a baseline x86-64 build, but code built for AVX pays the
+/// processor's penalty for mixing the two encodings on every call (ten times slower
+/// features, measured), so AVX builds take [`newton_sqrt`] instead.
+#[inline(always)]
+pub(crate) fn sqrt(x: f32) -> f32 {
+    #[cfg(target_feature = "avx")]
+    {
+        newton_sqrt(x)
+    }
+    #[cfg(not(target_feature = "avx"))]
+    {
+        libm::sqrtf(x)
+    }
+}
+
+/// sqrt(x) for a finite `x >= 0`, within about 2 units in the last place; 0 for 0; plain
+/// arithmetic that vectorises in any encoding.
 ///
 /// 1 / sqrt(x) from the bits, three Newton steps r (3 - x r^2) / 2 (the relative error
 /// goes 3.5e-2, 1.8e-3, 5e-6, 4e-11 before rounding), then sqrt(x) = x / sqrt(x).
+#[cfg(any(test, target_feature = "avx"))]
 #[inline(always)]
-pub(crate) fn sqrt(x: f32) -> f32 {
+pub(crate) fn newton_sqrt(x: f32) -> f32 {
     let tiny = x < TINY;
     let scaled = if tiny {
         x * f32::from_bits(0x7180_0000)
@@ -68,12 +89,12 @@ mod tests {
 
     #[test]
     fn square_root_is_close_to_libm_from_zero_to_large() {
-        assert_eq!(sqrt(0.0), 0.0);
+        assert_eq!(newton_sqrt(0.0), 0.0);
         // Every 9973rd float from the smallest subnormal up to 1e30.
         for bits in (1..1.0e30_f32.to_bits()).step_by(9973) {
             let x = f32::from_bits(bits);
             let expected = libm::sqrt(f64::from(x));
-            let got = f64::from(sqrt(x));
+            let got = f64::from(newton_sqrt(x));
             assert!(
                 ((got - expected) / expected).abs() <= 3.0 * f64::from(f32::EPSILON),
                 "sqrt({x}) = {got}, expected {expected}"
@@ -85,7 +106,7 @@ mod tests {
     fn squares_give_their_roots_back() {
         for k in 1..10_000 {
             let root = k as f32 * 0.01;
-            let got = sqrt(root * root);
+            let got = newton_sqrt(root * root);
             assert!(
                 (got - root).abs() <= 2.0 * f32::EPSILON * root,
                 "sqrt({root}^2) = {got}"
