@@ -116,6 +116,10 @@ type Lanes = [f32; LANES];
 /// Marks a lane without a ray; such a lane sits on the padded grid's corner (a wall cell).
 const IDLE: usize = usize::MAX;
 
+/// A saturated run: the run bytes count free cells up to this many, so a run this long may
+/// go on.
+const RUN_MAX: f32x16 = f32x16::new([255.0; LANES]);
+
 /// A lane of a SIMD mask that is set: all 32 bits one.
 const MASK_SET: f32 = f32::from_bits(u32::MAX);
 
@@ -295,9 +299,13 @@ impl GridRayCaster {
         batch.major = wall.select(major, moved_major).to_array();
         batch.minor = wall.select(minor, moved_minor).to_array();
         batch.t = wall.select(t_before, t).to_array();
-        let ended = (wall | far) & load(batch.active);
+        // A run step lands on the wall cell that ends the run (unless the run saturated), so
+        // such a ray ends now instead of one step later when it reads that cell.
+        let into_wall = (by_disc | by_row | wall).select(f32x16::ZERO, run.simd_lt(RUN_MAX));
+        let ended = (wall | far | into_wall) & load(batch.active);
         let at_wall = t_before.simd_lt(max_t).select(t_before, max_t);
-        (ended.to_bitmask(), wall.select(at_wall, max_t).to_array())
+        let end_t = wall.select(at_wall, far.select(max_t, t));
+        (ended.to_bitmask(), end_t.to_array())
     }
 }
 
