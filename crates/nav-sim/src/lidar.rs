@@ -428,23 +428,35 @@ impl RayBatch {
 }
 
 /// Fills the run bytes of `cells`: free cells from each cell (included) to the next wall,
-/// in +x, -x, +y and -y, saturating at 255.
+/// in +x, -x, +y and -y, saturating at 255. Every sweep walks the rows in memory order (the
+/// column runs are carried in one array per row), so this is four streaming passes.
 fn count_runs(cells: &mut [CellInfo], wall: &[bool], w: usize, h: usize) {
-    let mut sweep = |range: &mut dyn Iterator<Item = usize>, byte: usize| {
-        let mut run = 0u8;
-        for i in range {
-            run = if wall[i] { 0 } else { run.saturating_add(1) };
-            cells[i][byte] = run;
-        }
-    };
+    let step = |run: u8, is_wall: bool| if is_wall { 0 } else { run.saturating_add(1) };
     for y in 0..h {
         let row = y * w..(y + 1) * w;
-        sweep(&mut row.clone().rev(), 1);
-        sweep(&mut row.clone(), 2);
+        let (mut ahead, mut behind) = (0u8, 0u8);
+        for i in row.clone().rev() {
+            ahead = step(ahead, wall[i]);
+            cells[i][1] = ahead;
+        }
+        for i in row {
+            behind = step(behind, wall[i]);
+            cells[i][2] = behind;
+        }
     }
-    for x in 0..w {
-        sweep(&mut (0..h).rev().map(|y| y * w + x), 3);
-        sweep(&mut (0..h).map(|y| y * w + x), 4);
+    let mut column = vec![0u8; w];
+    for y in (0..h).rev() {
+        for (x, run) in column.iter_mut().enumerate() {
+            *run = step(*run, wall[y * w + x]);
+            cells[y * w + x][3] = *run;
+        }
+    }
+    column.fill(0);
+    for y in 0..h {
+        for (x, run) in column.iter_mut().enumerate() {
+            *run = step(*run, wall[y * w + x]);
+            cells[y * w + x][4] = *run;
+        }
     }
 }
 
