@@ -224,41 +224,53 @@ impl GridRayCaster {
             }
             Some(clearance) => f32::from(clearance - 1),
         };
-        let mut batch = RayBatch::idle();
+        let mut batches = [RayBatch::idle(); 2];
         let mut next = 0;
-        for lane in 0..LANES {
-            if next < dirs.len() {
+        for batch in &mut batches {
+            for lane in 0..LANES.min(dirs.len() - next) {
                 batch.launch(lane, next, start, dirs[next], first_step);
                 next += 1;
             }
         }
         let mut live = next;
         while live > 0 {
-            let (mut ended, end_t) = self.step(&mut batch, max_t);
-            while ended != 0 {
-                let lane = ended.trailing_zeros() as usize;
-                ended &= ended - 1;
-                ranges[batch.beam[lane]] = end_t[lane] * self.resolution;
-                if next < dirs.len() {
-                    batch.launch(lane, next, start, dirs[next], first_step);
-                    next += 1;
-                } else {
-                    batch.park(lane);
-                    live -= 1;
+            let results = self.step(&mut batches, max_t);
+            for (batch, (mut ended, end_t)) in batches.iter_mut().zip(results) {
+                while ended != 0 {
+                    let lane = ended.trailing_zeros() as usize;
+                    ended &= ended - 1;
+                    ranges[batch.beam[lane]] = end_t[lane] * self.resolution;
+                    if next < dirs.len() {
+                        batch.launch(lane, next, start, dirs[next], first_step);
+                        next += 1;
+                    } else {
+                        batch.park(lane);
+                        live -= 1;
+                    }
                 }
             }
         }
     }
 
-    /// One step of every ray of `batch`: a bit mask of the lanes whose ray ended at a wall or
-    /// at `max_t`, and each such ray's range in cells. A ray that goes on moves to the end of
-    /// the free region it can see from its cell: the clearance disc, or the run of free cells
-    /// in its row (column) up to where it leaves that row. Idle lanes never end.
+    /// One step of every ray of two batches (see [`GridRayCaster::advance`]).
     #[inline(always)]
-    fn step(&self, batch: &mut RayBatch, max_t: f32) -> (u32, Lanes) {
+    fn step(&self, [first, second]: &mut [RayBatch; 2], max_t: f32) -> [(u32, Lanes); 2] {
+        // Both batches' cells first, then both advances, written out (a loop over the
+        // batches measured slower), so that one batch's reads overlap the other's arithmetic.
+        let first_cells = self.read_cells(first);
+        let second_cells = self.read_cells(second);
+        [
+            Self::advance(first, first_cells, max_t),
+            Self::advance(second, second_cells, max_t),
+        ]
+    }
+
+    /// The clearance and the run of each lane's current cell (outside the grid reads as a
+    /// wall): the only per-ray part of a step.
+    #[inline(always)]
+    fn read_cells(&self, batch: &RayBatch) -> (f32x16, f32x16) {
         let load = f32x16::new;
-        let (t_before, major, minor) = (load(batch.t), load(batch.major), load(batch.minor));
-        // The only per-ray part: reading each ray's cell (outside the grid reads as a wall).
+        let (major, minor) = (load(batch.major), load(batch.minor));
         // Cell coordinates are whole, non-negative and far below 2^31, so the plain vector
         // truncation is exact.
         let x_major = load(batch.x_major);
@@ -274,7 +286,22 @@ impl GridRayCaster {
                 run[lane] = f32::from(cell[batch.run_byte[lane]]);
             }
         }
-        let (clearance, run) = (load(clearance), load(run));
+        (load(clearance), load(run))
+    }
+
+    /// The rest of a step of `batch`, given each lane's cell from
+    /// [`GridRayCaster::read_cells`]: a bit mask of the lanes whose ray ended at a wall or
+    /// at `max_t`, and each such ray's range in cells. A ray that goes on moves to the end
+    /// of the free region it can see from its cell: the clearance disc, or the run of free
+    /// cells in its row (column) up to where it leaves that row. Idle lanes never end.
+    #[inline(always)]
+    fn advance(
+        batch: &mut RayBatch,
+        (clearance, run): (f32x16, f32x16),
+        max_t: f32,
+    ) -> (u32, Lanes) {
+        let load = f32x16::new;
+        let (t_before, major, minor) = (load(batch.t), load(batch.major), load(batch.minor));
         let (sign_major, one, max_t) = (load(batch.sign_major), f32x16::ONE, f32x16::splat(max_t));
         let wall = clearance.simd_eq(f32x16::ZERO);
         let free = clearance - one;
