@@ -7,10 +7,10 @@
 //! farther of the two exits, so a ray crosses open space in a few long steps and slides along
 //! a wall row by row, never cell by cell. Every step lands in free space or exactly on a cell
 //! face, so the returned range is the distance to the first occupied cell, as a ray cast
-//! against the cell boxes gives it (up to float rounding). Sixteen rays move in lockstep, one
-//! SIMD lane each: a step reads the sixteen rays' cells (the only per-ray work) and then
-//! decides every ray's next position with branch-free vector operations; a lane whose ray
-//! ended takes the next beam.
+//! against the cell boxes gives it (up to float rounding). Rays move in lockstep in two
+//! batches of sixteen, one SIMD lane each: a step reads both batches' cells (the only
+//! per-ray work) and then decides every ray's next position with branch-free vector
+//! operations; a lane whose ray ended takes the next beam.
 
 use rand::Rng;
 use rand_distr::{Distribution, StandardNormal};
