@@ -104,10 +104,11 @@ pub struct GridRayCaster {
     resolution: f32,
 }
 
-/// Rays cast in lockstep by [`GridRayCaster::scan_into`]: each step advances all of them
-/// at once, with one vector operation per quantity and no branch on a single ray, so the
-/// processor neither waits on one ray's memory access nor mispredicts its path (measured:
-/// 16 lanes beat 8 by 1.3x on both benchmark maps, and 8 beat 4).
+/// Rays per batch of [`GridRayCaster::scan_into`]: each step advances all of them at once,
+/// with one vector operation per quantity and no branch on a single ray, so the processor
+/// neither waits on one ray's memory access nor mispredicts its path (measured: 16 lanes
+/// beat 8 by 1.3x on both benchmark maps, and 8 beat 4; two batches of 16 per step beat one
+/// by 1.1x, three did not beat two).
 const LANES: usize = 16;
 
 /// One number per ray in flight.
