@@ -714,6 +714,36 @@ mod tests {
     }
 
     #[test]
+    fn scans_of_any_beam_count_match_single_casts() {
+        // Fewer beams than one batch, a batch and one more, both batches partly filled, and
+        // more beams than one chunk of rays: each beam's range is the one a single cast of
+        // that beam gives, from a sensor in a wall (all zero) and in free space.
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let mut grid = OccupancyGrid::new_free(60, 50, 0.1, [0.0, 0.0]).unwrap();
+        for _ in 0..150 {
+            grid.set_occupied(rng.random_range(0..60), rng.random_range(0..50), true);
+        }
+        let pose = [3.05, 2.45, 0.3];
+        grid.set_occupied(30, 24, true);
+        let in_wall = GridRayCaster::new(&grid);
+        grid.set_occupied(30, 24, false);
+        let in_free_space = GridRayCaster::new(&grid);
+        for caster in [&in_wall, &in_free_space] {
+            for beams in [1, 5, 16, 17, 33, 100, 1500] {
+                let dirs = beam_directions(beams);
+                let mut ranges = vec![-1.0; beams];
+                caster.scan_into(pose, &dirs, 4.0, &mut ranges);
+                let (s, c) = pose[2].sin_cos();
+                for (beam, (d, &got)) in dirs.iter().zip(&ranges).enumerate() {
+                    let dir = [c * d[0] - s * d[1], s * d[0] + c * d[1]];
+                    let single = caster.cast([pose[0], pose[1]], dir, 4.0);
+                    assert_eq!(got, single, "beam {beam} of {beams}");
+                }
+            }
+        }
+    }
+
+    #[test]
     fn axis_aligned_rays_on_cell_faces_end_at_the_wall() {
         let mut grid = OccupancyGrid::new_free(20, 20, 1.0, [0.0, 0.0]).unwrap();
         for i in 0..20 {
