@@ -739,6 +739,12 @@ mod tests {
                     let single = caster.cast([pose[0], pose[1]], dir, 4.0);
                     assert_eq!(got, single, "beam {beam} of {beams}");
                 }
+                let zeros = ranges.iter().filter(|&&r| r == 0.0).count();
+                if std::ptr::eq(caster, &in_wall) {
+                    assert_eq!(zeros, beams, "{beams} beams from inside a wall");
+                } else {
+                    assert_eq!(zeros, 0, "{beams} beams from free space");
+                }
             }
         }
     }
