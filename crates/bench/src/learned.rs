@@ -29,12 +29,12 @@ impl ControllerFactory<Observation> for NavigatorFactory {
 struct NavigatorController(Navigator);
 
 impl Controller<Observation> for NavigatorController {
-    fn reset(&mut self, _run_seed: u64) {
+    fn reset(&mut self, _run_seed: u64, _route: Option<&[[f32; 2]]>) {
         // The deployed policies are deterministic: nothing to seed.
         self.0.reset();
     }
 
-    fn act(&mut self, observation: &Observation) -> Action {
+    fn act(&mut self, observation: &Observation, _pose: [f32; 3]) -> Action {
         // The policies' layouts were checked against their model cards when loaded, so an
         // error here can only come from a malformed observation; the robot then stands still.
         match self.0.act(observation) {

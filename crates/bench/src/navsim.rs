@@ -164,6 +164,13 @@ impl EvalEnv for ScenarioEnv {
         self.env.robot_pose().unwrap_or([0.0; 3])
     }
 
+    /// The pedestrians' planner's path (A* on the coarse grid with walls inflated by its
+    /// margin), from the robot's start to the goal.
+    fn route(&self) -> Option<Vec<[f32; 2]>> {
+        let [x, y, _] = self.env.robot_pose()?;
+        self.env.world()?.planner.path([x, y], self.env.goal()?)
+    }
+
     fn dt(&self) -> f32 {
         self.env.config().dt
     }

@@ -19,11 +19,19 @@ pub struct Action {
 }
 
 /// A navigation method that turns observations into velocity commands.
+///
+/// Besides its observation a controller is handed what a robot with a map and a
+/// localisation would know: a route planned on the map at the start of the run and the
+/// robot's pose at every step. Map-based methods (a global planner with a local one) use
+/// them; the learned policies of the paper see their observations only and ignore both.
 pub trait Controller<O: ?Sized> {
-    /// Prepares for a new run; `run_seed` seeds any randomness the controller has.
-    fn reset(&mut self, run_seed: u64);
-    /// The command for the current observation.
-    fn act(&mut self, observation: &O) -> Action;
+    /// Prepares for a new run; `run_seed` seeds any randomness the controller has, and
+    /// `route` holds the waypoints of a collision-free path from the start to the goal on
+    /// the map, where the simulator has a map planner.
+    fn reset(&mut self, run_seed: u64, route: Option<&[[f32; 2]]>);
+    /// The command for the current observation, with the robot's pose `(x, y, heading)` in
+    /// the map frame.
+    fn act(&mut self, observation: &O, pose: [f32; 3]) -> Action;
 }
 
 /// Makes fresh controllers of one method, one per run (shared by the worker threads).
@@ -61,6 +69,11 @@ pub trait EvalEnv {
     fn step(&mut self, action: Action) -> Result<StepReport, Self::Error>;
     /// The robot's pose `(x, y, heading)` in the world frame.
     fn robot_pose(&self) -> [f32; 3];
+    /// After a reset: waypoints of a collision-free path from the robot to the goal planned
+    /// on the map, or `None` where the simulator has no map planner (the default).
+    fn route(&self) -> Option<Vec<[f32; 2]>> {
+        None
+    }
     /// Control period in seconds.
     fn dt(&self) -> f32;
 }
@@ -195,7 +208,7 @@ fn run_one<E: EvalEnv>(
         seed,
         source: Box::new(e),
     })?;
-    controller.reset(seed);
+    controller.reset(seed, env.route().as_deref());
     let dt = f64::from(env.dt());
     let mut poses = vec![env.robot_pose()];
     let mut crash_points = Vec::new();
@@ -204,7 +217,7 @@ fn run_one<E: EvalEnv>(
     let (mut success, mut crashes, mut steps) = (false, 0u32, 0u32);
     let mut done = false;
     while !done && steps < config.max_steps {
-        let action = controller.act(env.observation());
+        let action = controller.act(env.observation(), env.robot_pose());
         steps += 1;
         let report = env.step(action).map_err(|e| EvalError::Step {
             run,

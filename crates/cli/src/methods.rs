@@ -28,6 +28,10 @@ pub enum Method {
     /// The dynamic window approach (no model).
     #[value(name = "dwa")]
     Dwa,
+    /// DWA steering along a route that A* found on the map at the start (no model; uses the
+    /// map and the robot's pose, as a global and a local planner with localisation do).
+    #[value(name = "dwa-route")]
+    DwaRoute,
     /// LONG (Long et al. 2018), a learned end-to-end baseline (needs a trained model).
     #[value(name = "long")]
     Long,
@@ -39,6 +43,9 @@ pub enum Method {
     #[value(name = "low-level")]
     LowLevel,
 }
+
+/// How far ahead on its route [`Method::DwaRoute`] steers, in metres.
+pub const ROUTE_LOOKAHEAD_M: f32 = 1.5;
 
 /// The skill weights of [`Method::LowLevel`].
 pub const FIXED_WEIGHTS: [f32; 5] = [0.1; 5];
@@ -83,10 +90,11 @@ pub enum MethodError {
 
 impl Method {
     /// Every method, in the order of the tables (the paper's, then the ablation).
-    pub const ALL: [Method; 6] = [
+    pub const ALL: [Method; 7] = [
         Method::Gring,
         Method::Long,
         Method::Dwa,
+        Method::DwaRoute,
         Method::Hrl,
         Method::EcHrl,
         Method::LowLevel,
@@ -103,6 +111,7 @@ impl Method {
             Method::EcHrl => "EC-HRL",
             Method::Hrl => "HRL",
             Method::Dwa => "DWA",
+            Method::DwaRoute => "DWA + A* route",
             Method::Long => "LONG",
             Method::Gring => "GRING",
             Method::LowLevel => "Low level (w = 0.1)",
@@ -115,6 +124,7 @@ impl Method {
             Method::EcHrl => "ec-hrl",
             Method::Hrl => "hrl",
             Method::Dwa => "dwa",
+            Method::DwaRoute => "dwa-route",
             Method::Long => "long",
             Method::Gring => "gring",
             Method::LowLevel => "low-level",
@@ -129,7 +139,7 @@ impl Method {
             Method::Long => Some("long.policy"),
             Method::Gring => Some("gring.policy"),
             Method::LowLevel => Some(LOW_LEVEL_FILE),
-            Method::Dwa => None,
+            Method::Dwa | Method::DwaRoute => None,
         }
     }
 
@@ -139,11 +149,15 @@ impl Method {
         models: &Path,
     ) -> Result<Box<dyn ControllerFactory<Observation>>, MethodError> {
         let Some(file) = self.model_file() else {
-            let factory =
-                DwaFactory::new(DwaConfig::default()).map_err(|source| MethodError::Settings {
-                    method: self.label(),
-                    source,
-                })?;
+            let factory = if self == Method::DwaRoute {
+                DwaFactory::following_routes(DwaConfig::default(), ROUTE_LOOKAHEAD_M)
+            } else {
+                DwaFactory::new(DwaConfig::default())
+            };
+            let factory = factory.map_err(|source| MethodError::Settings {
+                method: self.label(),
+                source,
+            })?;
             return Ok(Box::new(factory));
         };
         let path = models.join(file);

@@ -71,7 +71,7 @@ fn a_tiny_evaluation_writes_tables_and_figures() {
         "--scenario",
         "corridor",
         "--method",
-        "dwa",
+        "dwa,dwa-route",
         "--runs",
         "2",
         "--protocol",
@@ -96,7 +96,16 @@ fn a_tiny_evaluation_writes_tables_and_figures() {
         report.starts_with("### corridor, strict protocol") && report.contains("| DWA |"),
         "{report}"
     );
+    assert!(
+        stdout
+            .lines()
+            .nth(1)
+            .is_some_and(|l| l.contains("\"method\":\"DWA + A* route\"")),
+        "{stdout}"
+    );
+    assert!(report.contains("| DWA + A* route |"), "{report}");
     assert!(out.join("corridor-strict-dwa.svg").is_file());
     assert!(out.join("corridor-strict-dwa.png").is_file());
+    assert!(out.join("corridor-strict-dwa-route.png").is_file());
     std::fs::remove_dir_all(&out).unwrap();
 }

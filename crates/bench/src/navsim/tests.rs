@@ -26,11 +26,11 @@ struct Recorder {
 }
 
 impl Controller<Observation> for Recorder {
-    fn reset(&mut self, run_seed: u64) {
+    fn reset(&mut self, run_seed: u64, _route: Option<&[[f32; 2]]>) {
         self.seed = run_seed;
         self.recorded = false;
     }
-    fn act(&mut self, observation: &Observation) -> Action {
+    fn act(&mut self, observation: &Observation, _pose: [f32; 3]) -> Action {
         if !self.recorded {
             self.seen
                 .lock()
@@ -125,6 +125,51 @@ fn dwa_drives_towards_the_goal_in_a_short_corridor_evaluation() {
                 r.outcome
             );
         }
+    }
+}
+
+#[test]
+fn a_scenario_run_has_a_route_from_the_start_to_the_goal_through_free_cells() {
+    let scenario = corridor();
+    let mut env = scenario.make_env(Protocol::Paper).unwrap();
+    env.reset(3).unwrap();
+    let route = env
+        .route()
+        .expect("the corridor's start and goal are connected");
+    let [x, y, _] = env.robot_pose();
+    let goal = env.env().goal().unwrap();
+    assert!(
+        (route[0][0] - x).hypot(route[0][1] - y) < 1.0,
+        "{:?}",
+        route[0]
+    );
+    assert_eq!(route[route.len() - 1], goal);
+    let grid = &env.env().world().unwrap().grid;
+    for &[px, py] in &route {
+        let (ix, iy) = grid.cell_of(px, py);
+        assert!(!grid.is_occupied(ix, iy), "({px}, {py}) in a wall");
+    }
+    // The corridor route turns its corners: it is far longer than the straight line.
+    let length: f32 = route
+        .windows(2)
+        .map(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]))
+        .sum();
+    assert!(length > 1.3 * (goal[0] - x).hypot(goal[1] - y), "{length}");
+}
+
+#[test]
+fn the_route_following_dwa_moves_along_its_route() {
+    let scenario = corridor();
+    let factory = DwaFactory::following_routes(DwaConfig::default(), 1.5).unwrap();
+    let config = EvalConfig {
+        runs: 2,
+        seed: 1,
+        protocol: Protocol::Paper,
+        max_steps: 40,
+    };
+    let make = || scenario.make_env(Protocol::Paper);
+    for record in evaluate(&make, &factory, &config, &|| ()).unwrap() {
+        assert!(record.outcome.path_length_m > 0.5, "{:?}", record.outcome);
     }
 }
 

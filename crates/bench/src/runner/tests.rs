@@ -90,11 +90,11 @@ struct Constant {
 }
 
 impl Controller<ToyObservation> for Constant {
-    fn reset(&mut self, run_seed: u64) {
+    fn reset(&mut self, run_seed: u64, _route: Option<&[[f32; 2]]>) {
         self.seed = run_seed;
         self.first = None;
     }
-    fn act(&mut self, o: &ToyObservation) -> Action {
+    fn act(&mut self, o: &ToyObservation, _pose: [f32; 3]) -> Action {
         if self.first.is_none() {
             self.first = Some(*o);
             self.seen.lock().unwrap().push((self.seed, *o));
