@@ -17,6 +17,16 @@ fn corridor() -> &'static NavScenario {
     })
 }
 
+/// `runs` paired runs of at most `max_steps` steps from `seed`, under the paper protocol.
+fn paper_runs(runs: usize, seed: u64, max_steps: u32) -> EvalConfig {
+    EvalConfig {
+        runs,
+        seed,
+        protocol: Protocol::Paper,
+        max_steps,
+    }
+}
+
 /// A controller that writes down its first observation and drives a fixed command.
 struct Recorder {
     command: Action,
@@ -58,12 +68,7 @@ impl ControllerFactory<Observation> for RecorderFactory {
 #[test]
 fn two_methods_see_the_same_first_scan_in_each_run() {
     let scenario = corridor();
-    let config = EvalConfig {
-        runs: 4,
-        seed: 9,
-        protocol: Protocol::Paper,
-        max_steps: 3,
-    };
+    let config = paper_runs(4, 9, 3);
     let make = || scenario.make_env(Protocol::Paper);
     let mut seen = Vec::new();
     for command in [Action { v: 0.5, w: 0.0 }, Action { v: 0.0, w: -0.6 }] {
@@ -161,12 +166,7 @@ fn a_scenario_run_has_a_route_from_the_start_to_the_goal_through_free_cells() {
 fn the_route_following_dwa_moves_along_its_route() {
     let scenario = corridor();
     let factory = DwaFactory::following_routes(DwaConfig::default(), 1.5).unwrap();
-    let config = EvalConfig {
-        runs: 2,
-        seed: 1,
-        protocol: Protocol::Paper,
-        max_steps: 40,
-    };
+    let config = paper_runs(2, 1, 40);
     let make = || scenario.make_env(Protocol::Paper);
     for record in evaluate(&make, &factory, &config, &|| ()).unwrap() {
         assert!(record.outcome.path_length_m > 0.5, "{:?}", record.outcome);
