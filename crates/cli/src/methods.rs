@@ -231,8 +231,8 @@ mod tests {
     fn unnamed_methods_without_models_are_skipped_named_ones_fail() {
         let models = Path::new("no-such-models-folder");
         let (chosen, skipped) = select(&[], models).unwrap();
-        assert_eq!(chosen.len(), 1);
-        assert_eq!(chosen[0].0, Method::Dwa);
+        let chosen: Vec<Method> = chosen.iter().map(|(method, _)| *method).collect();
+        assert_eq!(chosen, [Method::Dwa, Method::DwaRoute]);
         assert_eq!(skipped.len(), 4);
         let err = select(&[Method::Dwa, Method::EcHrl], models).err().unwrap();
         let text = err.to_string();
