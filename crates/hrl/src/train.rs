@@ -294,7 +294,13 @@ pub fn train(
 
     // Each resume restarts the worlds on fresh seeds derived from the run seed.
     let env_seed = episode_seed(config.seed, usize::MAX, state.resumes);
-    let mut envs = VecEnv::new(&config.env, &EnvSource::TrainingMaps, n, env_seed)?;
+    let mut envs = VecEnv::new(
+        &config.env,
+        &EnvSource::TrainingMaps,
+        n,
+        env_seed,
+        config.threads,
+    )?;
     let mut observations = envs.reset()?;
     for w in 0..n {
         logic.begin_episode(w, config.seed, state.world_episodes[w]);
@@ -343,7 +349,7 @@ pub fn train(
                     reward: 0.0,
                     steps_left: hold,
                     steps: 0,
-                    pose: envs.envs()[w].robot_pose().unwrap_or_default(),
+                    pose: envs.robot_pose(w).unwrap_or_default(),
                 });
             }
         }

@@ -5,6 +5,7 @@
 //!               [--rounds 5]
 //! simbench env-step [--steps 20000] [--seed 0]
 //! simbench vec-env --threads 2 [--worlds 8] [--steps 2000] [--source corridor|training]
+//!                  [--spin-us 200]
 //! simbench handoff [--joins 2000]
 //! ```
 //!
@@ -258,38 +259,44 @@ fn vec_env(args: &[String]) -> Result<(), String> {
     let threads: usize = parse(args, "--threads", 2)?;
     let worlds: usize = parse(args, "--worlds", 8)?;
     let steps: usize = parse(args, "--steps", 2000)?;
+    let spin_us: u64 = parse(args, "--spin-us", VecEnv::DEFAULT_SPIN.as_micros() as u64)?;
+    let spin = std::time::Duration::from_micros(spin_us);
     let cfg = bench_config();
     let source = match option(args, "--source").unwrap_or("corridor") {
         "corridor" => corridor(&cfg)?,
         "training" => EnvSource::TrainingMaps,
         other => return Err(format!("--source: `{other}` is not corridor or training")),
     };
-    let mut rates = Vec::new();
-    let mut cpu_per_step = Vec::new();
+    // The two envs take turns in blocks of `block` steps, so that a change in the
+    // machine's load hits both alike.
+    let block = 100.min(steps.max(1));
+    let mut runs = Vec::new();
     for n in [1, threads] {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(n)
-            .build()
-            .map_err(|e| e.to_string())?;
-        let mut venv = VecEnv::new(&cfg, &source, worlds, 0).map_err(|e| e.to_string())?;
-        let mut rng = ChaCha8Rng::seed_from_u64(1);
-        let rate = pool.install(|| -> Result<f64, String> {
-            venv.reset().map_err(|e| e.to_string())?;
-            let cpu = process_cpu_seconds();
+        let mut venv =
+            VecEnv::with_spin(&cfg, &source, worlds, 0, n, spin).map_err(|e| e.to_string())?;
+        venv.reset().map_err(|e| e.to_string())?;
+        runs.push((venv, ChaCha8Rng::seed_from_u64(1), 0.0_f64, 0.0_f64));
+    }
+    for _ in 0..steps.div_ceil(block) {
+        for (venv, rng, wall, cpu) in &mut runs {
+            let cpu_before = process_cpu_seconds();
             let t = Instant::now();
-            for _ in 0..steps {
-                let actions: Vec<[f32; 2]> = (0..worlds).map(|_| random_action(&mut rng)).collect();
+            for _ in 0..block {
+                let actions: Vec<[f32; 2]> = (0..worlds).map(|_| random_action(rng)).collect();
                 venv.step(&actions).map_err(|e| e.to_string())?;
             }
-            let wall = t.elapsed().as_secs_f64();
-            let total = (steps * worlds) as f64;
-            if let (Some(before), Some(after)) = (cpu, process_cpu_seconds()) {
-                cpu_per_step.push((after - before) / total * 1e6);
+            *wall += t.elapsed().as_secs_f64();
+            if let (Some(before), Some(after)) = (cpu_before, process_cpu_seconds()) {
+                *cpu += after - before;
             }
-            Ok(total / wall)
-        })?;
-        rates.push(rate);
+        }
     }
+    let total = (steps.div_ceil(block) * block * worlds) as f64;
+    let rates: Vec<f64> = runs.iter().map(|r| total / r.2).collect();
+    let cpu_per_step: Vec<f64> = match process_cpu_seconds() {
+        Some(_) => runs.iter().map(|r| r.3 / total * 1e6).collect(),
+        None => Vec::new(),
+    };
     let cpu = match cpu_per_step[..] {
         [one, many] => {
             format!(",\"cpu_us_per_step_1_thread\":{one:.1},\"cpu_us_per_step\":{many:.1}")
@@ -297,7 +304,7 @@ fn vec_env(args: &[String]) -> Result<(), String> {
         _ => String::new(),
     };
     println!(
-        "{{\"bench\":\"vec-env\",\"worlds\":{worlds},\"threads\":{threads},\"steps_per_s_1_thread\":{:.0},\"steps_per_s\":{:.0},\"speedup\":{:.2}{cpu}}}",
+        "{{\"bench\":\"vec-env\",\"worlds\":{worlds},\"threads\":{threads},\"spin_us\":{spin_us},\"steps_per_s_1_thread\":{:.0},\"steps_per_s\":{:.0},\"speedup\":{:.2}{cpu}}}",
         rates[0],
         rates[1],
         rates[1] / rates[0]

@@ -91,6 +91,17 @@ pub enum EnvError {
     /// `step` was called after the episode ended.
     #[error("step called after the episode ended; call reset")]
     EpisodeOver,
+    /// A vectorised step got a different number of actions than there are worlds.
+    #[error("{actions} actions for {worlds} worlds")]
+    ActionCount {
+        /// Worlds in the vectorised env.
+        worlds: usize,
+        /// Actions given.
+        actions: usize,
+    },
+    /// A helper thread of the vectorised env could not be started.
+    #[error("cannot start a simulator thread: {0}")]
+    Thread(std::io::Error),
 }
 
 /// Per-beam geometry of the robot against which ranges are judged.

@@ -2,6 +2,7 @@
 
 use std::path::Path;
 use std::sync::Arc;
+use std::time::Duration;
 
 use nav_sim::collision::{MovingBodies, StaticWalls};
 use nav_sim::config::{CrashProtocol, EnvConfig};
@@ -255,29 +256,46 @@ fn vec_env_results_do_not_depend_on_thread_count() {
         ..(*scenario).clone()
     };
     let source = EnvSource::Scenario(Arc::new(short));
-    let fingerprint = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
-        pool.install(|| {
-            let mut venv = VecEnv::new(&cfg, &source, 4, 99).unwrap();
-            let mut bits = Vec::new();
-            venv.reset().unwrap();
-            let mut resets = 0;
-            for k in 0..40 {
-                let actions: Vec<[f32; 2]> = (0..4)
-                    .map(|i| [0.1 * i as f32, 0.1 * (k % 5) as f32 - 0.2])
-                    .collect();
-                for s in venv.step(&actions).unwrap() {
-                    bits.extend(s.step.observation.scan.ranges.iter().map(|r| r.to_bits()));
-                    resets += usize::from(s.reset_observation.is_some());
-                }
+    let fingerprint = |threads: usize, spin: Duration| {
+        let mut venv = VecEnv::with_spin(&cfg, &source, 4, 99, threads, spin).unwrap();
+        assert_eq!(venv.threads(), threads);
+        let mut bits = Vec::new();
+        venv.reset().unwrap();
+        let mut resets = 0;
+        for k in 0..40 {
+            let actions: Vec<[f32; 2]> = (0..4)
+                .map(|i| [0.1 * i as f32, 0.1 * (k % 5) as f32 - 0.2])
+                .collect();
+            for s in venv.step(&actions).unwrap() {
+                bits.extend(s.step.observation.scan.ranges.iter().map(|r| r.to_bits()));
+                resets += usize::from(s.reset_observation.is_some());
             }
-            (bits, resets)
-        })
+        }
+        (bits, resets)
     };
-    let (one, resets) = fingerprint(1);
+    let (one, resets) = fingerprint(1, VecEnv::DEFAULT_SPIN);
     assert!(resets >= 8, "auto-reset should have run: {resets}");
-    assert_eq!((one, resets), fingerprint(2));
+    let one = (one, resets);
+    assert_eq!(one, fingerprint(2, VecEnv::DEFAULT_SPIN));
+    assert_eq!(one, fingerprint(3, VecEnv::DEFAULT_SPIN));
+    // Helpers that park after every round (no spin) must be woken for the next one.
+    assert_eq!(one, fingerprint(2, Duration::ZERO));
+}
+
+#[test]
+fn vec_env_rejects_a_wrong_number_of_actions() {
+    let cfg = EnvConfig::default();
+    let mut venv = VecEnv::new(&cfg, &corridor(&cfg), 3, 5, 2).unwrap();
+    assert_eq!(venv.robot_pose(0), None, "no pose before the first reset");
+    venv.reset().unwrap();
+    assert!(venv.robot_pose(2).is_some());
+    assert_eq!(venv.robot_pose(3), None);
+    for actions in [vec![[0.1, 0.0]; 2], vec![[0.1, 0.0]; 4]] {
+        let err = venv.step(&actions).unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            format!("{} actions for 3 worlds", actions.len())
+        );
+    }
+    assert_eq!(venv.step(&[[0.1, 0.0]; 3]).unwrap().len(), 3);
 }
