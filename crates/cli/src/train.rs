@@ -29,7 +29,7 @@ pub struct TrainArgs {
     /// Override the step budget (with --resume: extend the run to this many steps).
     #[arg(long)]
     pub steps: Option<u64>,
-    /// Override the stage: low_level, ec_hrl or hrl.
+    /// Override the stage: low_level, ec_hrl, hrl, long or gring.
     #[arg(long, value_parser = parse_stage)]
     pub stage: Option<Stage>,
     /// Override the low-level policy file the high levels drive.
@@ -49,7 +49,7 @@ pub struct TrainArgs {
 fn parse_stage(s: &str) -> Result<Stage, String> {
     TrainConfig::from_toml_str(&format!("stage = \"{s}\"\nsteps = 1\n"))
         .map(|c| c.stage)
-        .map_err(|_| format!("unknown stage `{s}`: expected low_level, ec_hrl or hrl"))
+        .map_err(|_| format!("unknown stage `{s}`: expected low_level, ec_hrl, hrl, long or gring"))
 }
 
 /// Runs `nav-train` with parsed options.

@@ -6,6 +6,7 @@ use nav_sim::config::EnvConfig;
 use sac::{DeviceChoice, SacConfig, Storage};
 use serde::{Deserialize, Serialize};
 
+use crate::baseline::Baseline;
 use crate::error::HrlError;
 use crate::observation::{Level, ObservationConfig};
 
@@ -19,15 +20,29 @@ pub enum Stage {
     EcHrl,
     /// The HRL high level (Lee et al.) without EC features, over a frozen low level.
     Hrl,
+    /// The flat LONG baseline (Long et al. 2018).
+    Long,
+    /// The flat GRING baseline (Guldenring et al. 2020).
+    Gring,
 }
 
 impl Stage {
-    /// The agent this stage trains.
-    pub fn level(self) -> Level {
+    /// The level of the hierarchy this stage trains; `None` for a flat baseline.
+    pub fn level(self) -> Option<Level> {
         match self {
-            Self::LowLevel => Level::Low,
-            Self::EcHrl => Level::HighEc,
-            Self::Hrl => Level::HighPlain,
+            Self::LowLevel => Some(Level::Low),
+            Self::EcHrl => Some(Level::HighEc),
+            Self::Hrl => Some(Level::HighPlain),
+            Self::Long | Self::Gring => None,
+        }
+    }
+
+    /// The flat baseline this stage trains, if it is one.
+    pub fn baseline(self) -> Option<Baseline> {
+        match self {
+            Self::Long => Some(Baseline::Long),
+            Self::Gring => Some(Baseline::Gring),
+            Self::LowLevel | Self::EcHrl | Self::Hrl => None,
         }
     }
 
@@ -37,6 +52,8 @@ impl Stage {
             Self::LowLevel => "low_level",
             Self::EcHrl => "ec_hrl",
             Self::Hrl => "hrl",
+            Self::Long => "long",
+            Self::Gring => "gring",
         }
     }
 }
@@ -229,10 +246,11 @@ impl TrainConfig {
                 "must be at most 16 (each one stores another copy of every decision)",
             );
         }
-        if self.high_level.hindsight_goals > 0 && self.stage == Stage::LowLevel {
+        let high = matches!(self.stage.level(), Some(Level::HighEc | Level::HighPlain));
+        if self.high_level.hindsight_goals > 0 && !high {
             return bad(
                 "high_level.hindsight_goals",
-                "applies to the high levels only (the low level's reward is not goal-only)",
+                "applies to the high levels only (the other agents' rewards are not goal-only)",
             );
         }
         self.sac.validate().map_err(|e| HrlError::Config {

@@ -111,13 +111,12 @@ impl Navigator {
         device: &sac::Device,
     ) -> Result<Self, HrlError> {
         let card = ModelCard::load_beside(high_path)?;
-        let level = card.level();
-        if level == Level::Low {
+        let Some(level) = card.level().filter(|&level| level != Level::Low) else {
             return Err(HrlError::Run {
                 path: high_path.to_path_buf(),
-                problem: "is a low-level policy, expected a high level".into(),
+                problem: format!("is a {} policy, expected a high level", card.stage.name()),
             });
-        }
+        };
         let encoder = card.encoder(level)?;
         let policy = Policy::load(high_path, device)?;
         if policy.layout() != &encoder.layout() || policy.bounds().dim() != WEIGHT_COUNT {

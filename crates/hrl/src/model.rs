@@ -78,8 +78,8 @@ impl ModelCard {
         write_atomic(&Self::path_beside(policy), &text)
     }
 
-    /// The level of the agent.
-    pub fn level(&self) -> Level {
+    /// The level of the agent in the hierarchy; `None` for a flat baseline.
+    pub fn level(&self) -> Option<Level> {
         self.stage.level()
     }
 

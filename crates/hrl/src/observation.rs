@@ -214,12 +214,11 @@ impl ObservationEncoder {
             features_from_scan(&view, &self.ec, &mut out[start..])
                 .map_err(|e| HrlError::Input(format!("EC features: {e}")))?;
         }
-        let [v, w] = obs.velocity;
-        out.extend([
-            finite_or(v / self.limits.v_max, 0.0).clamp(0.0, 1.0) * 2.0 - 1.0,
-            finite_or(w / self.limits.w_max, 0.0).clamp(-1.0, 1.0),
-        ]);
-        out.extend(self.goal_features(obs.goal));
+        out.extend(state_features(
+            obs,
+            &self.limits,
+            self.config.goal_distance_clip,
+        ));
         if self.level == Level::Low {
             let weights = weights.ok_or_else(|| {
                 HrlError::Input("the low level's observation needs skill weights".into())
@@ -231,18 +230,6 @@ impl ObservationEncoder {
 }
 
 impl ObservationEncoder {
-    /// The three goal entries of the state segment for a goal at `(distance, angle)` in the
-    /// robot frame.
-    fn goal_features(&self, [distance, angle]: [f32; 2]) -> [f32; 3] {
-        let d_clip = self.config.goal_distance_clip;
-        let angle = finite_or(angle, 0.0);
-        [
-            finite_or(distance, d_clip).clamp(0.0, d_clip) / d_clip * 2.0 - 1.0,
-            angle.sin(),
-            angle.cos(),
-        ]
-    }
-
     /// Replaces the goal in an observation this encoder wrote (`encoded`, one observation)
     /// by `goal` = `(distance, angle)` in the robot frame: hindsight relabelling.
     pub fn rewrite_goal(&self, encoded: &mut [f32], goal: [f32; 2]) -> Result<(), HrlError> {
@@ -260,9 +247,38 @@ impl ObservationEncoder {
         };
         // scan, EC features, then (v, w) before the goal entries.
         let start = self.beams + ec + 2;
-        encoded[start..start + 3].copy_from_slice(&self.goal_features(goal));
+        encoded[start..start + 3]
+            .copy_from_slice(&goal_features(goal, self.config.goal_distance_clip));
         Ok(())
     }
+}
+
+/// The state segment of `obs` (see the module docs), for a robot with `limits`.
+pub(crate) fn state_features(
+    obs: &Observation,
+    limits: &RobotLimits,
+    goal_distance_clip: f32,
+) -> [f32; STATE_LEN] {
+    let [v, w] = obs.velocity;
+    let [d, sin, cos] = goal_features(obs.goal, goal_distance_clip);
+    [
+        finite_or(v / limits.v_max, 0.0).clamp(0.0, 1.0) * 2.0 - 1.0,
+        finite_or(w / limits.w_max, 0.0).clamp(-1.0, 1.0),
+        d,
+        sin,
+        cos,
+    ]
+}
+
+/// The goal entries of the state segment for a goal at `(distance, angle)` in the robot
+/// frame; distances beyond `d_clip` look the same.
+fn goal_features([distance, angle]: [f32; 2], d_clip: f32) -> [f32; 3] {
+    let angle = finite_or(angle, 0.0);
+    [
+        finite_or(distance, d_clip).clamp(0.0, d_clip) / d_clip * 2.0 - 1.0,
+        angle.sin(),
+        angle.cos(),
+    ]
 }
 
 /// `x` when finite, else `fallback`.

@@ -5,10 +5,12 @@
 //! 1. every world that needs a decision encodes its observation for the trained level;
 //!    the agent picks actions for all of them in one batch (uniformly random ones before
 //!    `learning_starts`);
-//! 2. the actions become robot commands: as they are for the low level; for a high level,
+//! 2. the actions become robot commands: as they are for the low level and the flat
+//!    baselines (LONG, GRING, [`crate::baseline`]); for a high level,
 //!    they are skill weights handed, with each world's observation, to the frozen low level;
 //! 3. the vectorised simulator steps all worlds (auto-resetting finished episodes);
-//! 4. each world adds the step's reward (Eq. 4 for the low level, Eq. 5 for a high level) to
+//! 4. each world adds the step's reward (Eq. 4 for the low level, Eq. 5 for a high level,
+//!    its own paper's for a flat baseline, which also stacks the new scan) to
 //!    its open decision; a decision closes after `hold` steps or at the episode's end and is
 //!    stored as one transition (bootstrapping cut only when the episode terminated);
 //! 5. the agent does its share of gradient updates (`updates_per_step / train_every` per
@@ -23,6 +25,7 @@ use std::collections::VecDeque;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
+use nav_sim::config::RobotLimits;
 use nav_sim::env::{EnvSource, Observation, Step};
 use nav_sim::vec_env::{VecEnv, episode_seed};
 use rand::SeedableRng;
@@ -30,6 +33,7 @@ use rand_chacha::ChaCha8Rng;
 use sac::{Mode, ReplayBuffer, Sac, UpdateStats};
 use serde::{Deserialize, Serialize};
 
+use crate::baseline::{BaselineEncoder, ScanHistory};
 use crate::config::TrainConfig;
 use crate::controller::LowLevelController;
 use crate::error::HrlError;
@@ -96,9 +100,84 @@ enum TrainedLevel {
         /// (empty and unused when `hindsight_goals` is 0).
         episodes: Vec<Vec<ClosedDecision>>,
     },
+    /// A flat baseline: commands straight from its policy, its own reward, and a scan
+    /// history per world.
+    Baseline {
+        encoder: BaselineEncoder,
+        histories: Vec<Option<ScanHistory>>,
+        reward_scale: f32,
+    },
 }
 
 impl TrainedLevel {
+    /// The trained agent for `config`'s stage over `n` worlds.
+    fn new(config: &TrainConfig, n: usize, device: &sac::Device) -> Result<Self, HrlError> {
+        let limits = config.env.robot;
+        let beams = config.env.lidar.beams;
+        if let Some(baseline) = config.stage.baseline() {
+            return Ok(Self::Baseline {
+                encoder: BaselineEncoder::new(
+                    baseline,
+                    limits,
+                    beams,
+                    config.observation.goal_distance_clip,
+                )?,
+                histories: vec![None; n],
+                reward_scale: config.env.reward.scale,
+            });
+        }
+        let level = config
+            .stage
+            .level()
+            .expect("a stage is a level or a baseline");
+        let encoder = ObservationEncoder::new(&config.observation, level, limits, beams)?;
+        Ok(match level {
+            Level::Low => Self::Low {
+                encoder,
+                weights: vec![SkillWeights([0.0; WEIGHT_COUNT]); n],
+            },
+            Level::HighEc | Level::HighPlain => Self::High {
+                encoder,
+                low: LowLevelController::load(&config.high_level.low_level_policy, device)?,
+                weights: vec![SkillWeights([0.0; WEIGHT_COUNT]); n],
+                scratch: Vec::new(),
+                episodes: vec![Vec::new(); n],
+            },
+        })
+    }
+
+    /// The observation layout of the trained agent.
+    fn layout(&self) -> sac::ObsLayout {
+        match self {
+            Self::Low { encoder, .. } | Self::High { encoder, .. } => encoder.layout(),
+            Self::Baseline { encoder, .. } => encoder.layout(),
+        }
+    }
+
+    /// The bounds of the trained agent's actions: robot commands, or skill weights.
+    fn action_bounds(&self, limits: &RobotLimits) -> (Vec<f32>, Vec<f32>) {
+        match self {
+            Self::Low { .. } | Self::Baseline { .. } => {
+                (vec![0.0, -limits.w_max], vec![limits.v_max, limits.w_max])
+            }
+            Self::High { .. } => (vec![0.0; WEIGHT_COUNT], vec![WEIGHT_MAX; WEIGHT_COUNT]),
+        }
+    }
+
+    /// `obs` is world `world`'s newest observation: its first of an episode when `first`.
+    fn observe(&mut self, world: usize, obs: &Observation, first: bool) -> Result<(), HrlError> {
+        if let Self::Baseline {
+            encoder, histories, ..
+        } = self
+        {
+            match (&mut histories[world], first) {
+                (Some(history), false) => encoder.observe(history, obs)?,
+                (slot, _) => *slot = Some(encoder.start(obs)?),
+            }
+        }
+        Ok(())
+    }
+
     /// A new episode in `world`: the low level draws its skill weights.
     fn begin_episode(&mut self, world: usize, seed: u64, episode: u64) {
         if let Self::Low { weights, .. } = self {
@@ -112,6 +191,14 @@ impl TrainedLevel {
         match self {
             Self::Low { encoder, weights } => encoder.encode_into(obs, Some(&weights[world]), out),
             Self::High { encoder, .. } => encoder.encode_into(obs, None, out),
+            Self::Baseline {
+                encoder, histories, ..
+            } => {
+                let history = histories[world].as_ref().ok_or_else(|| {
+                    HrlError::Input("a baseline world was encoded before its first scan".into())
+                })?;
+                encoder.encode_into(history, obs, out)
+            }
         }
     }
 
@@ -122,7 +209,7 @@ impl TrainedLevel {
         decisions: &[Decision],
     ) -> Result<Vec<[f32; 2]>, HrlError> {
         match self {
-            Self::Low { .. } => Ok(decisions
+            Self::Low { .. } | Self::Baseline { .. } => Ok(decisions
                 .iter()
                 .map(|d| [d.action[0], d.action[1]])
                 .collect()),
@@ -147,6 +234,11 @@ impl TrainedLevel {
     fn reward(&self, world: usize, step: &Step) -> f32 {
         match self {
             Self::Low { weights, .. } => step.reward.weighted(weights[world].0),
+            Self::Baseline {
+                encoder,
+                reward_scale,
+                ..
+            } => encoder.baseline().reward(step, *reward_scale),
             // Eq. 5: 0 on reaching the goal, -1 otherwise.
             Self::High { .. } => {
                 if step.info.reached_goal {
@@ -196,16 +288,10 @@ pub fn train(
     let device = config.device.device()?;
     let limits = config.env.robot;
     let beams = config.env.lidar.beams;
-    let level = config.stage.level();
-    let encoder = ObservationEncoder::new(&config.observation, level, limits, beams)?;
-    let layout = encoder.layout();
-    let (low_bounds, high_bounds) = match level {
-        Level::Low => (vec![0.0, -limits.w_max], vec![limits.v_max, limits.w_max]),
-        Level::HighEc | Level::HighPlain => {
-            (vec![0.0; WEIGHT_COUNT], vec![WEIGHT_MAX; WEIGHT_COUNT])
-        }
-    };
     let n = config.envs;
+    let mut logic = TrainedLevel::new(config, n, &device)?;
+    let layout = logic.layout();
+    let (low_bounds, high_bounds) = logic.action_bounds(&limits);
 
     let (mut agent, mut buffer, mut state) = if resume {
         let (agent, buffer) = Sac::load_checkpoint(&run.checkpoint_path(), &device)?;
@@ -269,26 +355,9 @@ pub fn train(
         (agent, buffer, state)
     };
 
-    let mut logic = match level {
-        Level::Low => TrainedLevel::Low {
-            encoder,
-            weights: vec![SkillWeights([0.0; WEIGHT_COUNT]); n],
-        },
-        Level::HighEc | Level::HighPlain => {
-            let path = &config.high_level.low_level_policy;
-            let low = LowLevelController::load(path, &device)?;
-            TrainedLevel::High {
-                encoder,
-                low,
-                weights: vec![SkillWeights([0.0; WEIGHT_COUNT]); n],
-                scratch: Vec::new(),
-                episodes: vec![Vec::new(); n],
-            }
-        }
-    };
-    let hold = match level {
-        Level::Low => 1,
-        _ => config.high_level.hold,
+    let hold = match logic {
+        TrainedLevel::High { .. } => config.high_level.hold,
+        TrainedLevel::Low { .. } | TrainedLevel::Baseline { .. } => 1,
     };
     let hindsight_goals = config.high_level.hindsight_goals;
 
@@ -302,8 +371,9 @@ pub fn train(
         config.threads,
     )?;
     let mut observations = envs.reset()?;
-    for w in 0..n {
+    for (w, obs) in observations.iter().enumerate() {
         logic.begin_episode(w, config.seed, state.world_episodes[w]);
+        logic.observe(w, obs, true)?;
     }
 
     let mut recent: VecDeque<EpisodeSummary> = state.recent.iter().copied().collect();
@@ -363,6 +433,7 @@ pub fn train(
         // 4. rewards and transitions
         for (w, result) in results.into_iter().enumerate() {
             let step = &result.step;
+            logic.observe(w, &step.observation, false)?;
             let r = logic.reward(w, step);
             let tally = &mut tallies[w];
             tally.ret += r;
@@ -434,6 +505,7 @@ pub fn train(
                 observations[w] = result
                     .reset_observation
                     .unwrap_or_else(|| step.observation.clone());
+                logic.observe(w, &observations[w], true)?;
             } else {
                 observations[w] = result.step.observation;
             }

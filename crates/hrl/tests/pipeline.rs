@@ -4,6 +4,7 @@
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 
+use hrl::baseline::BaselineController;
 use hrl::config::{Stage, TrainConfig};
 use hrl::controller::Navigator;
 use hrl::run::{MetricsRow, RunDir};
@@ -73,6 +74,42 @@ fn every_stage_trains_and_the_hierarchy_drives() {
         assert!(Navigator::load_hierarchy(&low_policy, &low_policy, &device).is_err());
         assert!(Navigator::load_hierarchy(&high_policy, &high_policy, &device).is_err());
     }
+    std::fs::remove_dir_all(&root).unwrap();
+}
+
+#[test]
+fn the_flat_baselines_train_and_drive() {
+    let root = scratch("baselines");
+    for stage in [Stage::Long, Stage::Gring] {
+        let mut config = smoke_config();
+        config.stage = stage;
+        let run = run_to_end(&config, &root.join(stage.name()));
+        let policy = run.policy_path(stage.name());
+        let device = config.device.device().unwrap();
+        let mut controller = BaselineController::load(&policy, &device).unwrap();
+        let mut env = NavEnv::new(config.env.clone(), EnvSource::TrainingMaps).unwrap();
+        let mut obs = env.reset(5).unwrap();
+        controller.reset();
+        for _ in 0..20 {
+            let [v, w] = controller.act(&obs).unwrap();
+            assert!((0.0..=config.env.robot.v_max).contains(&v), "v = {v}");
+            assert!(w.abs() <= config.env.robot.w_max, "w = {w}");
+            obs = env.step([v, w]).unwrap().observation;
+        }
+        // A baseline is not a high level, and a high level is not a baseline.
+        assert!(Navigator::load_hierarchy(&policy, &policy, &device).is_err());
+    }
+    let long = RunDir::new(root.join("long")).policy_path("long");
+    let gring = RunDir::new(root.join("gring")).policy_path("gring");
+    let device = smoke_config().device.device().unwrap();
+    // GRING's card with LONG's weights: the layouts differ.
+    std::fs::copy(
+        hrl::model::ModelCard::path_beside(&gring),
+        hrl::model::ModelCard::path_beside(&long),
+    )
+    .unwrap();
+    let err = BaselineController::load(&long, &device).unwrap_err().to_string();
+    assert!(err.contains("long.policy"), "{err}");
     std::fs::remove_dir_all(&root).unwrap();
 }
 
