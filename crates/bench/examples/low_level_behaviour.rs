@@ -8,7 +8,7 @@
 //! ends the run, as in training.
 
 use bench::behaviour::summarise_driving;
-use bench::learned::NavigatorFactory;
+use bench::learned::LearnedFactory;
 use bench::navsim::ScenarioEnv;
 use bench::protocol::Protocol;
 use bench::runner::{EvalConfig, evaluate};
@@ -63,7 +63,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!("|---|---|---|---|---|---|---|---|---|");
     for (name, weights) in PRESETS {
         let navigator = Navigator::with_fixed_weights(low.clone(), SkillWeights(weights));
-        let factory = NavigatorFactory::new(navigator);
+        let factory = LearnedFactory::new(navigator);
         let make_env = || ScenarioEnv::training_maps(env_config.clone());
         let records = evaluate(&make_env, &factory, &config, &|| {})?;
         let s = summarise_driving(&records, dt, near_m);

@@ -1,34 +1,65 @@
-//! The trained hierarchical agents (EC-HRL, HRL) as evaluation controllers.
+//! The trained agents (EC-HRL, HRL, the low level, LONG, GRING) as evaluation controllers.
 
+use hrl::baseline::BaselineController;
 use hrl::controller::Navigator;
+use hrl::error::HrlError;
 use nav_sim::env::Observation;
 
 use crate::runner::{Action, Controller, ControllerFactory};
 
-/// Makes controllers that share one loaded [`Navigator`] (its policies are shared; each
-/// controller keeps its own hold state).
-#[derive(Debug, Clone)]
-pub struct NavigatorFactory {
-    prototype: Navigator,
+/// A loaded policy that drives the robot from observations alone: [`Navigator`] (the
+/// hierarchy, or the low level under fixed weights) or [`BaselineController`] (LONG, GRING).
+pub trait LearnedDriver: Clone + Sync + 'static {
+    /// Forgets the state of the previous run.
+    fn reset(&mut self);
+    /// The command `(v, w)` for the run's newest observation.
+    fn act(&mut self, observation: &Observation) -> Result<[f32; 2], HrlError>;
 }
 
-impl NavigatorFactory {
-    /// Wraps a loaded navigator.
-    pub fn new(prototype: Navigator) -> Self {
+impl LearnedDriver for Navigator {
+    fn reset(&mut self) {
+        Navigator::reset(self);
+    }
+
+    fn act(&mut self, observation: &Observation) -> Result<[f32; 2], HrlError> {
+        Navigator::act(self, observation)
+    }
+}
+
+impl LearnedDriver for BaselineController {
+    fn reset(&mut self) {
+        BaselineController::reset(self);
+    }
+
+    fn act(&mut self, observation: &Observation) -> Result<[f32; 2], HrlError> {
+        BaselineController::act(self, observation)
+    }
+}
+
+/// Makes controllers that share one loaded driver (its policies are shared; each controller
+/// keeps its own run state).
+#[derive(Debug, Clone)]
+pub struct LearnedFactory<D> {
+    prototype: D,
+}
+
+impl<D: LearnedDriver> LearnedFactory<D> {
+    /// Wraps a loaded driver.
+    pub fn new(prototype: D) -> Self {
         Self { prototype }
     }
 }
 
-impl ControllerFactory<Observation> for NavigatorFactory {
+impl<D: LearnedDriver> ControllerFactory<Observation> for LearnedFactory<D> {
     fn make(&self) -> Box<dyn Controller<Observation>> {
-        Box::new(NavigatorController(self.prototype.clone()))
+        Box::new(LearnedController(self.prototype.clone()))
     }
 }
 
-/// One run's navigator.
-struct NavigatorController(Navigator);
+/// One run's driver.
+struct LearnedController<D>(D);
 
-impl Controller<Observation> for NavigatorController {
+impl<D: LearnedDriver> Controller<Observation> for LearnedController<D> {
     fn reset(&mut self, _run_seed: u64, _route: Option<&[[f32; 2]]>) {
         // The deployed policies are deterministic: nothing to seed.
         self.0.reset();

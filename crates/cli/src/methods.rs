@@ -5,9 +5,10 @@
 
 use bench::dwa::{DwaConfig, DwaConfigError};
 use bench::dwa_controller::DwaFactory;
-use bench::learned::NavigatorFactory;
+use bench::learned::LearnedFactory;
 use bench::runner::ControllerFactory;
 use clap::ValueEnum;
+use hrl::baseline::{Baseline, BaselineController};
 use hrl::controller::{LowLevelController, Navigator};
 use hrl::weights::SkillWeights;
 use nav_sim::env::Observation;
@@ -77,14 +78,6 @@ pub enum MethodError {
         method: &'static str,
         /// What is wrong (names the file).
         problem: String,
-    },
-    /// The model exists but this build cannot load that kind of policy yet.
-    #[error("{method}: loading {} is not supported by this build of nav-eval", path.display())]
-    LoaderMissing {
-        /// Display name of the method.
-        method: &'static str,
-        /// The model file.
-        path: PathBuf,
     },
 }
 
@@ -184,12 +177,32 @@ impl Method {
                     let low = models.join(LOW_LEVEL_FILE);
                     Navigator::load_hierarchy(&path, &low, &device).map_err(|e| model_error(&e))?
                 };
-                Ok(Box::new(NavigatorFactory::new(navigator)))
+                Ok(Box::new(LearnedFactory::new(navigator)))
             }
-            _ => Err(MethodError::LoaderMissing {
-                method: self.label(),
-                path,
-            }),
+            Method::Long | Method::Gring => {
+                let device = sac::DeviceChoice::Flex
+                    .device()
+                    .map_err(|e| model_error(&e))?;
+                let controller =
+                    BaselineController::load(&path, &device).map_err(|e| model_error(&e))?;
+                let expected = if self == Method::Long {
+                    Baseline::Long
+                } else {
+                    Baseline::Gring
+                };
+                if controller.baseline() != expected {
+                    return Err(MethodError::Model {
+                        method: self.label(),
+                        problem: format!(
+                            "{} holds a {:?} policy",
+                            path.display(),
+                            controller.baseline()
+                        ),
+                    });
+                }
+                Ok(Box::new(LearnedFactory::new(controller)))
+            }
+            Method::Dwa | Method::DwaRoute => unreachable!("model-free methods returned above"),
         }
     }
 }
@@ -257,6 +270,27 @@ mod tests {
         assert!(skipped.iter().all(|e| !e.to_string().contains("Low level")));
         let err = select(&[Method::LowLevel], models).err().unwrap();
         assert!(err.to_string().contains("low_level.policy"), "{err}");
+    }
+
+    #[test]
+    fn a_baseline_file_of_the_other_baseline_is_rejected() {
+        let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models");
+        let dir = std::env::temp_dir().join(format!("nav-eval-swap-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        for ext in ["policy", "card.json"] {
+            std::fs::copy(
+                shipped.join(format!("gring.{ext}")),
+                dir.join(format!("long.{ext}")),
+            )
+            .unwrap();
+        }
+        let err = Method::Long.load(&dir).err().unwrap().to_string();
+        assert!(
+            err.contains("long.policy") && err.contains("Gring"),
+            "{err}"
+        );
+        assert!(Method::Gring.load(&shipped).is_ok());
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]

@@ -12,6 +12,25 @@ fn nav_eval(args: &[&str]) -> Output {
         .expect("nav-eval runs")
 }
 
+/// `nav-eval` on 2 corridor runs of `methods` under the strict protocol, as JSON, with
+/// `extra` options.
+fn tiny_eval(methods: &str, extra: &[&str]) -> Output {
+    let mut args = vec![
+        "--scenario",
+        "corridor",
+        "--method",
+        methods,
+        "--runs",
+        "2",
+        "--protocol",
+        "strict",
+        "--format",
+        "json",
+    ];
+    args.extend_from_slice(extra);
+    nav_eval(&args)
+}
+
 fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
@@ -67,22 +86,7 @@ fn a_named_method_without_its_model_is_an_error_naming_the_file() {
 fn a_tiny_evaluation_writes_tables_and_figures() {
     let out = std::env::temp_dir().join(format!("nav-eval-test-{}", std::process::id()));
     let out_s = out.to_string_lossy().into_owned();
-    let o = nav_eval(&[
-        "--scenario",
-        "corridor",
-        "--method",
-        "dwa,dwa-route",
-        "--runs",
-        "2",
-        "--protocol",
-        "strict",
-        "--format",
-        "json",
-        "--figure-runs",
-        "2",
-        "--out",
-        &out_s,
-    ]);
+    let o = tiny_eval("dwa,dwa-route", &["--figure-runs", "2", "--out", &out_s]);
     assert!(o.status.success(), "{}", stderr(&o));
     let stdout = String::from_utf8_lossy(&o.stdout);
     let line = stdout.lines().next().expect("one JSON line");
@@ -107,5 +111,21 @@ fn a_tiny_evaluation_writes_tables_and_figures() {
     assert!(out.join("corridor-strict-dwa.svg").is_file());
     assert!(out.join("corridor-strict-dwa.png").is_file());
     assert!(out.join("corridor-strict-dwa-route.png").is_file());
+    std::fs::remove_dir_all(&out).unwrap();
+}
+
+#[test]
+fn the_shipped_flat_baselines_evaluate() {
+    let out = std::env::temp_dir().join(format!("nav-eval-flat-{}", std::process::id()));
+    let out_s = out.to_string_lossy().into_owned();
+    let o = tiny_eval("long,gring", &["--figure-runs", "0", "--out", &out_s]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    let methods: Vec<&str> = stdout
+        .lines()
+        .filter_map(|l| l.split("\"method\":\"").nth(1)?.split('"').next())
+        .collect();
+    // Table order: GRING, then LONG.
+    assert_eq!(methods, ["GRING", "LONG"], "{stdout}");
     std::fs::remove_dir_all(&out).unwrap();
 }

@@ -305,6 +305,11 @@ impl BaselineController {
         Self::new(encoder, Arc::new(policy)).map_err(|e| run_error(e.to_string()))
     }
 
+    /// The baseline this policy is.
+    pub fn baseline(&self) -> Baseline {
+        self.encoder.baseline()
+    }
+
     /// Forget the scan history (call at the start of every run).
     pub fn reset(&mut self) {
         self.history = None;
@@ -327,22 +332,12 @@ impl BaselineController {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::observation::tests::observation_with;
     use nav_sim::env::StepInfo;
-    use nav_sim::lidar::LaserScan;
     use nav_sim::reward::RewardTerms;
 
-    fn observation(ranges: Vec<f32>, [v, w]: [f32; 2]) -> Observation {
-        let n = ranges.len();
-        Observation {
-            scan: LaserScan {
-                angle_min: -std::f32::consts::PI,
-                angle_increment: std::f32::consts::TAU / n as f32,
-                range_max: 25.0,
-                ranges,
-            },
-            velocity: [v, w],
-            goal: [4.0, 0.3],
-        }
+    fn observation(ranges: Vec<f32>, velocity: [f32; 2]) -> Observation {
+        observation_with(ranges, velocity, [4.0, 0.3])
     }
 
     fn step(progress_m: f32, goal: bool, crash: bool, velocity: [f32; 2]) -> Step {

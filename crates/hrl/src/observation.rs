@@ -287,11 +287,16 @@ fn finite_or(x: f32, fallback: f32) -> f32 {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use nav_sim::lidar::LaserScan;
 
-    fn observation(ranges: Vec<f32>) -> Observation {
+    /// A full-turn scan of `ranges` (25 m range) with the robot's `velocity` and `goal`.
+    pub(crate) fn observation_with(
+        ranges: Vec<f32>,
+        velocity: [f32; 2],
+        goal: [f32; 2],
+    ) -> Observation {
         let n = ranges.len();
         Observation {
             scan: LaserScan {
@@ -300,9 +305,13 @@ mod tests {
                 range_max: 25.0,
                 ranges,
             },
-            velocity: [0.25, -0.32],
-            goal: [5.0, std::f32::consts::FRAC_PI_2],
+            velocity,
+            goal,
         }
+    }
+
+    fn observation(ranges: Vec<f32>) -> Observation {
+        observation_with(ranges, [0.25, -0.32], [5.0, std::f32::consts::FRAC_PI_2])
     }
 
     fn encoder(level: Level) -> ObservationEncoder {

@@ -108,7 +108,9 @@ fn the_flat_baselines_train_and_drive() {
         hrl::model::ModelCard::path_beside(&long),
     )
     .unwrap();
-    let err = BaselineController::load(&long, &device).unwrap_err().to_string();
+    let err = BaselineController::load(&long, &device)
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("long.policy"), "{err}");
     std::fs::remove_dir_all(&root).unwrap();
 }
