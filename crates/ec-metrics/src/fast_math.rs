@@ -4,17 +4,19 @@
 /// Bits of sqrt(1/2): the mantissa is reduced into [sqrt(1/2), sqrt(2)).
 const SQRT_HALF_BITS: u32 = 0x3f35_04f3;
 
-/// Coefficients a_0 .. a_3 of log2((1 + s) / (1 - s)) / s ~ sum a_n s^(2n) on
-/// |s| <= 3 - 2 sqrt(2): a weighted least-squares fit of the relative error, which stays
-/// below 7e-10 (the series (2 / ln 2) (1 + s^2 / 3 + s^4 / 5 + ...) needs five terms for
-/// the same).
-const COEFFICIENTS: [f32; 4] = [2.885_39, 0.961_798_85, 0.576_714_5, 0.431_732_2];
+/// Coefficients a_0 .. a_2 of log2((1 + s) / (1 - s)) / s ~ sum a_n s^(2n) on
+/// |s| <= 3 - 2 sqrt(2): a minimax fit of the relative error (iteratively reweighted least
+/// squares, coefficients rounded to `f32`), which stays below 1.6e-7, about one unit in the
+/// last place (the series (2 / ln 2) (1 + s^2 / 3 + s^4 / 5 + ...) needs five terms for the
+/// same).
+const COEFFICIENTS: [f32; 3] = [2.885_390_5, 0.961_588_4, 0.595_778_8];
 
-/// log2(x) for a positive normal `x`, within about 2 units in the last place.
+/// log2(x) for a positive normal `x`, within about 3 units in the last place (tested against
+/// libm over the whole normal range).
 ///
 /// With x = 2^e m and m in [sqrt(1/2), sqrt(2)), log2 x = e + log2((1 + s) / (1 - s)) where
 /// s = (m - 1) / (m + 1) lies in [-0.172, 0.172], and the odd function of s is a
-/// polynomial of degree 7. Zero, subnormal and negative inputs give finite but
+/// polynomial of degree 5. Zero, subnormal and negative inputs give finite but
 /// meaningless values; callers keep their arguments normal.
 #[inline(always)]
 pub(crate) fn log2(x: f32) -> f32 {
@@ -23,8 +25,8 @@ pub(crate) fn log2(x: f32) -> f32 {
     let mantissa = f32::from_bits(bits.wrapping_sub((exponent as u32) << 23));
     let s = (mantissa - 1.0) / (mantissa + 1.0);
     let s2 = s * s;
-    let [a0, a1, a2, a3] = COEFFICIENTS;
-    exponent as f32 + s * (a0 + s2 * (a1 + s2 * (a2 + s2 * a3)))
+    let [a0, a1, a2] = COEFFICIENTS;
+    exponent as f32 + s * (a0 + s2 * (a1 + s2 * a2))
 }
 
 /// Bits whose shift by one approximates 1 / sqrt(x) to within 3.5 % (the classic
