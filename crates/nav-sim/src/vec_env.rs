@@ -46,6 +46,8 @@ enum Command {
     Reset,
     /// Take this action, then reset if the episode ended.
     Step([f32; 2]),
+    /// Leave the world as it is this round.
+    Idle,
 }
 
 /// What a world did in a round.
@@ -53,6 +55,7 @@ enum Command {
 enum Outcome {
     Reset(Observation),
     Step(VecStep),
+    Idle,
 }
 
 /// One world and its mailbox.
@@ -74,6 +77,7 @@ impl Slot {
                     .map(Outcome::Reset)
             }
             Command::Step(action) => self.step(action, world, base_seed).map(Outcome::Step),
+            Command::Idle => Ok(Outcome::Idle),
         };
         self.outcome = Some(outcome);
     }
@@ -279,7 +283,9 @@ impl VecEnv {
             .into_iter()
             .map(|outcome| match outcome? {
                 Outcome::Reset(observation) => Ok(observation),
-                Outcome::Step(_) => unreachable!("a reset round gives reset outcomes"),
+                Outcome::Step(_) | Outcome::Idle => {
+                    unreachable!("a reset round gives reset outcomes")
+                }
             })
             .collect()
     }
@@ -297,6 +303,31 @@ impl VecEnv {
             .into_iter()
             .map(|outcome| match outcome? {
                 Outcome::Step(step) => Ok(step),
+                Outcome::Reset(_) | Outcome::Idle => {
+                    unreachable!("a step round gives step outcomes")
+                }
+            })
+            .collect()
+    }
+
+    /// As [`VecEnv::step`], but only the worlds whose action is `Some` take a step; the
+    /// others are left as they are and get `None` (for callers that start a finished
+    /// world's next episode one call later, as Gymnasium's default autoreset does).
+    pub fn step_some(
+        &mut self,
+        actions: &[Option<[f32; 2]>],
+    ) -> Result<Vec<Option<VecStep>>, EnvError> {
+        if actions.len() != self.len() {
+            return Err(EnvError::ActionCount {
+                worlds: self.len(),
+                actions: actions.len(),
+            });
+        }
+        self.run_round(|w| actions[w].map_or(Command::Idle, Command::Step))
+            .into_iter()
+            .map(|outcome| match outcome? {
+                Outcome::Step(step) => Ok(Some(step)),
+                Outcome::Idle => Ok(None),
                 Outcome::Reset(_) => unreachable!("a step round gives step outcomes"),
             })
             .collect()

@@ -299,3 +299,23 @@ fn vec_env_rejects_a_wrong_number_of_actions() {
     }
     assert_eq!(venv.step(&[[0.1, 0.0]; 3]).unwrap().len(), 3);
 }
+
+#[test]
+fn vec_env_step_some_leaves_idle_worlds_as_they_are() {
+    let cfg = EnvConfig::default();
+    let source = corridor(&cfg);
+    let mut all = VecEnv::new(&cfg, &source, 2, 7, 2).unwrap();
+    let mut some = VecEnv::new(&cfg, &source, 2, 7, 2).unwrap();
+    all.reset().unwrap();
+    some.reset().unwrap();
+    // World 1 idles in the first round of `some`, then both step: world 0 must follow
+    // `all`'s world 0 throughout, world 1 one round late.
+    let first = some.step_some(&[Some([0.3, 0.1]), None]).unwrap();
+    assert!(first[0].is_some() && first[1].is_none());
+    assert_eq!(some.robot_pose(1), all.robot_pose(1));
+    let reference = all.step(&[[0.3, 0.1], [0.3, 0.1]]).unwrap();
+    assert_eq!(first[0].as_ref(), Some(&reference[0]));
+    let second = some.step_some(&[Some([0.2, 0.0]), Some([0.3, 0.1])]).unwrap();
+    assert_eq!(second[1].as_ref(), Some(&reference[1]));
+    assert!(some.step_some(&[None]).is_err());
+}

@@ -49,6 +49,6 @@ pub use config::{SacConfig, UpdateOrder};
 pub use device::{DeviceChoice, with_cpu_threads};
 pub use error::{Result, SacError};
 pub use layout::{ConvLayer, EncoderConfig, ObsLayout, Pool, Segment};
-pub use policy::{ActionBounds, Mode, Policy};
+pub use policy::{ActionBounds, Mode, NamedTensor, Policy};
 pub use polyak::polyak_update;
 pub use train::{Trainer, episode_rng, evaluate};

@@ -2,7 +2,7 @@
 
 use std::path::Path;
 
-use burn::module::Module;
+use burn::module::{Module, ModuleVisitor, Param};
 use burn::store::ModuleRecord;
 use burn::tensor::{Device, Tensor, TensorData};
 use rand::SeedableRng;
@@ -230,6 +230,54 @@ impl Policy {
     /// The action bounds.
     pub fn bounds(&self) -> &ActionBounds {
         &self.spec.bounds
+    }
+
+    /// The actor's parameters by module path (`net.trunk.0.weight`, ...), for exporting the
+    /// weights to other runtimes. Dense weights are `[members = 1, in, out]` and applied as
+    /// `x W + b`; convolution weights are `[out, in, kernel]`.
+    pub fn tensors(&self) -> Result<Vec<NamedTensor>> {
+        let mut collector = TensorCollector::default();
+        self.actor.visit(&mut collector);
+        collector.tensors.into_iter().collect()
+    }
+}
+
+/// One parameter tensor of a network: its module path, shape and row-major values.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NamedTensor {
+    /// Dotted module path of the parameter.
+    pub name: String,
+    /// Shape.
+    pub shape: Vec<usize>,
+    /// Values, row-major.
+    pub values: Vec<f32>,
+}
+
+/// Collects float parameters with their module paths.
+#[derive(Default)]
+struct TensorCollector {
+    path: Vec<String>,
+    tensors: Vec<Result<NamedTensor>>,
+}
+
+impl ModuleVisitor for TensorCollector {
+    fn enter_module(&mut self, name: &str, _container_type: &str) {
+        self.path.push(name.to_string());
+    }
+
+    fn exit_module(&mut self, _name: &str, _container_type: &str) {
+        self.path.pop();
+    }
+
+    fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
+        let value = param.val();
+        let shape = value.dims().to_vec();
+        let name = self.path.join(".");
+        self.tensors.push(to_host(value).map(|values| NamedTensor {
+            name,
+            shape,
+            values,
+        }));
     }
 }
 

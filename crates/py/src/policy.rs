@@ -1,0 +1,358 @@
+//! The shipped policies for Python: a `.policy` file with its model card (`act` on encoded
+//! observations, the weights for export), and a deployable navigator (the EC-HRL / HRL
+//! hierarchy, the low level under fixed weights, or a flat baseline) that acts on the
+//! simulator's observations or on a real sensor's scan.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use hrl::baseline::BaselineController;
+use hrl::config::TrainConfig;
+use hrl::controller::{LowLevelController, Navigator};
+use hrl::model::ModelCard;
+use hrl::weights::{SkillWeights, WEIGHT_COUNT};
+use nav_sim::env::Observation;
+use nav_sim::lidar::LaserScan;
+use numpy::{PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
+use pyo3::prelude::*;
+
+use crate::resample::{Fill, SensorScan, resample};
+use crate::{array2, value_error};
+
+/// The CPU device policies run on.
+fn device() -> PyResult<sac::Device> {
+    sac::DeviceChoice::Flex.device().map_err(value_error)
+}
+
+/// The LiDAR range the policy at `path` was trained with (its "no return" range), from
+/// the training config in its model card.
+fn trained_range_max(card: &ModelCard, path: &Path) -> PyResult<f32> {
+    let config = TrainConfig::from_toml_str(&card.provenance.config).map_err(|e| {
+        value_error(format!(
+            "{}: the model card's training config: {e}",
+            ModelCard::path_beside(path).display()
+        ))
+    })?;
+    Ok(config.env.lidar.range_max)
+}
+
+/// A simulator-layout observation: `beams` ranges over the full turn from `-pi`.
+fn observation(
+    ranges: Vec<f32>,
+    range_max: f32,
+    state: [f32; 2],
+    goal: [f32; 2],
+) -> Observation {
+    let mut scan = LaserScan::empty(ranges.len(), range_max);
+    scan.ranges = ranges;
+    Observation {
+        scan,
+        velocity: state,
+        goal,
+    }
+}
+
+/// A policy file and its model card.
+#[pyclass(module = "ec_hrl_nav._native")]
+pub struct NativePolicy {
+    path: PathBuf,
+    card: ModelCard,
+    policy: Arc<sac::Policy>,
+}
+
+#[pymethods]
+impl NativePolicy {
+    /// Loads `path` with the model card beside it (`x.policy` -> `x.card.json`).
+    #[new]
+    fn new(path: PathBuf) -> PyResult<Self> {
+        let card = ModelCard::load_beside(&path).map_err(value_error)?;
+        let policy = sac::Policy::load(&path, &device()?)
+            .map_err(|e| value_error(format!("{}: {e}", path.display())))?;
+        Ok(Self {
+            path,
+            card,
+            policy: Arc::new(policy),
+        })
+    }
+
+    /// The training stage (`low_level`, `ec_hrl`, `hrl`, `long`, `gring`).
+    #[getter]
+    fn stage(&self) -> &'static str {
+        self.card.stage.name()
+    }
+
+    /// The model card as JSON.
+    #[getter]
+    fn card_json(&self) -> PyResult<String> {
+        serde_json::to_string(&self.card).map_err(value_error)
+    }
+
+    /// The observation layout as JSON (segments with their encoders).
+    #[getter]
+    fn layout_json(&self) -> PyResult<String> {
+        serde_json::to_string(self.policy.layout()).map_err(value_error)
+    }
+
+    /// Length of an encoded observation.
+    #[getter]
+    fn observation_len(&self) -> usize {
+        self.policy.layout().raw_dim()
+    }
+
+    /// The action bounds `(low, high)`.
+    #[getter]
+    fn bounds(&self) -> (Vec<f32>, Vec<f32>) {
+        let b = self.policy.bounds();
+        (b.low.clone(), b.high.clone())
+    }
+
+    /// Deterministic actions `n x act_dim` for encoded observations `n x observation_len`.
+    fn act<'py>(
+        &self,
+        py: Python<'py>,
+        observations: PyReadonlyArray2<'py, f32>,
+    ) -> PyResult<Bound<'py, PyArray2<f32>>> {
+        let n = observations.shape()[0];
+        let obs = observations.as_slice().map_err(value_error)?;
+        let policy = &self.policy;
+        let actions = py
+            .detach(|| policy.act_batch(obs, n))
+            .map_err(|e| value_error(format!("{}: {e}", self.path.display())))?;
+        array2(py, n, self.policy.bounds().dim(), actions)
+    }
+
+    /// The actor's parameters: `(name, shape, values)` per tensor.
+    fn tensors<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> PyResult<Vec<(String, Vec<usize>, Bound<'py, PyArray1<f32>>)>> {
+        let tensors = self.policy.tensors().map_err(value_error)?;
+        Ok(tensors
+            .into_iter()
+            .map(|t| (t.name, t.shape, PyArray1::from_vec(py, t.values)))
+            .collect())
+    }
+
+    /// The encoded observation of a hierarchy level's policy for a simulator observation
+    /// (`weights` for the low level only). Flat baselines encode a scan history: use a
+    /// navigator for them.
+    #[pyo3(signature = (scan, state, goal, weights = None))]
+    fn encode<'py>(
+        &self,
+        py: Python<'py>,
+        scan: PyReadonlyArray1<'py, f32>,
+        state: [f32; 2],
+        goal: [f32; 2],
+        weights: Option<[f32; WEIGHT_COUNT]>,
+    ) -> PyResult<Bound<'py, PyArray1<f32>>> {
+        let level = self.card.level().ok_or_else(|| {
+            value_error(format!(
+                "{} is a flat {} policy: it encodes a scan history, use a Navigator",
+                self.path.display(),
+                self.card.stage.name()
+            ))
+        })?;
+        let encoder = self.card.encoder(level).map_err(value_error)?;
+        let range_max = trained_range_max(&self.card, &self.path)?;
+        let obs = observation(scan.as_slice().map_err(value_error)?.to_vec(), range_max, state, goal);
+        let weights = weights.map(SkillWeights::clamped);
+        let mut out = Vec::with_capacity(encoder.len());
+        encoder
+            .encode_into(&obs, weights.as_ref(), &mut out)
+            .map_err(value_error)?;
+        Ok(PyArray1::from_vec(py, out))
+    }
+}
+
+/// What drives the robot.
+#[derive(Debug, Clone)]
+enum Driver {
+    /// The low level with fixed weights, or a high level over it.
+    Hierarchy(Navigator),
+    /// LONG or GRING.
+    Baseline(BaselineController),
+}
+
+/// A deployable controller: observation (or a sensor's scan) in, `(v, w)` out.
+#[pyclass(module = "ec_hrl_nav._native")]
+pub struct NativeNavigator {
+    driver: Driver,
+    beams: usize,
+    range_max: f32,
+}
+
+impl NativeNavigator {
+    fn act_on(&mut self, py: Python<'_>, obs: Observation) -> PyResult<[f32; 2]> {
+        let driver = &mut self.driver;
+        py.detach(|| match driver {
+            Driver::Hierarchy(n) => n.act(&obs),
+            Driver::Baseline(b) => b.act(&obs),
+        })
+        .map_err(value_error)
+    }
+}
+
+/// The model card beside `path` and the range its policy was trained with.
+fn card_and_range(path: &Path) -> PyResult<(ModelCard, f32)> {
+    let card = ModelCard::load_beside(path).map_err(value_error)?;
+    let range = trained_range_max(&card, path)?;
+    Ok((card, range))
+}
+
+#[pymethods]
+impl NativeNavigator {
+    /// EC-HRL or HRL: the high-level policy `high` choosing the weights of the low level `low`.
+    #[staticmethod]
+    fn hierarchy(high: PathBuf, low: PathBuf) -> PyResult<Self> {
+        let (card, range_max) = card_and_range(&low)?;
+        let navigator = Navigator::load_hierarchy(&high, &low, &device()?).map_err(value_error)?;
+        Ok(Self {
+            driver: Driver::Hierarchy(navigator),
+            beams: card.beams,
+            range_max,
+        })
+    }
+
+    /// The low level alone under fixed skill weights (each clipped to `[0, 0.2]`).
+    #[staticmethod]
+    fn low_level(low: PathBuf, weights: [f32; WEIGHT_COUNT]) -> PyResult<Self> {
+        let (card, range_max) = card_and_range(&low)?;
+        let controller = LowLevelController::load(&low, &device()?).map_err(value_error)?;
+        Ok(Self {
+            driver: Driver::Hierarchy(Navigator::with_fixed_weights(
+                controller,
+                SkillWeights::clamped(weights),
+            )),
+            beams: card.beams,
+            range_max,
+        })
+    }
+
+    /// A flat baseline (LONG or GRING).
+    #[staticmethod]
+    fn baseline(path: PathBuf) -> PyResult<Self> {
+        let (card, range_max) = card_and_range(&path)?;
+        let controller = BaselineController::load(&path, &device()?).map_err(value_error)?;
+        Ok(Self {
+            driver: Driver::Baseline(controller),
+            beams: card.beams,
+            range_max,
+        })
+    }
+
+    /// Beams of the scan the policies read.
+    #[getter]
+    fn beams(&self) -> usize {
+        self.beams
+    }
+
+    /// The LiDAR range the policies were trained with: what "no return" reads as.
+    #[getter]
+    fn range_max(&self) -> f32 {
+        self.range_max
+    }
+
+    /// The skill weights chosen at the last `act` (`None` for a flat baseline).
+    #[getter]
+    fn weights(&self) -> Option<[f32; WEIGHT_COUNT]> {
+        match &self.driver {
+            Driver::Hierarchy(n) => Some(n.weights().0),
+            Driver::Baseline(_) => None,
+        }
+    }
+
+    /// Forgets the run's state (hold counter, scan history): call at the start of a run.
+    fn reset(&mut self) {
+        match &mut self.driver {
+            Driver::Hierarchy(n) => n.reset(),
+            Driver::Baseline(b) => b.reset(),
+        }
+    }
+
+    /// `(v, w)` for a simulator-layout observation: `beams` ranges over the full turn from
+    /// `-pi`, the applied `(v, w)`, the goal `(distance, angle)` in the robot frame.
+    fn act(
+        &mut self,
+        py: Python<'_>,
+        scan: PyReadonlyArray1<'_, f32>,
+        state: [f32; 2],
+        goal: [f32; 2],
+    ) -> PyResult<[f32; 2]> {
+        let ranges = scan.as_slice().map_err(value_error)?.to_vec();
+        if ranges.len() != self.beams {
+            return Err(value_error(format!(
+                "scan: {} ranges, the policy reads {} (use act_scan for a sensor's own layout)",
+                ranges.len(),
+                self.beams
+            )));
+        }
+        let obs = observation(ranges, self.range_max, state, goal);
+        self.act_on(py, obs)
+    }
+
+    /// `(v, w)` for a real sensor's scan (any beams and field of view, resampled to the
+    /// policy's layout), the odometry's speed and turn rate, and the goal `(x, y)` in the
+    /// robot frame (m, x forward, y left).
+    #[allow(clippy::too_many_arguments)]
+    fn act_scan(
+        &mut self,
+        py: Python<'_>,
+        ranges: PyReadonlyArray1<'_, f32>,
+        angle_min: f32,
+        angle_increment: f32,
+        range_min: f32,
+        range_max: f32,
+        speed: f32,
+        turn_rate: f32,
+        goal: [f32; 2],
+    ) -> PyResult<[f32; 2]> {
+        for (name, x) in [
+            ("speed", speed),
+            ("turn_rate", turn_rate),
+            ("goal x", goal[0]),
+            ("goal y", goal[1]),
+        ] {
+            if !x.is_finite() {
+                return Err(value_error(format!("{name}: {x} is not finite")));
+            }
+        }
+        let sensor = SensorScan {
+            ranges: ranges.as_slice().map_err(value_error)?,
+            angle_min,
+            angle_increment,
+            range_min,
+            range_max,
+        };
+        let fill = Fill {
+            no_return: self.range_max,
+        };
+        let resampled = resample(&sensor, self.beams, fill).map_err(value_error)?;
+        let goal = [goal[0].hypot(goal[1]), goal[1].atan2(goal[0])];
+        let obs = observation(resampled, self.range_max, [speed, turn_rate], goal);
+        self.act_on(py, obs)
+    }
+
+    /// The scan `act_scan` would feed the policy, for inspection and tests.
+    fn resample_scan<'py>(
+        &self,
+        py: Python<'py>,
+        ranges: PyReadonlyArray1<'py, f32>,
+        angle_min: f32,
+        angle_increment: f32,
+        range_min: f32,
+        range_max: f32,
+    ) -> PyResult<Bound<'py, PyArray1<f32>>> {
+        let sensor = SensorScan {
+            ranges: ranges.as_slice().map_err(value_error)?,
+            angle_min,
+            angle_increment,
+            range_min,
+            range_max,
+        };
+        let fill = Fill {
+            no_return: self.range_max,
+        };
+        let out = resample(&sensor, self.beams, fill).map_err(value_error)?;
+        Ok(PyArray1::from_vec(py, out))
+    }
+}

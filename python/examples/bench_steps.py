@@ -1,0 +1,79 @@
+#!/usr/bin/env python3
+"""Steps per second through Python, for docs/BENCHMARKS.md.
+
+- ``single``: ``ec_hrl_nav.NavEnv`` (the Gymnasium env) with the loop of the Rust example
+  ``step_rate`` (the same command cycle, a reset with the next seed at every episode end,
+  weights 0.1): its rate divided by the Rust one is what Python costs per step;
+- ``vector``: ``NavVectorEnv`` with ``--worlds`` worlds on 1 and on 2 threads (world steps
+  per second; random commands, next-step autoreset).
+
+    python bench_steps.py single --steps 20000 [--scenario configs/scenarios/corridor.toml]
+    python bench_steps.py vector --worlds 16 --steps 2000 [--scenario ...]
+
+Prints one JSON line per measurement.
+"""
+
+import argparse
+import json
+import time
+
+import numpy as np
+
+from ec_hrl_nav import NavEnv, NavVectorEnv
+
+COMMANDS = np.float32([[0.5, 0.0], [0.4, 0.3], [0.3, -0.3], [0.5, 0.1]])  # as step_rate.rs
+
+
+def single(args):
+    env = NavEnv(scenario=args.scenario, weights=[0.1] * 5)
+    seed = 0
+    env.reset(seed=seed)
+    resets, total = 0, 0.0
+    commands = [COMMANDS[k % len(COMMANDS)] for k in range(len(COMMANDS))]
+    start = time.perf_counter()
+    for k in range(args.steps):
+        _, reward, terminated, truncated, _ = env.step(commands[k % len(commands)])
+        total += reward
+        if terminated or truncated:
+            seed += 1
+            resets += 1
+            env.reset(seed=seed)
+    seconds = time.perf_counter() - start
+    print(json.dumps({"runner": "python NavEnv", "source": str(args.scenario or "training_maps"),
+                      "steps": args.steps, "resets": resets, "seconds": round(seconds, 4),
+                      "steps_per_s": round(args.steps / seconds), "reward_sum": round(total, 3)}))
+
+
+def vector(args):
+    rng = np.random.default_rng(0)
+    actions = np.stack([rng.uniform(0, 0.5, (64, args.worlds)),
+                        rng.uniform(-0.64, 0.64, (64, args.worlds))], axis=2).astype(np.float32)
+    for threads in args.threads:
+        venv = NavVectorEnv(num_envs=args.worlds, threads=threads, scenario=args.scenario)
+        venv.reset(seed=0)
+        for k in range(50):  # warm-up
+            venv.step(actions[k % 64])
+        start = time.perf_counter()
+        for k in range(args.steps):
+            venv.step(actions[k % 64])
+        seconds = time.perf_counter() - start
+        print(json.dumps({"runner": "python NavVectorEnv", "worlds": args.worlds,
+                          "threads": threads, "source": str(args.scenario or "training_maps"),
+                          "calls": args.steps, "seconds": round(seconds, 4),
+                          "world_steps_per_s": round(args.steps * args.worlds / seconds)}))
+        del venv
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("mode", choices=["single", "vector"])
+    p.add_argument("--steps", type=int, default=20000)
+    p.add_argument("--worlds", type=int, default=16)
+    p.add_argument("--threads", type=int, nargs="+", default=[1, 2])
+    p.add_argument("--scenario")
+    args = p.parse_args()
+    single(args) if args.mode == "single" else vector(args)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,121 @@
+"""The shipped policies: Rust actions, the numpy forward pass of the exported weights, the
+hierarchy as one object, and a real sensor's scan."""
+
+import math
+
+import numpy as np
+import pytest
+
+from conftest import CORRIDOR, MODELS
+from ec_hrl_nav import NavEnv, Navigator, NumpyPolicy, Policy
+
+STAGES = ["low_level", "ec_hrl", "hrl", "long", "gring"]
+
+
+def rollout_observations(steps=40, seed=4):
+    env = NavEnv(scenario=CORRIDOR, weights=[0.1, 0.15, 0.05, 0.02, 0.2])
+    obs, _ = env.reset(seed=seed)
+    out = [obs]
+    rng = np.random.default_rng(seed)
+    for _ in range(steps):
+        obs, *_ = env.step(np.float32([rng.uniform(0, 0.5), rng.uniform(-0.6, 0.6)]))
+        out.append(obs)
+    return out
+
+
+def random_observations(policy, n, seed):
+    """Encoded-looking inputs: scans in [-0.5, 0.5], everything else in [-1, 1]."""
+    rng = np.random.default_rng(seed)
+    return rng.uniform(-1.0, 1.0, (n, policy.observation_len)).astype(np.float32) * 0.5
+
+
+@pytest.mark.parametrize("stage", STAGES)
+def test_numpy_forward_pass_gives_the_rust_actions(stage, tmp_path):
+    policy = Policy(MODELS / f"{stage}.policy")
+    assert policy.stage == stage
+    exported = policy.export_safetensors(tmp_path / f"{stage}.safetensors")
+    numpy_policy = NumpyPolicy(exported)
+    batches = [random_observations(policy, 64, 1)]
+    if stage in ("low_level", "ec_hrl", "hrl"):
+        batches.append(np.stack([policy.encode(o) for o in rollout_observations()]))
+    for obs in batches:
+        rust = policy.act(obs)
+        ours = numpy_policy.act(obs)
+        assert rust.shape == ours.shape == (len(obs), len(policy.action_low))
+        assert np.max(np.abs(rust - ours)) <= 1e-5
+        assert np.all(rust >= policy.action_low) and np.all(rust <= policy.action_high)
+    one = batches[-1][0]
+    assert np.abs(policy.act(one) - numpy_policy.act(one)).max() <= 1e-5
+
+
+def test_exported_files_name_their_format(tmp_path):
+    path = tmp_path / "bad.safetensors"
+    from safetensors.numpy import save_file
+
+    save_file({"x": np.zeros(3, np.float32)}, path, metadata={"format": "other"})
+    with pytest.raises(ValueError, match="format"):
+        NumpyPolicy(path)
+
+
+def test_the_hierarchy_is_the_high_level_choosing_the_low_levels_weights():
+    navigator = Navigator.from_models(MODELS, "ec-hrl")
+    high = Policy(MODELS / "ec_hrl.policy")
+    low = Policy(MODELS / "low_level.policy")
+    navigator.reset()
+    for obs in rollout_observations(10):
+        action = navigator.act(obs)
+        weights = np.clip(high.act(high.encode(obs)), 0.0, 0.2)
+        assert np.array_equal(navigator.weights, weights)
+        expected = low.act(low.encode(obs, weights=weights))
+        assert np.array_equal(action, expected)
+
+
+@pytest.mark.parametrize("method", ["ec-hrl", "hrl", "low-level", "long", "gring"])
+def test_every_method_drives_from_observations_and_from_a_sensor_scan(method):
+    navigator = Navigator.from_models(MODELS, method)
+    obs = rollout_observations(3)[-1]
+    navigator.reset()
+    a = navigator.act(obs)
+    # The simulator's own layout through act_scan: the same command.
+    d, angle = (float(x) for x in obs["goal"])
+    navigator.reset()
+    b = navigator.act_scan(obs["scan"], -math.pi, 2 * math.pi / 512, 0.0, 25.0,
+                           float(obs["state"][0]), float(obs["state"][1]),
+                           (d * math.cos(angle), d * math.sin(angle)))
+    assert a.shape == b.shape == (2,)
+    assert np.abs(a - b).max() <= 1e-4
+
+
+def test_a_ros_style_scan_is_resampled_with_invalid_returns_handled():
+    navigator = Navigator.from_models(MODELS, "ec-hrl")
+    # A 270-degree, 1081-beam sensor (a typical 2-D safety LiDAR), clockwise, with every
+    # kind of invalid return.
+    n, span = 1081, 1.5 * math.pi
+    ranges = np.full(n, 4.0, np.float32)
+    ranges[540] = np.nan            # ahead: no return
+    ranges[100] = np.inf            # nothing in range
+    ranges[200] = -np.inf           # too close
+    ranges[300] = 0.0               # invalid reading
+    ranges[400] = 100.0             # beyond range_max
+    args = (ranges, span / 2, -span / (n - 1), 0.05, 30.0)
+    scan = navigator.resample_scan(*args)
+    assert scan.shape == (512,) and np.isfinite(scan).all()
+    assert scan[256] == 4.0          # neighbours of the NaN beam fall into that sector too
+    assert scan.min() == np.float32(0.05)
+    assert scan[0] == 25.0           # behind the robot: outside the field of view
+    action = navigator.act_scan(*args, 0.2, 0.0, (3.0, 1.0))
+    assert np.isfinite(action).all()
+    assert 0.0 <= action[0] <= 0.5 and abs(action[1]) <= 0.64
+    with pytest.raises(ValueError, match="angle_increment"):
+        navigator.act_scan(ranges, 0.0, 0.0, 0.05, 30.0, 0.2, 0.0, (3.0, 1.0))
+    with pytest.raises(ValueError, match="speed"):
+        navigator.act_scan(ranges, *args[1:], float("nan"), 0.0, (3.0, 1.0))
+    with pytest.raises(ValueError, match="scan"):
+        navigator.act({"scan": np.ones(100, np.float32), "state": [0, 0], "goal": [1, 0]})
+
+
+def test_missing_files_are_value_errors_naming_them():
+    with pytest.raises(ValueError, match="no_such.policy"):
+        Policy(MODELS / "no_such.policy")
+    with pytest.raises(ValueError, match="method"):
+        Navigator.from_models(MODELS, "teleport")
