@@ -14,7 +14,7 @@ fi
 "$venv/bin/python" -m pip install --quiet -r python/requirements-test.txt
 wheels="$(mktemp -d)"
 trap 'rm -rf "$wheels"' EXIT
-"$venv/bin/maturin" build --release --quiet -m python/pyproject.toml --out "$wheels"
+(cd python && "$venv/bin/maturin" build --release --quiet --out "$wheels")
 "$venv/bin/python" -m pip install --quiet --force-reinstall --no-deps "$wheels"/*.whl
 export RAY_USAGE_STATS_ENABLED=0
 # Run from outside the source folder so that the installed package, not python/ec_hrl_nav,

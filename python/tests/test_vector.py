@@ -51,8 +51,8 @@ def run_singles(acts, base_seed, **kwargs):
 
 
 @pytest.mark.parametrize("kwargs", [
-    dict(scenario=CORRIDOR, config={"max_steps": 12, "crash": "end_episode"}),
-    dict(config={"max_steps": 9}, ec_features=True),
+    dict(config={"max_steps": 12, "crash": "end_episode"}),
+    dict(config={"max_steps": 9}, ec_features=True, weights=[0.1, 0.2, 0.0, 0.05, 0.1]),
 ])
 def test_vector_env_equals_single_envs(kwargs):
     acts = policy_actions(30, 1)
@@ -72,7 +72,7 @@ def test_vector_env_equals_single_envs(kwargs):
 
 def test_results_do_not_depend_on_the_thread_count():
     acts = policy_actions(20, 2)
-    kwargs = dict(scenario=CORRIDOR, config={"max_steps": 7})
+    kwargs = dict(config={"max_steps": 7})
     one = run_vector(1, acts, 5, **kwargs)
     two = run_vector(2, acts, 5, **kwargs)
     for (a, ra, *_), (b, rb, *_) in zip(one, two):
