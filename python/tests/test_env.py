@@ -116,10 +116,12 @@ def test_truncation_and_termination_follow_gymnasium():
     assert truncated and not terminated and steps == info["steps"] == 1000
     with pytest.raises(ValueError, match="reset"):
         env.step(np.float32([0.1, 0.0]))
-    # Driving at full speed into the corridor's wall ends the episode with a crash.
+    # Turning a quarter turn on the spot, then driving at full speed into the corridor's
+    # side wall ends the episode with a crash.
     env.reset(seed=0)
-    for _ in range(1000):
-        _, reward, terminated, truncated, info = env.step(np.float32([0.5, 0.64]))
+    for k in range(1000):
+        action = [0.0, 0.64] if k < 12 else [0.5, 0.0]
+        _, reward, terminated, truncated, info = env.step(np.float32(action))
         if terminated or truncated:
             break
     assert terminated and info["crashed"] and info["collision"] < 0 and not truncated
