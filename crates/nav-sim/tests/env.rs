@@ -315,7 +315,9 @@ fn vec_env_step_some_leaves_idle_worlds_as_they_are() {
     assert_eq!(some.robot_pose(1), all.robot_pose(1));
     let reference = all.step(&[[0.3, 0.1], [0.3, 0.1]]).unwrap();
     assert_eq!(first[0].as_ref(), Some(&reference[0]));
-    let second = some.step_some(&[Some([0.2, 0.0]), Some([0.3, 0.1])]).unwrap();
+    let second = some
+        .step_some(&[Some([0.2, 0.0]), Some([0.3, 0.1])])
+        .unwrap();
     assert_eq!(second[1].as_ref(), Some(&reference[1]));
     assert!(some.step_some(&[None]).is_err());
 }

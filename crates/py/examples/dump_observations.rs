@@ -53,7 +53,10 @@ fn main() -> Result<(), String> {
         let line = line.map_err(|e| e.to_string())?;
         let action: Vec<f32> = line
             .split_whitespace()
-            .map(|x| x.parse::<f32>().map_err(|e| format!("action line {}: {e}", number + 1)))
+            .map(|x| {
+                x.parse::<f32>()
+                    .map_err(|e| format!("action line {}: {e}", number + 1))
+            })
             .collect::<Result<_, _>>()?;
         let [v, w] = action[..] else {
             return Err(format!("action line {}: expected `v w`", number + 1));
@@ -63,7 +66,14 @@ fn main() -> Result<(), String> {
         let mut m = observation(&step.observation);
         m.insert(
             "terms".into(),
-            bits(&[t.success, t.collision, t.progress, t.speed, t.smoothness, t.safety]),
+            bits(&[
+                t.success,
+                t.collision,
+                t.progress,
+                t.speed,
+                t.smoothness,
+                t.safety,
+            ]),
         );
         m.insert("terminated".into(), json!(step.terminated));
         m.insert("truncated".into(), json!(step.truncated));

@@ -37,7 +37,9 @@ fn main() -> Result<(), String> {
     let (mut resets, mut total) = (0, 0.0_f64);
     let start = Instant::now();
     for k in 0..steps {
-        let step = env.step(COMMANDS[k % COMMANDS.len()]).map_err(|e| e.to_string())?;
+        let step = env
+            .step(COMMANDS[k % COMMANDS.len()])
+            .map_err(|e| e.to_string())?;
         total += f64::from(step.reward.weighted(weights));
         if step.terminated || step.truncated {
             seed += 1;

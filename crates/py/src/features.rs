@@ -67,7 +67,14 @@ pub fn ec_features_batch<'py>(
     let [rows, beams] = [ranges.shape()[0], ranges.shape()[1]];
     let slice = ranges.as_slice().map_err(value_error)?;
     let out = py
-        .detach(|| features_of_rows(slice, beams, (angle_min, angle_increment, range_max), &config))
+        .detach(|| {
+            features_of_rows(
+                slice,
+                beams,
+                (angle_min, angle_increment, range_max),
+                &config,
+            )
+        })
         .map_err(value_error)?;
     crate::array2(py, rows, config.feature_len(), out)
 }

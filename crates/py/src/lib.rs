@@ -38,7 +38,8 @@ pub(crate) fn array2<T: numpy::Element>(
     cols: usize,
     values: Vec<T>,
 ) -> PyResult<Bound<'_, numpy::PyArray2<T>>> {
-    let array = numpy::ndarray::Array2::from_shape_vec((rows, cols), values).map_err(value_error)?;
+    let array =
+        numpy::ndarray::Array2::from_shape_vec((rows, cols), values).map_err(value_error)?;
     Ok(numpy::PyArray2::from_owned_array(py, array))
 }
 

@@ -37,12 +37,7 @@ fn trained_range_max(card: &ModelCard, path: &Path) -> PyResult<f32> {
 }
 
 /// A simulator-layout observation: `beams` ranges over the full turn from `-pi`.
-fn observation(
-    ranges: Vec<f32>,
-    range_max: f32,
-    state: [f32; 2],
-    goal: [f32; 2],
-) -> Observation {
+fn observation(ranges: Vec<f32>, range_max: f32, state: [f32; 2], goal: [f32; 2]) -> Observation {
     let mut scan = LaserScan::empty(ranges.len(), range_max);
     scan.ranges = ranges;
     Observation {
@@ -154,7 +149,12 @@ impl NativePolicy {
         })?;
         let encoder = self.card.encoder(level).map_err(value_error)?;
         let range_max = trained_range_max(&self.card, &self.path)?;
-        let obs = observation(scan.as_slice().map_err(value_error)?.to_vec(), range_max, state, goal);
+        let obs = observation(
+            scan.as_slice().map_err(value_error)?.to_vec(),
+            range_max,
+            state,
+            goal,
+        );
         let weights = weights.map(SkillWeights::clamped);
         let mut out = Vec::with_capacity(encoder.len());
         encoder

@@ -52,7 +52,10 @@ impl SensorScan<'_> {
             ));
         }
         if !(self.range_min.is_finite() && self.range_min >= 0.0) {
-            return Err(format!("range_min: {} must be finite and >= 0", self.range_min));
+            return Err(format!(
+                "range_min: {} must be finite and >= 0",
+                self.range_min
+            ));
         }
         if !(self.range_max.is_finite() && self.range_max > self.range_min) {
             return Err(format!(
@@ -176,7 +179,10 @@ mod tests {
         assert_eq!(out[320], 25.0, "0 is an invalid reading");
         assert_eq!(out[192], 25.0, "beyond range_max is no return");
         assert_eq!(out[300], 3.0);
-        assert_eq!(out[0], 25.0, "behind the robot is outside the field of view");
+        assert_eq!(
+            out[0], 25.0,
+            "behind the robot is outside the field of view"
+        );
         assert!(out.iter().all(|r| r.is_finite()));
     }
 

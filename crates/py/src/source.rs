@@ -21,13 +21,13 @@ const WEIGHTS_STREAM: u64 = 3;
 /// fields) or read from the TOML file `path`; unknown keys are errors naming the key.
 pub fn env_config(json: Option<&str>, path: Option<&Path>) -> Result<EnvConfig, String> {
     let config: EnvConfig = match (json, path) {
-        (Some(_), Some(_)) => return Err("give the env config as a dict or a file, not both".into()),
-        (Some(text), None) => {
-            serde_json::from_str(text).map_err(|e| format!("env config: {e}"))?
+        (Some(_), Some(_)) => {
+            return Err("give the env config as a dict or a file, not both".into());
         }
+        (Some(text), None) => serde_json::from_str(text).map_err(|e| format!("env config: {e}"))?,
         (None, Some(path)) => {
-            let text = std::fs::read_to_string(path)
-                .map_err(|e| format!("{}: {e}", path.display()))?;
+            let text =
+                std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
             toml::from_str(&text).map_err(|e| format!("{}: {}", path.display(), e.message()))?
         }
         (None, None) => EnvConfig::default(),
@@ -62,7 +62,9 @@ impl WeightChoice {
         match weights {
             None => Ok(Self::Sampled),
             Some(w) => {
-                if w.iter().all(|x| (0.0..=hrl::weights::WEIGHT_MAX).contains(x)) {
+                if w.iter()
+                    .all(|x| (0.0..=hrl::weights::WEIGHT_MAX).contains(x))
+                {
                     Ok(Self::Fixed(SkillWeights(w)))
                 } else {
                     Err(format!(
@@ -127,13 +129,19 @@ impl EnvSpec {
     /// The robot's speed limits `(v_max, w_max)`, the beams and range of the LiDAR.
     pub fn limits(&self) -> (f32, f32, usize, f32) {
         let c = &self.config;
-        (c.robot.v_max, c.robot.w_max, c.lidar.beams, c.lidar.range_max)
+        (
+            c.robot.v_max,
+            c.robot.w_max,
+            c.lidar.beams,
+            c.lidar.range_max,
+        )
     }
 
     /// The EC features of `ranges` (one scan of this env's LiDAR), if they are observed.
     pub fn ec_of(&self, ranges: &[f32]) -> Result<Option<Vec<f32>>, String> {
         let Some(ec) = &self.ec else { return Ok(None) };
-        let scan = nav_sim::lidar::LaserScan::empty(self.config.lidar.beams, self.config.lidar.range_max);
+        let scan =
+            nav_sim::lidar::LaserScan::empty(self.config.lidar.beams, self.config.lidar.range_max);
         crate::features::features_of_rows(
             ranges,
             ranges.len(),

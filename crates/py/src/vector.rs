@@ -256,7 +256,8 @@ impl NativeVecEnv {
             .map(|(a, &on)| on.then_some([a[0], a[1]]))
             .collect();
         let (envs, spec) = (&mut self.envs, &self.spec);
-        let (episodes, weights, base_seed) = (&mut self.episodes, &mut self.weights, self.base_seed);
+        let (episodes, weights, base_seed) =
+            (&mut self.episodes, &mut self.weights, self.base_seed);
         let batch = py
             .detach(|| -> Result<StepBatch, String> {
                 let steps = envs.step_some(&commands).map_err(|e| e.to_string())?;
