@@ -47,6 +47,9 @@ fn observation(ranges: Vec<f32>, range_max: f32, state: [f32; 2], goal: [f32; 2]
     }
 }
 
+/// One parameter tensor for Python: module path, shape, values (flat).
+type PyNamedTensor<'py> = (String, Vec<usize>, Bound<'py, PyArray1<f32>>);
+
 /// A policy file and its model card.
 #[pyclass(module = "ec_hrl_nav._native")]
 pub struct NativePolicy {
@@ -117,10 +120,7 @@ impl NativePolicy {
     }
 
     /// The actor's parameters: `(name, shape, values)` per tensor.
-    fn tensors<'py>(
-        &self,
-        py: Python<'py>,
-    ) -> PyResult<Vec<(String, Vec<usize>, Bound<'py, PyArray1<f32>>)>> {
+    fn tensors<'py>(&self, py: Python<'py>) -> PyResult<Vec<PyNamedTensor<'py>>> {
         let tensors = self.policy.tensors().map_err(value_error)?;
         Ok(tensors
             .into_iter()
@@ -168,7 +168,7 @@ impl NativePolicy {
 #[derive(Debug, Clone)]
 enum Driver {
     /// The low level with fixed weights, or a high level over it.
-    Hierarchy(Navigator),
+    Hierarchy(Box<Navigator>),
     /// LONG or GRING.
     Baseline(BaselineController),
 }
@@ -207,7 +207,7 @@ impl NativeNavigator {
         let (card, range_max) = card_and_range(&low)?;
         let navigator = Navigator::load_hierarchy(&high, &low, &device()?).map_err(value_error)?;
         Ok(Self {
-            driver: Driver::Hierarchy(navigator),
+            driver: Driver::Hierarchy(Box::new(navigator)),
             beams: card.beams,
             range_max,
         })
@@ -219,10 +219,10 @@ impl NativeNavigator {
         let (card, range_max) = card_and_range(&low)?;
         let controller = LowLevelController::load(&low, &device()?).map_err(value_error)?;
         Ok(Self {
-            driver: Driver::Hierarchy(Navigator::with_fixed_weights(
+            driver: Driver::Hierarchy(Box::new(Navigator::with_fixed_weights(
                 controller,
                 SkillWeights::clamped(weights),
-            )),
+            ))),
             beams: card.beams,
             range_max,
         })
