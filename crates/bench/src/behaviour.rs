@@ -3,6 +3,7 @@
 //! uses it to show that different skill weights give different driving.
 
 use crate::runner::RunRecord;
+use nav_sim::robot::wrap_angle;
 use serde::Serialize;
 
 /// Driving statistics of a set of runs.
@@ -71,12 +72,6 @@ pub fn summarise_driving(records: &[RunRecord], dt: f32, near_m: f32) -> Driving
         mean_clearance_m: per_step(clearance),
         near_fraction: per_step(near as f64),
     }
-}
-
-/// `angle` wrapped into [-pi, pi).
-fn wrap_angle(angle: f32) -> f32 {
-    use std::f32::consts::{PI, TAU};
-    (angle + PI).rem_euclid(TAU) - PI
 }
 
 #[cfg(test)]

@@ -16,6 +16,7 @@
 //! the robot frame. When every arc collides (the robot is already too close to something) the
 //! arc with the largest gap wins, which moves the robot away or turns it in place.
 
+use nav_sim::robot::wrap_angle;
 use serde::{Deserialize, Serialize};
 use std::f32::consts::PI;
 
@@ -408,16 +409,6 @@ fn heading_score(pose: [f32; 3], goal: [f32; 2]) -> f32 {
     1.0 - error.abs() / PI
 }
 
-/// The angle in `(-pi, pi]`.
-fn wrap_angle(a: f32) -> f32 {
-    let mut a = a % (2.0 * PI);
-    if a > PI {
-        a -= 2.0 * PI;
-    } else if a <= -PI {
-        a += 2.0 * PI;
-    }
-    a
-}
 
 #[cfg(test)]
 mod tests;

@@ -1,6 +1,6 @@
 //! The trained agents (EC-HRL, HRL, the low level, LONG, GRING) as evaluation controllers.
 
-use hrl::baseline::BaselineController;
+use hrl::controller::BaselineController;
 use hrl::controller::Navigator;
 use hrl::error::HrlError;
 use nav_sim::env::Observation;

@@ -115,20 +115,19 @@ pub struct RunRecord {
 pub enum EvalError {
     /// The simulator could not be built.
     #[error("cannot build the simulator: {0}")]
-    Build(#[source] Box<dyn std::error::Error + Send + Sync>),
+    Build(Box<dyn std::error::Error + Send + Sync>),
     /// An episode could not start.
-    #[error("run {run} (seed {seed}) could not start: {source}")]
+    #[error("run {run} (seed {seed}) could not start: {cause}")]
     Reset {
         /// Index of the run.
         run: usize,
         /// Its episode seed.
         seed: u64,
-        /// What went wrong.
-        #[source]
-        source: Box<dyn std::error::Error + Send + Sync>,
+        /// What went wrong (part of the message, so not also a `source()`).
+        cause: Box<dyn std::error::Error + Send + Sync>,
     },
     /// A step failed.
-    #[error("run {run} (seed {seed}) failed at step {step}: {source}")]
+    #[error("run {run} (seed {seed}) failed at step {step}: {cause}")]
     Step {
         /// Index of the run.
         run: usize,
@@ -136,25 +135,19 @@ pub enum EvalError {
         seed: u64,
         /// The step that failed (1 for the first).
         step: u32,
-        /// What went wrong.
-        #[source]
-        source: Box<dyn std::error::Error + Send + Sync>,
+        /// What went wrong (part of the message, so not also a `source()`).
+        cause: Box<dyn std::error::Error + Send + Sync>,
     },
     /// The settings are unusable.
     #[error("evaluation settings: {0}")]
     Config(&'static str),
 }
 
-/// The episode seed of run `run` under base seed `seed`: a SplitMix64 mix of both, so nearby
-/// base seeds give unrelated episodes.
+/// The episode seed of run `run` under base seed `seed`: the simulator's SplitMix64 mix
+/// ([`nav_sim::vec_env::episode_seed`]) with the run as world `run + 1`, so nearby base seeds
+/// give unrelated episodes.
 pub fn episode_seed(seed: u64, run: usize) -> u64 {
-    let mut z = seed
-        ^ (run as u64)
-            .wrapping_add(1)
-            .wrapping_mul(0x9E37_79B9_7F4A_7C15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
+    nav_sim::vec_env::episode_seed(seed, run + 1, 0)
 }
 
 /// Runs `config.runs` paired runs of the controllers of `factory`, in parallel on the current
@@ -206,7 +199,7 @@ fn run_one<E: EvalEnv>(
     env.reset(seed).map_err(|e| EvalError::Reset {
         run,
         seed,
-        source: Box::new(e),
+        cause: Box::new(e),
     })?;
     controller.reset(seed, env.route().as_deref());
     let dt = f64::from(env.dt());
@@ -223,7 +216,7 @@ fn run_one<E: EvalEnv>(
             run,
             seed,
             step: steps,
-            source: Box::new(e),
+            cause: Box::new(e),
         })?;
         let pose = env.robot_pose();
         let last = poses[poses.len() - 1];

@@ -1,7 +1,7 @@
 //! One scenario evaluated for every chosen method and protocol, with its figures.
 
 use crate::methods::Selected;
-use crate::output::write_atomic;
+use fileio::write_atomic;
 use crate::progress::RunProgress;
 use anyhow::{Context, Result};
 use bench::figure::{DrawnPath, TrajectoryFigure, svg_to_png, trajectory_svg};

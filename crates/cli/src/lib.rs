@@ -6,6 +6,5 @@
 
 pub mod eval;
 pub mod methods;
-pub mod output;
 pub mod progress;
 pub mod train;

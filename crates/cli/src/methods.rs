@@ -8,8 +8,9 @@ use bench::dwa_controller::DwaFactory;
 use bench::learned::LearnedFactory;
 use bench::runner::ControllerFactory;
 use clap::ValueEnum;
-use hrl::baseline::{Baseline, BaselineController};
-use hrl::controller::{LowLevelController, Navigator};
+use hrl::config::Stage;
+use hrl::controller::{BaselineController, LowLevelController, Navigator};
+use hrl::model::ModelCard;
 use hrl::weights::SkillWeights;
 use nav_sim::env::Observation;
 use std::path::{Path, PathBuf};
@@ -63,13 +64,12 @@ pub enum MethodError {
         path: PathBuf,
     },
     /// The method's settings are unusable.
-    #[error("{method}: {source}")]
+    #[error("{method}: {cause}")]
     Settings {
         /// Display name of the method.
         method: &'static str,
         /// What is wrong.
-        #[source]
-        source: DwaConfigError,
+        cause: DwaConfigError,
     },
     /// The model files exist but cannot be used.
     #[error("{method}: {problem}")]
@@ -136,6 +136,18 @@ impl Method {
         }
     }
 
+    /// The stage whose policy its model file must hold, if it needs one.
+    pub fn stage(self) -> Option<Stage> {
+        match self {
+            Method::EcHrl => Some(Stage::EcHrl),
+            Method::Hrl => Some(Stage::Hrl),
+            Method::Long => Some(Stage::Long),
+            Method::Gring => Some(Stage::Gring),
+            Method::LowLevel => Some(Stage::LowLevel),
+            Method::Dwa | Method::DwaRoute => None,
+        }
+    }
+
     /// A factory of this method's controllers, reading its model from `models` if it has one.
     pub fn load(
         self,
@@ -147,9 +159,9 @@ impl Method {
             } else {
                 DwaFactory::new(DwaConfig::default())
             };
-            let factory = factory.map_err(|source| MethodError::Settings {
+            let factory = factory.map_err(|cause| MethodError::Settings {
                 method: self.label(),
-                source,
+                cause,
             })?;
             return Ok(Box::new(factory));
         };
@@ -164,6 +176,15 @@ impl Method {
             method: self.label(),
             problem: e.to_string(),
         };
+        // A policy copied over another method's file must not run under that name.
+        let card = ModelCard::load_beside(&path).map_err(|e| model_error(&e))?;
+        if Some(card.stage) != self.stage() {
+            return Err(model_error(&format!(
+                "{} holds a {} policy",
+                path.display(),
+                card.stage
+            )));
+        }
         match self {
             Method::EcHrl | Method::Hrl | Method::LowLevel => {
                 let device = sac::DeviceChoice::Flex
@@ -185,21 +206,6 @@ impl Method {
                     .map_err(|e| model_error(&e))?;
                 let controller =
                     BaselineController::load(&path, &device).map_err(|e| model_error(&e))?;
-                let expected = if self == Method::Long {
-                    Baseline::Long
-                } else {
-                    Baseline::Gring
-                };
-                if controller.baseline() != expected {
-                    return Err(MethodError::Model {
-                        method: self.label(),
-                        problem: format!(
-                            "{} holds a {:?} policy",
-                            path.display(),
-                            controller.baseline()
-                        ),
-                    });
-                }
                 Ok(Box::new(LearnedFactory::new(controller)))
             }
             Method::Dwa | Method::DwaRoute => unreachable!("model-free methods returned above"),
@@ -273,23 +279,40 @@ mod tests {
     }
 
     #[test]
-    fn a_baseline_file_of_the_other_baseline_is_rejected() {
+    fn a_model_file_of_another_method_is_rejected() {
         let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models");
         let dir = std::env::temp_dir().join(format!("nav-eval-swap-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        for ext in ["policy", "card.json"] {
+        let swaps = [
+            (Method::Long, "gring", "gring"),
+            (Method::Gring, "long", "long"),
+            (Method::EcHrl, "hrl", "hrl"),
+            (Method::Hrl, "ec_hrl", "ec_hrl"),
+            (Method::LowLevel, "hrl", "hrl"),
+        ];
+        for (method, from, stage) in swaps {
+            let _ = std::fs::remove_dir_all(&dir);
+            std::fs::create_dir_all(&dir).unwrap();
+            std::fs::copy(shipped.join(LOW_LEVEL_FILE), dir.join(LOW_LEVEL_FILE)).unwrap();
             std::fs::copy(
-                shipped.join(format!("gring.{ext}")),
-                dir.join(format!("long.{ext}")),
+                shipped.join("low_level.card.json"),
+                dir.join("low_level.card.json"),
             )
             .unwrap();
+            let file = method.model_file().unwrap().trim_end_matches(".policy");
+            for ext in ["policy", "card.json"] {
+                std::fs::copy(
+                    shipped.join(format!("{from}.{ext}")),
+                    dir.join(format!("{file}.{ext}")),
+                )
+                .unwrap();
+            }
+            let err = method.load(&dir).err().unwrap().to_string();
+            assert!(
+                err.contains(&format!("{file}.policy")) && err.contains(stage),
+                "{method:?}: {err}"
+            );
+            assert!(method.load(&shipped).is_ok(), "{method:?}");
         }
-        let err = Method::Long.load(&dir).err().unwrap().to_string();
-        assert!(
-            err.contains("long.policy") && err.contains("Gring"),
-            "{err}"
-        );
-        assert!(Method::Gring.load(&shipped).is_ok());
         std::fs::remove_dir_all(&dir).unwrap();
     }
 

@@ -13,9 +13,17 @@ use hrl::train::{Finish, train};
 use indicatif::{ProgressBar, ProgressStyle};
 use sac::DeviceChoice;
 
-/// Train the low level, or an EC-HRL / HRL high level over a trained low level.
+/// nav-train: train one stage of the navigation stack from a TOML config, with checkpoints,
+/// resume and Ctrl-C.
+///
+/// Stages: `low_level` (the reward-conditioned low level, Eq. 4), `ec_hrl` (the EC-HRL high
+/// level, Eq. 5, over a trained low level), `hrl` (the same high level without EC features),
+/// `long` and `gring` (the flat LONG and GRING baselines). A run folder gets the resolved
+/// config, metrics.csv, curve.svg, checkpoint/ and at the end STAGE.policy with its model card.
+/// Exit status: 0 when the step budget is reached, 130 when Ctrl-C stopped the run after
+/// saving a checkpoint, 1 on an error.
 #[derive(Debug, Parser)]
-#[command(name = "nav-train", version, about)]
+#[command(name = "nav-train", version, verbatim_doc_comment)]
 pub struct TrainArgs {
     /// The run's TOML config (see configs/).
     #[arg(long, required_unless_present = "resume")]
@@ -30,7 +38,7 @@ pub struct TrainArgs {
     #[arg(long)]
     pub steps: Option<u64>,
     /// Override the stage: low_level, ec_hrl, hrl, long or gring.
-    #[arg(long, value_parser = parse_stage)]
+    #[arg(long)]
     pub stage: Option<Stage>,
     /// Override the low-level policy file the high levels drive.
     #[arg(long, value_name = "FILE")]
@@ -46,14 +54,8 @@ pub struct TrainArgs {
     pub out: Option<PathBuf>,
 }
 
-fn parse_stage(s: &str) -> Result<Stage, String> {
-    TrainConfig::from_toml_str(&format!("stage = \"{s}\"\nsteps = 1\n"))
-        .map(|c| c.stage)
-        .map_err(|_| format!("unknown stage `{s}`: expected low_level, ec_hrl, hrl, long or gring"))
-}
-
-/// Runs `nav-train` with parsed options.
-pub fn run(args: TrainArgs) -> Result<()> {
+/// Runs `nav-train` with parsed options; says whether the run finished or was interrupted.
+pub fn run(args: TrainArgs) -> Result<Finish> {
     let (mut config, run_dir, resume) = match (&args.config, &args.resume) {
         (_, Some(dir)) => {
             let path = RunDir::new(dir).config_path();
@@ -98,12 +100,6 @@ pub fn run(args: TrainArgs) -> Result<()> {
         config.threads = threads;
     }
     config.validate()?;
-    if !resume && run_dir.checkpoint_path().exists() {
-        bail!(
-            "{} already holds a run: resume it with --resume, or pick another --out",
-            run_dir.root().display()
-        );
-    }
 
     let stop = Arc::new(AtomicBool::new(false));
     {
@@ -145,7 +141,7 @@ pub fn run(args: TrainArgs) -> Result<()> {
             run_dir.root().display()
         ),
     }
-    Ok(())
+    Ok(finish)
 }
 
 /// The commit this binary's source tree is at, or "unknown".
@@ -239,10 +235,9 @@ fn plot_learning_curve(run: &RunDir) -> Result<()> {
     } else {
         (r_min - 1.0, r_min + 1.0)
     };
-    let out = run.root().join("curve.svg");
-    let tmp = run.root().join(".curve.svg.tmp");
+    let mut svg = String::new();
     {
-        let root = SVGBackend::new(&tmp, (900, 600)).into_drawing_area();
+        let root = SVGBackend::with_string(&mut svg, (900, 600)).into_drawing_area();
         root.fill(&WHITE)?;
         let (top, bottom) = root.split_vertically(300);
         let mut rates = ChartBuilder::on(&top)
@@ -276,6 +271,6 @@ fn plot_learning_curve(run: &RunDir) -> Result<()> {
         ret.draw_series(LineSeries::new(returns, &BLUE))?;
         root.present()?;
     }
-    std::fs::rename(&tmp, &out).with_context(|| out.display().to_string())?;
+    fileio::write_atomic(&run.root().join("curve.svg"), svg.as_bytes())?;
     Ok(())
 }

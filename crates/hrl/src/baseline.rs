@@ -17,16 +17,13 @@
 //! sectors (LONG) or an MLP (GRING) instead of their convolutions.
 
 use std::collections::VecDeque;
-use std::path::Path;
-use std::sync::Arc;
 
 use nav_sim::config::RobotLimits;
 use nav_sim::env::{Observation, Step};
-use sac::{EncoderConfig, ObsLayout, Policy, Pool, Segment};
+use sac::{EncoderConfig, ObsLayout, Pool, Segment};
 use serde::{Deserialize, Serialize};
 
 use crate::error::HrlError;
-use crate::model::ModelCard;
 use crate::observation::{STATE_LEN, state_features};
 
 /// GRING's penalty per step while the robot (nearly) stands still.
@@ -255,77 +252,6 @@ impl BaselineEncoder {
         }
         out.extend(state_features(obs, &self.limits, self.goal_distance_clip));
         Ok(())
-    }
-}
-
-/// A trained baseline policy as a controller: keeps its own scan history.
-#[derive(Debug, Clone)]
-pub struct BaselineController {
-    encoder: BaselineEncoder,
-    policy: Arc<Policy>,
-    history: Option<ScanHistory>,
-    scratch: Vec<f32>,
-}
-
-impl BaselineController {
-    /// Wraps a loaded policy; its layout must be the encoder's.
-    pub fn new(encoder: BaselineEncoder, policy: Arc<Policy>) -> Result<Self, HrlError> {
-        if policy.layout() != &encoder.layout() || policy.bounds().dim() != 2 {
-            return Err(HrlError::Input(format!(
-                "the policy's observation layout or action size is not {:?}'s",
-                encoder.baseline()
-            )));
-        }
-        Ok(Self {
-            encoder,
-            policy,
-            history: None,
-            scratch: Vec::new(),
-        })
-    }
-
-    /// Loads a baseline policy file with the model card beside it.
-    pub fn load(path: &Path, device: &sac::Device) -> Result<Self, HrlError> {
-        let card = ModelCard::load_beside(path)?;
-        let run_error = |problem: String| HrlError::Run {
-            path: path.to_path_buf(),
-            problem,
-        };
-        let baseline = card
-            .stage
-            .baseline()
-            .ok_or_else(|| run_error("is not a LONG or GRING policy".into()))?;
-        let encoder = BaselineEncoder::new(
-            baseline,
-            card.robot,
-            card.beams,
-            card.observation.goal_distance_clip,
-        )?;
-        let policy = Policy::load(path, device)?;
-        Self::new(encoder, Arc::new(policy)).map_err(|e| run_error(e.to_string()))
-    }
-
-    /// The baseline this policy is.
-    pub fn baseline(&self) -> Baseline {
-        self.encoder.baseline()
-    }
-
-    /// Forget the scan history (call at the start of every run).
-    pub fn reset(&mut self) {
-        self.history = None;
-    }
-
-    /// The action `(v, w)` for `obs`, the newest observation of the run.
-    pub fn act(&mut self, obs: &Observation) -> Result<[f32; 2], HrlError> {
-        match &mut self.history {
-            Some(history) => self.encoder.observe(history, obs)?,
-            None => self.history = Some(self.encoder.start(obs)?),
-        }
-        let history = self.history.as_ref().expect("set above");
-        self.scratch.clear();
-        self.encoder.encode_into(history, obs, &mut self.scratch)?;
-        let action = self.policy.act_batch(&self.scratch, 1)?;
-        Ok([action[0], action[1]])
     }
 }
 

@@ -26,24 +26,42 @@ pub enum Stage {
     Gring,
 }
 
+/// What kind of agent a stage trains.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StageKind {
+    /// A level of the hierarchy (the low level, or a high level with or without EC features).
+    Level(Level),
+    /// A flat baseline.
+    Baseline(Baseline),
+}
+
 impl Stage {
-    /// The level of the hierarchy this stage trains; `None` for a flat baseline.
-    pub fn level(self) -> Option<Level> {
+    /// Every stage, in training order.
+    pub const ALL: [Stage; 5] = [
+        Stage::LowLevel,
+        Stage::EcHrl,
+        Stage::Hrl,
+        Stage::Long,
+        Stage::Gring,
+    ];
+
+    /// What kind of agent this stage trains.
+    pub fn kind(self) -> StageKind {
         match self {
-            Self::LowLevel => Some(Level::Low),
-            Self::EcHrl => Some(Level::HighEc),
-            Self::Hrl => Some(Level::HighPlain),
-            Self::Long | Self::Gring => None,
+            Self::LowLevel => StageKind::Level(Level::Low),
+            Self::EcHrl => StageKind::Level(Level::HighEc),
+            Self::Hrl => StageKind::Level(Level::HighPlain),
+            Self::Long => StageKind::Baseline(Baseline::Long),
+            Self::Gring => StageKind::Baseline(Baseline::Gring),
         }
     }
 
-    /// The flat baseline this stage trains, if it is one.
-    pub fn baseline(self) -> Option<Baseline> {
-        match self {
-            Self::Long => Some(Baseline::Long),
-            Self::Gring => Some(Baseline::Gring),
-            Self::LowLevel | Self::EcHrl | Self::Hrl => None,
-        }
+    /// Whether this stage trains a high level (EC-HRL or HRL).
+    pub fn is_high_level(self) -> bool {
+        matches!(
+            self.kind(),
+            StageKind::Level(Level::HighEc | Level::HighPlain)
+        )
     }
 
     /// The name used in configs and file names.
@@ -55,6 +73,26 @@ impl Stage {
             Self::Long => "long",
             Self::Gring => "gring",
         }
+    }
+}
+
+impl std::fmt::Display for Stage {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for Stage {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Self::ALL
+            .into_iter()
+            .find(|stage| stage.name() == s)
+            .ok_or_else(|| {
+                let names: Vec<&str> = Self::ALL.iter().map(|stage| stage.name()).collect();
+                format!("unknown stage `{s}`: expected one of {}", names.join(", "))
+            })
     }
 }
 
@@ -194,15 +232,24 @@ impl TrainConfig {
         Ok(config)
     }
 
-    /// Parses TOML text (no validation); the message names the offending key.
+    /// Parses TOML text (no validation); the message gives the line and column and names the
+    /// offending key.
     pub fn from_toml_str(text: &str) -> Result<Self, String> {
         toml::from_str(text).map_err(|e| {
-            let key = e
-                .span()
-                .and_then(|s| text.get(s))
+            let Some(span) = e.span() else {
+                return e.message().trim().to_string();
+            };
+            let before = text.get(..span.start).unwrap_or_default();
+            let line = before.matches('\n').count() + 1;
+            let column = before.len() - before.rfind('\n').map_or(0, |i| i + 1) + 1;
+            let key = text
+                .get(span)
                 .map(|k| format!(" (at `{}`)", k.trim()))
                 .unwrap_or_default();
-            format!("{}{key}", e.message().trim())
+            format!(
+                "line {line}, column {column}: {}{key}",
+                e.message().trim()
+            )
         })
     }
 
@@ -246,7 +293,7 @@ impl TrainConfig {
                 "must be at most 16 (each one stores another copy of every decision)",
             );
         }
-        let high = matches!(self.stage.level(), Some(Level::HighEc | Level::HighPlain));
+        let high = self.stage.is_high_level();
         if self.high_level.hindsight_goals > 0 && !high {
             return bad(
                 "high_level.hindsight_goals",
@@ -282,13 +329,24 @@ mod tests {
     fn unknown_keys_are_rejected_with_their_name() {
         let err =
             TrainConfig::from_toml_str("stage = \"hrl\"\nsteps = 1\nstepz = 3\n").unwrap_err();
-        assert!(err.contains("stepz"), "{err}");
+        assert!(err.contains("stepz") && err.contains("line 3, column 1"), "{err}");
         let err =
             TrainConfig::from_toml_str("stage = \"hrl\"\nsteps = 1\n[sac]\nlearning_rat = 1e-3\n")
                 .unwrap_err();
         assert!(err.contains("learning_rat"), "{err}");
         let err = TrainConfig::from_toml_str("stage = \"mid_level\"\nsteps = 1\n").unwrap_err();
         assert!(err.contains("mid_level"), "{err}");
+    }
+
+    #[test]
+    fn stages_parse_from_their_names() {
+        for stage in Stage::ALL {
+            assert_eq!(stage.name().parse::<Stage>(), Ok(stage));
+            assert_eq!(stage.to_string(), stage.name());
+        }
+        let err = "mid_level".parse::<Stage>().unwrap_err();
+        assert!(err.contains("mid_level") && err.contains("gring"), "{err}");
+        assert!(Stage::EcHrl.is_high_level() && !Stage::Long.is_high_level());
     }
 
     #[test]

@@ -1,5 +1,6 @@
-//! The trained agents as controllers: the frozen low level driven by skill weights, and the
-//! full hierarchy (a high level choosing the weights) that the evaluation deploys.
+//! The trained agents as controllers: the frozen low level driven by skill weights, the
+//! full hierarchy (a high level choosing the weights) that the evaluation deploys, and the
+//! flat LONG and GRING baselines with their scan histories.
 
 use std::path::Path;
 use std::sync::Arc;
@@ -7,6 +8,8 @@ use std::sync::Arc;
 use nav_sim::env::Observation;
 use sac::Policy;
 
+use crate::baseline::{Baseline, BaselineEncoder, ScanHistory};
+use crate::config::{Stage, StageKind};
 use crate::error::HrlError;
 use crate::model::ModelCard;
 use crate::observation::{Level, ObservationEncoder};
@@ -39,13 +42,14 @@ impl LowLevelController {
 
     /// Loads the policy at `path` with the model card beside it.
     pub fn load(path: &Path, device: &sac::Device) -> Result<Self, HrlError> {
-        let card = ModelCard::load_beside(path)?;
-        let encoder = card.encoder(Level::Low)?;
-        let policy = Policy::load(path, device)?;
-        Self::new(encoder, Arc::new(policy)).map_err(|e| HrlError::Run {
-            path: path.to_path_buf(),
-            problem: e.to_string(),
-        })
+        let (card, policy) = ModelCard::load_policy(path, device)?;
+        if card.stage != Stage::LowLevel {
+            return Err(HrlError::Run {
+                path: path.to_path_buf(),
+                problem: format!("is a {} policy, expected the low level", card.stage),
+            });
+        }
+        Self::new(card.encoder(Level::Low)?, Arc::new(policy))
     }
 
     /// Deterministic actions for a batch of observations, one weight vector each.
@@ -88,6 +92,8 @@ pub struct Navigator {
     source: WeightSource,
     current: SkillWeights,
     steps_left: usize,
+    /// High-level decisions since the last reset.
+    decisions: u64,
     scratch: Vec<f32>,
 }
 
@@ -99,6 +105,7 @@ impl Navigator {
             source: WeightSource::Fixed,
             current: weights,
             steps_left: 0,
+            decisions: 0,
             scratch: Vec::new(),
         }
     }
@@ -110,21 +117,17 @@ impl Navigator {
         low_path: &Path,
         device: &sac::Device,
     ) -> Result<Self, HrlError> {
-        let card = ModelCard::load_beside(high_path)?;
-        let Some(level) = card.level().filter(|&level| level != Level::Low) else {
-            return Err(HrlError::Run {
-                path: high_path.to_path_buf(),
-                problem: format!("is a {} policy, expected a high level", card.stage.name()),
-            });
+        let (card, policy) = ModelCard::load_policy(high_path, device)?;
+        let level = match card.stage.kind() {
+            StageKind::Level(level @ (Level::HighEc | Level::HighPlain)) => level,
+            _ => {
+                return Err(HrlError::Run {
+                    path: high_path.to_path_buf(),
+                    problem: format!("is a {} policy, expected a high level", card.stage),
+                });
+            }
         };
         let encoder = card.encoder(level)?;
-        let policy = Policy::load(high_path, device)?;
-        if policy.layout() != &encoder.layout() || policy.bounds().dim() != WEIGHT_COUNT {
-            return Err(HrlError::Run {
-                path: high_path.to_path_buf(),
-                problem: "its layout does not match its model card".into(),
-            });
-        }
         let low = LowLevelController::load(low_path, device)?;
         Ok(Self::hierarchy(low, encoder, Arc::new(policy), card.hold))
     }
@@ -145,6 +148,7 @@ impl Navigator {
             },
             current: SkillWeights([0.0; WEIGHT_COUNT]),
             steps_left: 0,
+            decisions: 0,
             scratch: Vec::new(),
         }
     }
@@ -152,6 +156,13 @@ impl Navigator {
     /// Forget the hold state (call at the start of every run).
     pub fn reset(&mut self) {
         self.steps_left = 0;
+        self.decisions = 0;
+    }
+
+    /// High-level decisions taken since the last reset (0 for fixed weights): one every
+    /// `hold` steps.
+    pub fn decisions(&self) -> u64 {
+        self.decisions
     }
 
     /// The weights in force after the last [`Navigator::act`].
@@ -175,6 +186,7 @@ impl Navigator {
                 raw.copy_from_slice(&w);
                 self.current = SkillWeights::clamped(raw);
                 self.steps_left = *hold;
+                self.decisions += 1;
             }
             self.steps_left -= 1;
         }
@@ -182,5 +194,65 @@ impl Navigator {
             .low
             .act_batch(&[obs], &[self.current], &mut self.scratch)?;
         Ok(actions[0])
+    }
+}
+
+/// A trained baseline policy as a controller: keeps its own scan history.
+#[derive(Debug, Clone)]
+pub struct BaselineController {
+    encoder: BaselineEncoder,
+    policy: Arc<Policy>,
+    history: Option<ScanHistory>,
+    scratch: Vec<f32>,
+}
+
+impl BaselineController {
+    /// Wraps a loaded policy; its layout must be the encoder's.
+    pub fn new(encoder: BaselineEncoder, policy: Arc<Policy>) -> Result<Self, HrlError> {
+        if policy.layout() != &encoder.layout() || policy.bounds().dim() != 2 {
+            return Err(HrlError::Input(format!(
+                "the policy's observation layout or action size is not {:?}'s",
+                encoder.baseline()
+            )));
+        }
+        Ok(Self {
+            encoder,
+            policy,
+            history: None,
+            scratch: Vec::new(),
+        })
+    }
+
+    /// Loads a baseline policy file with the model card beside it.
+    pub fn load(path: &Path, device: &sac::Device) -> Result<Self, HrlError> {
+        let (card, policy) = ModelCard::load_policy(path, device)?;
+        let encoder = card.baseline_encoder().map_err(|_| HrlError::Run {
+            path: path.to_path_buf(),
+            problem: format!("is a {} policy, expected LONG or GRING", card.stage),
+        })?;
+        Self::new(encoder, Arc::new(policy))
+    }
+
+    /// The baseline this policy is.
+    pub fn baseline(&self) -> Baseline {
+        self.encoder.baseline()
+    }
+
+    /// Forget the scan history (call at the start of every run).
+    pub fn reset(&mut self) {
+        self.history = None;
+    }
+
+    /// The action `(v, w)` for `obs`, the newest observation of the run.
+    pub fn act(&mut self, obs: &Observation) -> Result<[f32; 2], HrlError> {
+        match &mut self.history {
+            Some(history) => self.encoder.observe(history, obs)?,
+            None => self.history = Some(self.encoder.start(obs)?),
+        }
+        let history = self.history.as_ref().expect("set above");
+        self.scratch.clear();
+        self.encoder.encode_into(history, obs, &mut self.scratch)?;
+        let action = self.policy.act_batch(&self.scratch, 1)?;
+        Ok([action[0], action[1]])
     }
 }

@@ -14,23 +14,18 @@ pub enum HrlError {
         problem: String,
     },
     /// A config file could not be parsed.
-    #[error("{file}: {problem}")]
+    #[error("{}: {problem}", file.display())]
     ConfigFile {
         /// The file.
         file: PathBuf,
         /// What is wrong (names the key).
         problem: String,
     },
-    /// A file could not be read or written.
-    #[error("{path}: {source}")]
-    Io {
-        /// The file.
-        path: PathBuf,
-        /// The cause.
-        source: std::io::Error,
-    },
+    /// A file could not be read or written (the error names the file).
+    #[error(transparent)]
+    File(#[from] fileio::FileError),
     /// A run directory or model file is missing or damaged.
-    #[error("{path}: {problem}")]
+    #[error("{}: {problem}", path.display())]
     Run {
         /// The file or directory.
         path: PathBuf,
@@ -41,19 +36,16 @@ pub enum HrlError {
     #[error("{0}")]
     Input(String),
     /// The simulator failed.
-    #[error("simulator: {0}")]
+    #[error(transparent)]
     Sim(#[from] nav_sim::env::EnvError),
     /// The learner failed.
-    #[error("learner: {0}")]
+    #[error(transparent)]
     Sac(#[from] sac::SacError),
 }
 
 impl HrlError {
     /// An I/O error on `path`.
     pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
-        Self::Io {
-            path: path.into(),
-            source,
-        }
+        Self::File(fileio::FileError::io(path, source))
     }
 }

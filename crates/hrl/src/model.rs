@@ -6,10 +6,19 @@ use std::path::{Path, PathBuf};
 use nav_sim::config::RobotLimits;
 use serde::{Deserialize, Serialize};
 
-use crate::config::Stage;
+use sac::Policy;
+
+use crate::baseline::BaselineEncoder;
+use crate::config::{Stage, StageKind};
 use crate::error::HrlError;
 use crate::observation::{Level, ObservationConfig, ObservationEncoder};
-use crate::run::write_atomic;
+use crate::weights::WEIGHT_COUNT;
+
+/// Largest forward speed a card may give, in m/s (indoor mobile robots stay well below).
+pub const CARD_V_MAX_LIMIT: f32 = 3.0;
+
+/// Largest turn rate a card may give, in rad/s.
+pub const CARD_W_MAX_LIMIT: f32 = std::f32::consts::TAU;
 
 /// How a policy was trained.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -53,7 +62,7 @@ impl ModelCard {
         policy.with_extension("card.json")
     }
 
-    /// Reads the card beside `policy`.
+    /// Reads and checks the card beside `policy`.
     pub fn load_beside(policy: &Path) -> Result<Self, HrlError> {
         let path = Self::path_beside(policy);
         if !policy.exists() {
@@ -62,29 +71,175 @@ impl ModelCard {
                 problem: "no such policy file".into(),
             });
         }
-        let text = std::fs::read(&path).map_err(|e| HrlError::io(&path, e))?;
-        serde_json::from_slice(&text).map_err(|e| HrlError::Run {
-            path,
-            problem: format!("not a valid model card: {e}"),
+        let card: Self = match fileio::read_json(&path) {
+            Err(fileio::FileError::Json { path, problem }) => {
+                return Err(HrlError::Run {
+                    path,
+                    problem: format!("not a valid model card: {problem}"),
+                });
+            }
+            read => read?,
+        };
+        card.validate().map_err(|problem| HrlError::Run {
+            path: path.clone(),
+            problem,
+        })?;
+        Ok(card)
+    }
+
+    /// Checks the values a policy is fed with; the message names the field.
+    pub fn validate(&self) -> Result<(), String> {
+        let RobotLimits { v_max, w_max } = self.robot;
+        if !(v_max > 0.0 && v_max <= CARD_V_MAX_LIMIT) {
+            return Err(format!(
+                "robot.v_max = {v_max}: must be above 0 and at most {CARD_V_MAX_LIMIT} m/s"
+            ));
+        }
+        if !(w_max > 0.0 && w_max <= CARD_W_MAX_LIMIT) {
+            return Err(format!(
+                "robot.w_max = {w_max}: must be above 0 and at most {CARD_W_MAX_LIMIT} rad/s"
+            ));
+        }
+        if self.beams == 0 {
+            return Err("beams = 0: a policy reads at least one beam".into());
+        }
+        if self.hold == 0 {
+            return Err("hold = 0: a decision is held for at least one step".into());
+        }
+        if !self.stage.is_high_level() && self.hold != 1 {
+            return Err(format!(
+                "hold = {}: only a high level holds its decisions (a {} policy acts every step)",
+                self.hold, self.stage
+            ));
+        }
+        Ok(())
+    }
+
+    /// Loads the policy at `path` with the card beside it, checking that the policy reads the
+    /// observations and gives the actions that the card's stage and settings say.
+    pub fn load_policy(path: &Path, device: &sac::Device) -> Result<(Self, Policy), HrlError> {
+        let card = Self::load_beside(path)?;
+        let policy = Policy::load(path, device)?;
+        let mismatch = |problem: String| HrlError::Run {
+            path: path.to_path_buf(),
+            problem,
+        };
+        let (layout, actions) = card.policy_shape().map_err(|e| mismatch(e.to_string()))?;
+        if policy.layout() != &layout || policy.bounds().dim() != actions {
+            return Err(mismatch(format!(
+                "the policy does not match its model card (a {} policy reads {} inputs and \
+                 gives {actions} actions; this one reads {} and gives {})",
+                card.stage,
+                layout.raw_dim(),
+                policy.layout().raw_dim(),
+                policy.bounds().dim()
+            )));
+        }
+        Ok((card, policy))
+    }
+
+    /// The observation layout and action count of a policy of this card.
+    fn policy_shape(&self) -> Result<(sac::ObsLayout, usize), HrlError> {
+        Ok(match self.stage.kind() {
+            StageKind::Level(level) => {
+                let actions = if level == Level::Low { 2 } else { WEIGHT_COUNT };
+                (self.encoder(level)?.layout(), actions)
+            }
+            StageKind::Baseline(_) => (self.baseline_encoder()?.layout(), 2),
         })
+    }
+
+    /// The encoder of a flat baseline's card.
+    pub fn baseline_encoder(&self) -> Result<BaselineEncoder, HrlError> {
+        let StageKind::Baseline(baseline) = self.stage.kind() else {
+            return Err(HrlError::Input(format!(
+                "a {} policy is not a flat baseline",
+                self.stage
+            )));
+        };
+        BaselineEncoder::new(
+            baseline,
+            self.robot,
+            self.beams,
+            self.observation.goal_distance_clip,
+        )
     }
 
     /// Writes the card beside `policy`, atomically.
     pub fn save_beside(&self, policy: &Path) -> Result<(), HrlError> {
-        let text = serde_json::to_vec_pretty(self).map_err(|e| HrlError::Run {
-            path: policy.to_path_buf(),
-            problem: e.to_string(),
-        })?;
-        write_atomic(&Self::path_beside(policy), &text)
-    }
-
-    /// The level of the agent in the hierarchy; `None` for a flat baseline.
-    pub fn level(&self) -> Option<Level> {
-        self.stage.level()
+        Ok(fileio::write_json(&Self::path_beside(policy), self)?)
     }
 
     /// The encoder that feeds this policy at `level`.
     pub fn encoder(&self, level: Level) -> Result<ObservationEncoder, HrlError> {
         ObservationEncoder::new(&self.observation, level, self.robot, self.beams)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn card() -> ModelCard {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models/ec_hrl.policy");
+        ModelCard::load_beside(&path).expect("the shipped card is valid")
+    }
+
+    #[test]
+    fn implausible_cards_are_rejected_with_the_card_and_field_named() {
+        let dir = std::env::temp_dir().join(format!("hrl-cards-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let policy = dir.join("x.policy");
+        std::fs::write(&policy, b"").unwrap();
+        let bad: [(&str, fn(&mut ModelCard)); 7] = [
+            ("robot.v_max", |c| c.robot.v_max = 0.0),
+            ("robot.v_max", |c| c.robot.v_max = -0.5),
+            ("robot.v_max", |c| c.robot.v_max = 50.0),
+            ("robot.w_max", |c| c.robot.w_max = 50.0),
+            ("robot.w_max", |c| c.robot.w_max = f32::NAN),
+            ("beams = 0", |c| c.beams = 0),
+            ("hold = 0", |c| c.hold = 0),
+        ];
+        for (field, spoil) in bad {
+            let mut c = card();
+            spoil(&mut c);
+            c.save_beside(&policy).unwrap();
+            let err = ModelCard::load_beside(&policy).unwrap_err().to_string();
+            assert!(
+                err.contains("x.card.json") && err.contains(field),
+                "{field}: {err}"
+            );
+        }
+        let mut low = card();
+        low.stage = Stage::LowLevel;
+        low.hold = 4;
+        low.save_beside(&policy).unwrap();
+        let err = ModelCard::load_beside(&policy).unwrap_err().to_string();
+        assert!(err.contains("hold = 4"), "{err}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn a_policy_under_another_stages_card_is_rejected() {
+        let models = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models");
+        let dir = std::env::temp_dir().join(format!("hrl-swap-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let policy = dir.join("ec_hrl.policy");
+        // EC-HRL's weights under HRL's card: the EC branch makes the layouts differ.
+        std::fs::copy(models.join("ec_hrl.policy"), &policy).unwrap();
+        std::fs::copy(
+            models.join("hrl.card.json"),
+            ModelCard::path_beside(&policy),
+        )
+        .unwrap();
+        let device = sac::DeviceChoice::Flex.device().unwrap();
+        let err = ModelCard::load_policy(&policy, &device)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("ec_hrl.policy") && err.contains("does not match its model card"),
+            "{err}"
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -1,5 +1,6 @@
 //! A run folder: the resolved config, metadata, the metrics log, checkpoints and the final
-//! policy. Everything but the append-only metrics log is written atomically.
+//! policy. Everything but the append-only metrics log is written atomically; the loop's own
+//! state lives inside the checkpoint folder, so one rename commits learner and loop together.
 
 use std::fs::{self, OpenOptions};
 use std::io::Write;
@@ -9,19 +10,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::HrlError;
 
-/// Writes `bytes` to `path` through a temporary file in the same folder and a rename, so a
-/// reader never sees half a file.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), HrlError> {
-    if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
-        fs::create_dir_all(parent).map_err(|e| HrlError::io(parent, e))?;
-    }
-    let name = path
-        .file_name()
-        .map_or_else(|| "file".into(), |n| n.to_string_lossy().into_owned());
-    let tmp = path.with_file_name(format!(".{name}.tmp-{}", std::process::id()));
-    fs::write(&tmp, bytes).map_err(|e| HrlError::io(&tmp, e))?;
-    fs::rename(&tmp, path).map_err(|e| HrlError::io(path, e))
-}
+/// The file name of the training loop's state inside the checkpoint folder.
+pub const LOOP_STATE: &str = "loop_state.json";
 
 /// The files of one run.
 #[derive(Debug, Clone)]
@@ -137,9 +127,9 @@ impl RunDir {
         self.root.join("checkpoint")
     }
 
-    /// The training loop's own state, saved with each checkpoint.
+    /// The training loop's own state, a file of the checkpoint folder.
     pub fn loop_state_path(&self) -> PathBuf {
-        self.root.join("loop_state.json")
+        self.checkpoint_path().join(LOOP_STATE)
     }
 
     /// The final policy file of `stage` (with its model card beside it).
@@ -168,41 +158,43 @@ impl RunDir {
             .map_err(|e| HrlError::io(&path, e))
     }
 
+    /// Drops the metrics rows past `env_steps` (written after the checkpoint a resumed run
+    /// starts from) and a last line cut short by a kill.
+    pub fn truncate_metrics(&self, env_steps: u64) -> Result<(), HrlError> {
+        let path = self.metrics_path();
+        let Ok(text) = fs::read_to_string(&path) else {
+            return Ok(());
+        };
+        let columns = METRICS_HEADER.split(',').count();
+        let mut kept = String::with_capacity(text.len());
+        for (i, line) in text.lines().enumerate() {
+            let whole = line.split(',').count() == columns;
+            let step = line.split(',').next().and_then(|s| s.parse::<u64>().ok());
+            if i == 0 || (whole && step.is_some_and(|s| s <= env_steps)) {
+                kept.push_str(line);
+                kept.push('\n');
+            }
+        }
+        if kept != text {
+            fileio::write_atomic(&path, kept.as_bytes())?;
+        }
+        Ok(())
+    }
+
     /// Reads the metadata.
     pub fn load_meta(&self) -> Result<RunMeta, HrlError> {
-        let path = self.meta_path();
-        let bytes = fs::read(&path).map_err(|e| HrlError::io(&path, e))?;
-        serde_json::from_slice(&bytes).map_err(|e| HrlError::Run {
-            path,
-            problem: format!("not valid run metadata: {e}"),
-        })
+        Ok(fileio::read_json(&self.meta_path())?)
     }
 
     /// Writes the metadata atomically.
     pub fn save_meta(&self, meta: &RunMeta) -> Result<(), HrlError> {
-        let bytes = serde_json::to_vec_pretty(meta).map_err(|e| HrlError::Run {
-            path: self.meta_path(),
-            problem: e.to_string(),
-        })?;
-        write_atomic(&self.meta_path(), &bytes)
+        Ok(fileio::write_json(&self.meta_path(), meta)?)
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn atomic_write_replaces_and_leaves_no_temp_file() {
-        let dir = std::env::temp_dir().join(format!("hrl-run-test-{}", std::process::id()));
-        let path = dir.join("a/b.json");
-        write_atomic(&path, b"one").unwrap();
-        write_atomic(&path, b"two").unwrap();
-        assert_eq!(fs::read(&path).unwrap(), b"two");
-        let leftovers: Vec<_> = fs::read_dir(dir.join("a")).unwrap().collect();
-        assert_eq!(leftovers.len(), 1);
-        fs::remove_dir_all(&dir).unwrap();
-    }
 
     #[test]
     fn metrics_log_has_one_header() {
@@ -223,6 +215,12 @@ mod tests {
             lines[1].split(',').count(),
             METRICS_HEADER.split(',').count()
         );
+        // A resume from step 0 drops the later row, and a half-written line.
+        let mut file = OpenOptions::new().append(true).open(run.metrics_path()).unwrap();
+        file.write_all(b"9,1,2").unwrap();
+        run.truncate_metrics(0).unwrap();
+        let text = fs::read_to_string(run.metrics_path()).unwrap();
+        assert_eq!(text.lines().count(), 2, "{text}");
         fs::remove_dir_all(&dir).unwrap();
     }
 }

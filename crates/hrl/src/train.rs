@@ -18,8 +18,13 @@
 //!
 //! With `high_level.hindsight_goals > 0`, a high level's closed decisions of each episode are
 //! also kept, and when the episode ends they are stored again with goals the robot reached
-//! later ([`crate::hindsight`]). Decisions of episodes still open at a checkpoint are not
-//! relabelled after a resume (the worlds restart).
+//! later ([`crate::hindsight`]).
+//!
+//! A checkpoint holds the learner (networks, optimisers, temperature, RNG, optionally the
+//! replay buffer) and the loop's counters, committed by one folder rename. A resumed run is
+//! deterministic, but it is not the run that was never stopped: the worlds restart on fresh
+//! seeds (their pedestrians, maps and episodes in flight are not saved), open decisions are
+//! dropped, and their episodes are not relabelled.
 
 use std::collections::VecDeque;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -27,20 +32,20 @@ use std::time::Instant;
 
 use nav_sim::config::RobotLimits;
 use nav_sim::env::{EnvSource, Observation, Step};
-use nav_sim::vec_env::{VecEnv, episode_seed};
+use nav_sim::vec_env::{VecEnv, VecStep, episode_seed};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use sac::{Mode, ReplayBuffer, Sac, UpdateStats};
 use serde::{Deserialize, Serialize};
 
 use crate::baseline::{BaselineEncoder, ScanHistory};
-use crate::config::TrainConfig;
+use crate::config::{StageKind, TrainConfig};
 use crate::controller::LowLevelController;
 use crate::error::HrlError;
 use crate::hindsight::{ClosedDecision, relabel_episode};
 use crate::model::{ModelCard, Provenance};
 use crate::observation::{Level, ObservationEncoder};
-use crate::run::{MetricsRow, RunDir, RunMeta};
+use crate::run::{LOOP_STATE, MetricsRow, RunDir, RunMeta};
 use crate::weights::{SkillWeights, WEIGHT_COUNT, WEIGHT_MAX};
 
 /// Salt of the per-episode skill-weight streams, so they differ from the simulator's.
@@ -61,7 +66,7 @@ pub enum Finish {
 /// What the caller learns after every log interval.
 pub type ProgressFn<'a> = dyn FnMut(&MetricsRow, u64) + 'a;
 
-/// The loop's own state, saved beside the learner's checkpoint.
+/// The loop's own state, saved inside the learner's checkpoint.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct LoopState {
@@ -74,7 +79,8 @@ struct LoopState {
     /// Episodes started per world (for the skill-weight streams).
     world_episodes: Vec<u64>,
     updates_due: f64,
-    recent: Vec<EpisodeSummary>,
+    /// The last `metrics_window` finished episodes, oldest first.
+    recent: VecDeque<EpisodeSummary>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -114,22 +120,21 @@ impl TrainedLevel {
     fn new(config: &TrainConfig, n: usize, device: &sac::Device) -> Result<Self, HrlError> {
         let limits = config.env.robot;
         let beams = config.env.lidar.beams;
-        if let Some(baseline) = config.stage.baseline() {
-            return Ok(Self::Baseline {
-                encoder: BaselineEncoder::new(
-                    baseline,
-                    limits,
-                    beams,
-                    config.observation.goal_distance_clip,
-                )?,
-                histories: vec![None; n],
-                reward_scale: config.env.reward.scale,
-            });
-        }
-        let level = config
-            .stage
-            .level()
-            .expect("a stage is a level or a baseline");
+        let level = match config.stage.kind() {
+            StageKind::Baseline(baseline) => {
+                return Ok(Self::Baseline {
+                    encoder: BaselineEncoder::new(
+                        baseline,
+                        limits,
+                        beams,
+                        config.observation.goal_distance_clip,
+                    )?,
+                    histories: vec![None; n],
+                    reward_scale: config.env.reward.scale,
+                });
+            }
+            StageKind::Level(level) => level,
+        };
         let encoder = ObservationEncoder::new(&config.observation, level, limits, beams)?;
         Ok(match level {
             Level::Low => Self::Low {
@@ -202,26 +207,33 @@ impl TrainedLevel {
         }
     }
 
-    /// Robot commands for all worlds from each world's open decision.
+    /// Robot commands for all worlds from each world's open decision (every world has one).
     fn commands(
         &mut self,
         observations: &[Observation],
-        decisions: &[Decision],
+        decisions: &[Option<Decision>],
     ) -> Result<Vec<[f32; 2]>, HrlError> {
+        let actions = decisions
+            .iter()
+            .map(|d| {
+                d.as_ref().map(|d| d.action.as_slice()).ok_or_else(|| {
+                    HrlError::Input("a world was stepped without an open decision".into())
+                })
+            })
+            .collect::<Result<Vec<&[f32]>, _>>()?;
         match self {
-            Self::Low { .. } | Self::Baseline { .. } => Ok(decisions
-                .iter()
-                .map(|d| [d.action[0], d.action[1]])
-                .collect()),
+            Self::Low { .. } | Self::Baseline { .. } => {
+                Ok(actions.iter().map(|a| [a[0], a[1]]).collect())
+            }
             Self::High {
                 low,
                 weights,
                 scratch,
                 ..
             } => {
-                for (w, d) in weights.iter_mut().zip(decisions) {
+                for (w, a) in weights.iter_mut().zip(&actions) {
                     let mut raw = [0.0; WEIGHT_COUNT];
-                    raw.copy_from_slice(&d.action);
+                    raw.copy_from_slice(a);
                     *w = SkillWeights::clamped(raw);
                 }
                 let obs: Vec<&Observation> = observations.iter().collect();
@@ -252,7 +264,7 @@ impl TrainedLevel {
 }
 
 /// A decision of the trained level that is still collecting reward.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 struct Decision {
     obs: Vec<f32>,
     action: Vec<f32>,
@@ -275,7 +287,8 @@ struct EpisodeTally {
 /// Trains `config.stage` into `run`. With `resume`, continues the run's last checkpoint
 /// (its config is the run's, not `config`, except for `steps`). `commit` is recorded in the
 /// run's metadata; `stop` is polled every loop step; `progress` hears every log row and the
-/// step budget.
+/// step budget. A fresh run that fails before its first checkpoint removes the folder it
+/// created.
 pub fn train(
     config: &TrainConfig,
     run: &RunDir,
@@ -285,354 +298,582 @@ pub fn train(
     progress: &mut ProgressFn<'_>,
 ) -> Result<Finish, HrlError> {
     config.validate()?;
-    let device = config.device.device()?;
-    let limits = config.env.robot;
-    let beams = config.env.lidar.beams;
-    let n = config.envs;
-    let mut logic = TrainedLevel::new(config, n, &device)?;
-    let layout = logic.layout();
-    let (low_bounds, high_bounds) = logic.action_bounds(&limits);
+    // A run killed at any moment leaves its last committed checkpoint and perhaps some
+    // temporary files: put the one back in place and remove the others.
+    fileio::recover_dir(&run.checkpoint_path())?;
+    fileio::remove_temporaries(run.root())?;
+    if !resume && run.checkpoint_path().exists() {
+        return Err(HrlError::Run {
+            path: run.root().to_path_buf(),
+            problem: "already holds a run: resume it, or train into another folder".into(),
+        });
+    }
+    let created = !resume && !run.root().exists();
+    let result = (|| {
+        let mut training = TrainingLoop::start(config, run, resume, commit)?;
+        while !training.budget_reached() {
+            if stop.load(Ordering::Relaxed) {
+                training.save_checkpoint(false)?;
+                return Ok(Finish::Interrupted);
+            }
+            training.decide()?;
+            let results = training.step_worlds()?;
+            training.record(results)?;
+            training.update()?;
+            training.log(progress)?;
+            training.checkpoint_if_due()?;
+        }
+        training.finish()?;
+        Ok(Finish::Completed)
+    })();
+    if result.is_err() && created && !run.checkpoint_path().exists() {
+        let _ = std::fs::remove_dir_all(run.root());
+    }
+    result
+}
 
-    let (mut agent, mut buffer, mut state) = if resume {
-        let (agent, buffer) = Sac::load_checkpoint(&run.checkpoint_path(), &device)?;
-        agent.ensure_compatible(&layout, &sac::ActionBounds::new(&low_bounds, &high_bounds)?)?;
-        let path = run.loop_state_path();
-        let bytes = std::fs::read(&path).map_err(|e| HrlError::io(&path, e))?;
-        let mut state: LoopState = serde_json::from_slice(&bytes).map_err(|e| HrlError::Run {
+/// Everything one training run holds between loop steps.
+struct TrainingLoop<'a> {
+    config: &'a TrainConfig,
+    run: &'a RunDir,
+    level: TrainedLevel,
+    agent: Sac,
+    buffer: ReplayBuffer,
+    state: LoopState,
+    envs: VecEnv,
+    /// Each world's newest observation.
+    observations: Vec<Observation>,
+    /// Each world's open decision (`None` between a close and the next decision).
+    decisions: Vec<Option<Decision>>,
+    tallies: Vec<EpisodeTally>,
+    /// Steps a decision is held for.
+    hold: usize,
+    /// Sizes of the trained level's encoded observations and of its actions.
+    obs_dim: usize,
+    act_dim: usize,
+    last_stats: Option<UpdateStats>,
+    /// Scratch buffers for encoded observations.
+    encoded: Vec<f32>,
+    next_obs: Vec<f32>,
+    /// When this invocation started, and the wall time of the earlier ones.
+    started: Instant,
+    wall_before: f64,
+    /// Start of the current log interval (time, steps).
+    interval: (Instant, u64),
+    next_log: u64,
+    next_checkpoint: u64,
+}
+
+impl<'a> TrainingLoop<'a> {
+    /// A fresh run, or the run's last checkpoint with `resume`; the worlds reset.
+    fn start(
+        config: &'a TrainConfig,
+        run: &'a RunDir,
+        resume: bool,
+        commit: &str,
+    ) -> Result<Self, HrlError> {
+        let device = config.device.device()?;
+        let n = config.envs;
+        let level = TrainedLevel::new(config, n, &device)?;
+        let (agent, buffer, mut state) = if resume {
+            resume_learner(config, run, &level, commit, &device)?
+        } else {
+            fresh_learner(config, run, &level, commit, &device)?
+        };
+        let hold = match level {
+            TrainedLevel::High { .. } => config.high_level.hold,
+            TrainedLevel::Low { .. } | TrainedLevel::Baseline { .. } => 1,
+        };
+        // Each resume restarts the worlds on fresh seeds derived from the run seed.
+        let env_seed = episode_seed(config.seed, usize::MAX, state.resumes);
+        let envs = VecEnv::new(
+            &config.env,
+            &EnvSource::TrainingMaps,
+            n,
+            env_seed,
+            config.threads,
+        )?;
+        while state.recent.len() > config.metrics_window {
+            state.recent.pop_front();
+        }
+        let obs_dim = level.layout().raw_dim();
+        let act_dim = level.action_bounds(&config.env.robot).0.len();
+        let steps = state.env_steps;
+        let mut training = Self {
+            config,
+            run,
+            level,
+            agent,
+            buffer,
+            wall_before: state.wall_seconds,
+            state,
+            envs,
+            observations: Vec::new(),
+            decisions: vec![None; n],
+            tallies: vec![EpisodeTally::default(); n],
+            hold,
+            obs_dim,
+            act_dim,
+            last_stats: None,
+            encoded: Vec::new(),
+            next_obs: Vec::new(),
+            started: Instant::now(),
+            interval: (Instant::now(), steps),
+            next_log: (steps / config.log_every + 1) * config.log_every,
+            next_checkpoint: (steps / config.checkpoint_every + 1) * config.checkpoint_every,
+        };
+        training.observations = training.envs.reset()?;
+        for w in 0..n {
+            training.begin_episode(w)?;
+        }
+        Ok(training)
+    }
+
+    fn budget_reached(&self) -> bool {
+        self.state.env_steps >= self.config.steps
+    }
+
+    /// World `w` starts an episode on its newest observation.
+    fn begin_episode(&mut self, w: usize) -> Result<(), HrlError> {
+        let episode = self.state.world_episodes[w];
+        self.level.begin_episode(w, self.config.seed, episode);
+        self.level.observe(w, &self.observations[w], true)
+    }
+
+    /// 1. Every world without an open decision gets one, in one batch.
+    fn decide(&mut self) -> Result<(), HrlError> {
+        let deciding: Vec<usize> = (0..self.decisions.len())
+            .filter(|&w| self.decisions[w].is_none())
+            .collect();
+        if deciding.is_empty() {
+            return Ok(());
+        }
+        self.encoded.clear();
+        for &w in &deciding {
+            self.level
+                .encode(w, &self.observations[w], &mut self.encoded)?;
+        }
+        let actions = if (self.state.env_steps as usize) < self.config.sac.learning_starts {
+            self.agent.random_actions(deciding.len())
+        } else {
+            self.agent
+                .act_batch(&self.encoded, deciding.len(), Mode::Stochastic)?
+        };
+        let (obs_dim, a) = (self.obs_dim, self.act_dim);
+        for (k, &w) in deciding.iter().enumerate() {
+            self.decisions[w] = Some(Decision {
+                obs: self.encoded[k * obs_dim..(k + 1) * obs_dim].to_vec(),
+                action: actions[k * a..(k + 1) * a].to_vec(),
+                reward: 0.0,
+                steps_left: self.hold,
+                steps: 0,
+                pose: self.envs.robot_pose(w).unwrap_or_default(),
+            });
+        }
+        Ok(())
+    }
+
+    /// 2. The open decisions become robot commands; 3. every world takes one step.
+    fn step_worlds(&mut self) -> Result<Vec<VecStep>, HrlError> {
+        let commands = self.level.commands(&self.observations, &self.decisions)?;
+        Ok(self.envs.step(&commands)?)
+    }
+
+    /// 4. Rewards, closed decisions into the buffer, finished episodes.
+    fn record(&mut self, results: Vec<VecStep>) -> Result<(), HrlError> {
+        for (w, result) in results.into_iter().enumerate() {
+            self.record_world(w, result)?;
+        }
+        self.state.env_steps += self.decisions.len() as u64;
+        let counters = self.agent.counters_mut();
+        counters.env_steps = self.state.env_steps;
+        counters.episodes = self.state.episodes;
+        Ok(())
+    }
+
+    fn record_world(&mut self, w: usize, result: VecStep) -> Result<(), HrlError> {
+        let step = &result.step;
+        self.level.observe(w, &step.observation, false)?;
+        let r = self.level.reward(w, step);
+        let tally = &mut self.tallies[w];
+        tally.ret += r;
+        tally.length += 1;
+        tally.collided |= step.info.crashed;
+        let done = step.terminated || step.truncated;
+        let decision = self.decisions[w]
+            .as_mut()
+            .ok_or_else(|| HrlError::Input("a world stepped without an open decision".into()))?;
+        decision.reward += r;
+        decision.steps_left -= 1;
+        decision.steps += 1;
+        if decision.steps_left == 0 || done {
+            self.close_decision(w, &result)?;
+        }
+        if done {
+            self.end_episode(w, result)?;
+        } else {
+            self.observations[w] = result.step.observation;
+        }
+        Ok(())
+    }
+
+    /// World `w`'s decision closed on `result`: one transition, kept for hindsight too.
+    fn close_decision(&mut self, w: usize, result: &VecStep) -> Result<(), HrlError> {
+        let step = &result.step;
+        self.next_obs.clear();
+        self.level
+            .encode(w, &step.observation, &mut self.next_obs)?;
+        let Some(d) = self.decisions[w].take() else {
+            return Ok(());
+        };
+        self.buffer
+            .push(&d.obs, &d.action, d.reward, &self.next_obs, step.terminated)?;
+        if let (TrainedLevel::High { episodes, .. }, true) = (
+            &mut self.level,
+            self.config.high_level.hindsight_goals > 0,
+        ) {
+            episodes[w].push(ClosedDecision {
+                obs: d.obs,
+                action: d.action,
+                next_obs: self.next_obs.clone(),
+                steps: d.steps,
+                before: d.pose,
+                after: result.pose,
+            });
+        }
+        Ok(())
+    }
+
+    /// World `w`'s episode ended with `result`: hindsight copies, statistics, the next one.
+    fn end_episode(&mut self, w: usize, result: VecStep) -> Result<(), HrlError> {
+        let config = self.config;
+        if let TrainedLevel::High {
+            encoder, episodes, ..
+        } = &mut self.level
+        {
+            let episode = std::mem::take(&mut episodes[w]);
+            let mut rng = ChaCha8Rng::seed_from_u64(episode_seed(
+                config.seed ^ HINDSIGHT_SALT,
+                w,
+                self.state.world_episodes[w],
+            ));
+            let relabelled = relabel_episode(
+                &episode,
+                config.high_level.hindsight_goals,
+                config.env.goal_radius,
+                encoder,
+                &mut rng,
+            )?;
+            for t in relabelled {
+                self.buffer
+                    .push(&t.obs, &t.action, t.reward, &t.next_obs, t.terminated)?;
+            }
+        }
+        let tally = std::mem::take(&mut self.tallies[w]);
+        self.state.recent.push_back(EpisodeSummary {
+            success: result.step.info.reached_goal,
+            collided: tally.collided,
+            ret: tally.ret,
+            length: tally.length,
+        });
+        while self.state.recent.len() > config.metrics_window {
+            self.state.recent.pop_front();
+        }
+        self.state.episodes += 1;
+        self.state.world_episodes[w] += 1;
+        self.observations[w] = result
+            .reset_observation
+            .unwrap_or(result.step.observation);
+        self.begin_episode(w)
+    }
+
+    /// 5. The learner's share of gradient updates for this step.
+    fn update(&mut self) -> Result<(), HrlError> {
+        let sac = &self.config.sac;
+        if (self.state.env_steps as usize) < sac.learning_starts
+            || self.buffer.len() < sac.batch_size
+        {
+            return Ok(());
+        }
+        self.state.updates_due += self.decisions.len() as f64 * sac.updates_per_step as f64
+            / sac.train_every as f64;
+        while self.state.updates_due >= 1.0 {
+            self.last_stats = Some(self.agent.update(&self.buffer)?);
+            self.state.updates_due -= 1.0;
+        }
+        Ok(())
+    }
+
+    /// A metrics row every `log_every` steps and at the end.
+    fn log(&mut self, progress: &mut ProgressFn<'_>) -> Result<(), HrlError> {
+        let steps = self.state.env_steps;
+        if steps < self.next_log && !self.budget_reached() {
+            return Ok(());
+        }
+        self.next_log += self.config.log_every;
+        let now = Instant::now();
+        let dt = now.duration_since(self.interval.0).as_secs_f64().max(1e-9);
+        let rate = (steps - self.interval.1) as f64 / dt;
+        self.interval = (now, steps);
+        self.state.wall_seconds = self.wall_seconds();
+        let row = self.metrics_row(rate);
+        self.run.append_metrics(&row)?;
+        progress(&row, self.config.steps);
+        Ok(())
+    }
+
+    fn checkpoint_if_due(&mut self) -> Result<(), HrlError> {
+        if self.state.env_steps >= self.next_checkpoint && !self.budget_reached() {
+            self.next_checkpoint += self.config.checkpoint_every;
+            self.save_checkpoint(false)?;
+        }
+        Ok(())
+    }
+
+    fn wall_seconds(&self) -> f64 {
+        self.wall_before + self.started.elapsed().as_secs_f64()
+    }
+
+    /// Learner and loop state in one atomic commit, then the metadata.
+    fn save_checkpoint(&mut self, finished: bool) -> Result<(), HrlError> {
+        self.state.wall_seconds = self.wall_seconds();
+        let path = self.run.checkpoint_path();
+        let state = fileio::to_json(&path.join(LOOP_STATE), &self.state)?;
+        let buffer = self.config.checkpoint_buffer.then_some(&self.buffer);
+        self.agent
+            .save_checkpoint(&path, buffer, &[(LOOP_STATE, state.as_slice())])?;
+        self.run.save_meta(&RunMeta {
+            stage: self.config.stage.name().into(),
+            seed: self.config.seed,
+            commits: self.state.commits.clone(),
+            wall_seconds: self.state.wall_seconds,
+            env_steps: self.state.env_steps,
+            updates: self.agent.counters().updates,
+            finished,
+            last_metrics: self.metrics_row(0.0),
+        })
+    }
+
+    /// The last checkpoint, the policy file and its model card.
+    fn finish(mut self) -> Result<(), HrlError> {
+        self.save_checkpoint(true)?;
+        let config = self.config;
+        let policy_path = self.run.policy_path(config.stage.name());
+        self.agent.save_actor(&policy_path)?;
+        ModelCard {
+            stage: config.stage,
+            observation: config.observation.clone(),
+            robot: config.env.robot,
+            beams: config.env.lidar.beams,
+            hold: self.hold,
+            provenance: Provenance {
+                config: config.to_toml(),
+                seed: config.seed,
+                commit: self.state.commits.join(" "),
+                wall_seconds: self.state.wall_seconds,
+                env_steps: self.state.env_steps,
+                updates: self.agent.counters().updates,
+            },
+        }
+        .save_beside(&policy_path)
+    }
+
+    fn metrics_row(&self, steps_per_s: f64) -> MetricsRow {
+        let recent = &self.state.recent;
+        let k = recent.len().max(1) as f64;
+        let share =
+            |f: fn(&EpisodeSummary) -> bool| recent.iter().filter(|e| f(e)).count() as f64 / k;
+        let stats = self.last_stats.unwrap_or(UpdateStats {
+            critic_loss: 0.0,
+            actor_loss: 0.0,
+            alpha: self.agent.alpha() as f32,
+            alpha_loss: 0.0,
+            q_mean: 0.0,
+            entropy: 0.0,
+        });
+        MetricsRow {
+            env_steps: self.state.env_steps,
+            episodes: self.state.episodes,
+            updates: self.agent.counters().updates,
+            wall_seconds: self.state.wall_seconds,
+            steps_per_s,
+            success_rate: share(|e| e.success),
+            collision_rate: share(|e| e.collided),
+            mean_return: recent.iter().map(|e| e.ret as f64).sum::<f64>() / k,
+            mean_length: recent.iter().map(|e| e.length as f64).sum::<f64>() / k,
+            alpha: self.agent.alpha(),
+            critic_loss: stats.critic_loss as f64,
+            actor_loss: stats.actor_loss as f64,
+            entropy: stats.entropy as f64,
+        }
+    }
+}
+
+/// The learner, buffer and loop state of a new run; writes the resolved config.
+fn fresh_learner(
+    config: &TrainConfig,
+    run: &RunDir,
+    level: &TrainedLevel,
+    commit: &str,
+    device: &sac::Device,
+) -> Result<(Sac, ReplayBuffer, LoopState), HrlError> {
+    let layout = level.layout();
+    let (low, high) = level.action_bounds(&config.env.robot);
+    fileio::write_atomic(&run.config_path(), config.to_toml().as_bytes())?;
+    // A folder without a checkpoint holds no run: a log left by a run killed before its
+    // first checkpoint starts over.
+    run.truncate_metrics(0)?;
+    let agent = Sac::new(&config.sac, &layout, &low, &high, device, config.seed)?;
+    // Every environment step stores at most one decision, plus its hindsight copies.
+    let stored = (config.steps as usize + 1).saturating_mul(1 + config.high_level.hindsight_goals);
+    let capacity = config
+        .sac
+        .buffer_size
+        .min(stored)
+        .max(config.sac.batch_size);
+    let buffer = ReplayBuffer::new(capacity, &layout, low.len(), config.storage.into())?;
+    let state = LoopState {
+        env_steps: 0,
+        episodes: 0,
+        resumes: 0,
+        wall_seconds: 0.0,
+        commits: vec![commit.to_string()],
+        world_episodes: vec![0; config.envs],
+        updates_due: 0.0,
+        recent: VecDeque::new(),
+    };
+    Ok((agent, buffer, state))
+}
+
+/// The learner, buffer and loop state of the run's last checkpoint, checked against
+/// `config`.
+fn resume_learner(
+    config: &TrainConfig,
+    run: &RunDir,
+    level: &TrainedLevel,
+    commit: &str,
+    device: &sac::Device,
+) -> Result<(Sac, ReplayBuffer, LoopState), HrlError> {
+    let layout = level.layout();
+    let (low, high) = level.action_bounds(&config.env.robot);
+    let dir = run.checkpoint_path();
+    if !dir.join("manifest.json").is_file() {
+        return Err(HrlError::Run {
+            path: run.root().to_path_buf(),
+            problem: "holds no checkpoint to resume (start the run with --config instead)".into(),
+        });
+    }
+    let (agent, buffer) = Sac::load_checkpoint(&dir, device)?;
+    agent.ensure_compatible(&layout, &sac::ActionBounds::new(&low, &high)?)?;
+    let path = run.loop_state_path();
+    let mut state: LoopState = serde_json::from_slice(&sac::read_checkpoint_file(&dir, LOOP_STATE)?)
+        .map_err(|e| HrlError::Run {
             path: path.clone(),
             problem: format!("not a valid loop state: {e}"),
         })?;
-        if state.env_steps != agent.counters().env_steps || state.world_episodes.len() != n {
-            return Err(HrlError::Run {
-                path,
-                problem: "does not match the learner checkpoint beside it (different step count \
-                          or number of worlds)"
-                    .into(),
-            });
-        }
-        let buffer = match buffer {
-            Some(b) => b,
-            None => ReplayBuffer::new(
-                config.sac.buffer_size,
-                &layout,
-                low_bounds.len(),
-                config.storage.into(),
-            )?,
-        };
-        state.resumes += 1;
-        state.commits.push(commit.to_string());
-        (agent, buffer, state)
-    } else {
-        std::fs::create_dir_all(run.root()).map_err(|e| HrlError::io(run.root(), e))?;
-        crate::run::write_atomic(&run.config_path(), config.to_toml().as_bytes())?;
-        let agent = Sac::new(
-            &config.sac,
+    if state.env_steps != agent.counters().env_steps || state.world_episodes.len() != config.envs
+    {
+        return Err(HrlError::Run {
+            path,
+            problem: "does not match the learner checkpoint beside it (different step count \
+                      or number of worlds)"
+                .into(),
+        });
+    }
+    if config.steps <= state.env_steps {
+        return Err(HrlError::Config {
+            field: "steps".into(),
+            problem: format!(
+                "the run has done {} steps already; give a larger step budget (--steps) to \
+                 extend it",
+                state.env_steps
+            ),
+        });
+    }
+    let buffer = match buffer {
+        Some(b) => b,
+        None => ReplayBuffer::new(
+            config.sac.buffer_size,
             &layout,
-            &low_bounds,
-            &high_bounds,
-            &device,
-            config.seed,
-        )?;
-        // Every environment step stores at most one decision, plus its hindsight copies.
-        let stored =
-            (config.steps as usize + 1).saturating_mul(1 + config.high_level.hindsight_goals);
-        let capacity = config
-            .sac
-            .buffer_size
-            .min(stored)
-            .max(config.sac.batch_size);
-        let buffer = ReplayBuffer::new(capacity, &layout, low_bounds.len(), config.storage.into())?;
-        let state = LoopState {
-            env_steps: 0,
-            episodes: 0,
-            resumes: 0,
-            wall_seconds: 0.0,
-            commits: vec![commit.to_string()],
-            world_episodes: vec![0; n],
-            updates_due: 0.0,
-            recent: Vec::new(),
-        };
-        (agent, buffer, state)
+            low.len(),
+            config.storage.into(),
+        )?,
     };
-
-    let hold = match logic {
-        TrainedLevel::High { .. } => config.high_level.hold,
-        TrainedLevel::Low { .. } | TrainedLevel::Baseline { .. } => 1,
-    };
-    let hindsight_goals = config.high_level.hindsight_goals;
-
-    // Each resume restarts the worlds on fresh seeds derived from the run seed.
-    let env_seed = episode_seed(config.seed, usize::MAX, state.resumes);
-    let mut envs = VecEnv::new(
-        &config.env,
-        &EnvSource::TrainingMaps,
-        n,
-        env_seed,
-        config.threads,
-    )?;
-    let mut observations = envs.reset()?;
-    for (w, obs) in observations.iter().enumerate() {
-        logic.begin_episode(w, config.seed, state.world_episodes[w]);
-        logic.observe(w, obs, true)?;
-    }
-
-    let mut recent: VecDeque<EpisodeSummary> = state.recent.iter().copied().collect();
-    let mut decisions: Vec<Option<Decision>> = vec![None; n];
-    let mut tallies = vec![EpisodeTally::default(); n];
-    let mut last_stats: Option<UpdateStats> = None;
-    let mut encoded = Vec::new();
-    let mut next_obs = Vec::new();
-    let obs_dim = layout.raw_dim();
-    let started = Instant::now();
-    let wall_before = state.wall_seconds;
-    let mut interval_start = (Instant::now(), state.env_steps);
-    let mut next_log = (state.env_steps / config.log_every + 1) * config.log_every;
-    let mut next_checkpoint =
-        (state.env_steps / config.checkpoint_every + 1) * config.checkpoint_every;
-
-    while state.env_steps < config.steps {
-        if stop.load(Ordering::Relaxed) {
-            state.wall_seconds = wall_before + started.elapsed().as_secs_f64();
-            state.recent = recent.iter().copied().collect();
-            save_checkpoint(
-                config, run, &mut agent, &buffer, &state, &recent, last_stats, false,
-            )?;
-            return Ok(Finish::Interrupted);
-        }
-        // 1. decisions for the worlds that need one
-        let deciding: Vec<usize> = (0..n).filter(|&w| decisions[w].is_none()).collect();
-        if !deciding.is_empty() {
-            encoded.clear();
-            for &w in &deciding {
-                logic.encode(w, &observations[w], &mut encoded)?;
-            }
-            let actions = if (state.env_steps as usize) < config.sac.learning_starts {
-                agent.random_actions(deciding.len())
-            } else {
-                agent.act_batch(&encoded, deciding.len(), Mode::Stochastic)?
-            };
-            let a = low_bounds.len();
-            for (k, &w) in deciding.iter().enumerate() {
-                decisions[w] = Some(Decision {
-                    obs: encoded[k * obs_dim..(k + 1) * obs_dim].to_vec(),
-                    action: actions[k * a..(k + 1) * a].to_vec(),
-                    reward: 0.0,
-                    steps_left: hold,
-                    steps: 0,
-                    pose: envs.robot_pose(w).unwrap_or_default(),
-                });
-            }
-        }
-        // 2. commands, 3. step
-        let open: Vec<Decision> = decisions
-            .iter()
-            .map(|d| d.clone().unwrap_or_default())
-            .collect();
-        let commands = logic.commands(&observations, &open)?;
-        let results = envs.step(&commands)?;
-        // 4. rewards and transitions
-        for (w, result) in results.into_iter().enumerate() {
-            let step = &result.step;
-            logic.observe(w, &step.observation, false)?;
-            let r = logic.reward(w, step);
-            let tally = &mut tallies[w];
-            tally.ret += r;
-            tally.length += 1;
-            tally.collided |= step.info.crashed;
-            let done = step.terminated || step.truncated;
-            let decision = decisions[w]
-                .as_mut()
-                .expect("every world has an open decision");
-            decision.reward += r;
-            decision.steps_left -= 1;
-            decision.steps += 1;
-            if decision.steps_left == 0 || done {
-                next_obs.clear();
-                logic.encode(w, &step.observation, &mut next_obs)?;
-                let d = decisions[w].take().expect("open decision");
-                buffer.push(&d.obs, &d.action, d.reward, &next_obs, step.terminated)?;
-                if let (TrainedLevel::High { episodes, .. }, true) =
-                    (&mut logic, hindsight_goals > 0)
-                {
-                    episodes[w].push(ClosedDecision {
-                        obs: d.obs,
-                        action: d.action,
-                        next_obs: next_obs.clone(),
-                        steps: d.steps,
-                        before: d.pose,
-                        after: result.pose,
-                    });
-                }
-            }
-            if let (
-                TrainedLevel::High {
-                    encoder, episodes, ..
-                },
-                true,
-            ) = (&mut logic, done)
-            {
-                let episode = std::mem::take(&mut episodes[w]);
-                let mut rng = ChaCha8Rng::seed_from_u64(episode_seed(
-                    config.seed ^ HINDSIGHT_SALT,
-                    w,
-                    state.world_episodes[w],
-                ));
-                let relabelled = relabel_episode(
-                    &episode,
-                    hindsight_goals,
-                    config.env.goal_radius,
-                    encoder,
-                    &mut rng,
-                )?;
-                for t in relabelled {
-                    buffer.push(&t.obs, &t.action, t.reward, &t.next_obs, t.terminated)?;
-                }
-            }
-            if done {
-                recent.push_back(EpisodeSummary {
-                    success: step.info.reached_goal,
-                    collided: tally.collided,
-                    ret: tally.ret,
-                    length: tally.length,
-                });
-                while recent.len() > config.metrics_window {
-                    recent.pop_front();
-                }
-                *tally = EpisodeTally::default();
-                state.episodes += 1;
-                state.world_episodes[w] += 1;
-                logic.begin_episode(w, config.seed, state.world_episodes[w]);
-                observations[w] = result
-                    .reset_observation
-                    .unwrap_or_else(|| step.observation.clone());
-                logic.observe(w, &observations[w], true)?;
-            } else {
-                observations[w] = result.step.observation;
-            }
-        }
-        state.env_steps += n as u64;
-        {
-            let c = agent.counters_mut();
-            c.env_steps = state.env_steps;
-            c.episodes = state.episodes;
-        }
-        // 5. updates
-        if state.env_steps as usize >= config.sac.learning_starts
-            && buffer.len() >= config.sac.batch_size
-        {
-            state.updates_due +=
-                n as f64 * config.sac.updates_per_step as f64 / config.sac.train_every as f64;
-            while state.updates_due >= 1.0 {
-                last_stats = Some(agent.update(&buffer)?);
-                state.updates_due -= 1.0;
-            }
-        }
-        if state.env_steps >= next_log || state.env_steps >= config.steps {
-            next_log += config.log_every;
-            let now = Instant::now();
-            let dt = now.duration_since(interval_start.0).as_secs_f64().max(1e-9);
-            let rate = (state.env_steps - interval_start.1) as f64 / dt;
-            interval_start = (now, state.env_steps);
-            state.wall_seconds = wall_before + started.elapsed().as_secs_f64();
-            let row = metrics_row(&state, &agent, &recent, last_stats, rate);
-            run.append_metrics(&row)?;
-            progress(&row, config.steps);
-        }
-        if state.env_steps >= next_checkpoint && state.env_steps < config.steps {
-            next_checkpoint += config.checkpoint_every;
-            state.wall_seconds = wall_before + started.elapsed().as_secs_f64();
-            state.recent = recent.iter().copied().collect();
-            save_checkpoint(
-                config, run, &mut agent, &buffer, &state, &recent, last_stats, false,
-            )?;
-        }
-    }
-    state.wall_seconds = wall_before + started.elapsed().as_secs_f64();
-    state.recent = recent.iter().copied().collect();
-    save_checkpoint(
-        config, run, &mut agent, &buffer, &state, &recent, last_stats, true,
-    )?;
-    let policy_path = run.policy_path(config.stage.name());
-    agent.save_actor(&policy_path)?;
-    ModelCard {
-        stage: config.stage,
-        observation: config.observation.clone(),
-        robot: limits,
-        beams,
-        hold,
-        provenance: Provenance {
-            config: config.to_toml(),
-            seed: config.seed,
-            commit: state.commits.join(" "),
-            wall_seconds: state.wall_seconds,
-            env_steps: state.env_steps,
-            updates: agent.counters().updates,
-        },
-    }
-    .save_beside(&policy_path)?;
-    Ok(Finish::Completed)
+    run.truncate_metrics(state.env_steps)?;
+    state.resumes += 1;
+    state.commits.push(commit.to_string());
+    Ok((agent, buffer, state))
 }
 
-fn metrics_row(
-    state: &LoopState,
-    agent: &Sac,
-    recent: &VecDeque<EpisodeSummary>,
-    stats: Option<UpdateStats>,
-    steps_per_s: f64,
-) -> MetricsRow {
-    let k = recent.len().max(1) as f64;
-    let share = |f: fn(&EpisodeSummary) -> bool| recent.iter().filter(|e| f(e)).count() as f64 / k;
-    let stats = stats.unwrap_or(UpdateStats {
-        critic_loss: 0.0,
-        actor_loss: 0.0,
-        alpha: agent.alpha() as f32,
-        alpha_loss: 0.0,
-        q_mean: 0.0,
-        entropy: 0.0,
-    });
-    MetricsRow {
-        env_steps: state.env_steps,
-        episodes: state.episodes,
-        updates: agent.counters().updates,
-        wall_seconds: state.wall_seconds,
-        steps_per_s,
-        success_rate: share(|e| e.success),
-        collision_rate: share(|e| e.collided),
-        mean_return: recent.iter().map(|e| e.ret as f64).sum::<f64>() / k,
-        mean_length: recent.iter().map(|e| e.length as f64).sum::<f64>() / k,
-        alpha: agent.alpha(),
-        critic_loss: stats.critic_loss as f64,
-        actor_loss: stats.actor_loss as f64,
-        entropy: stats.entropy as f64,
-    }
-}
+#[cfg(test)]
+mod tests {
+    use std::path::Path;
 
-#[allow(clippy::too_many_arguments)]
-fn save_checkpoint(
-    config: &TrainConfig,
-    run: &RunDir,
-    agent: &mut Sac,
-    buffer: &ReplayBuffer,
-    state: &LoopState,
-    recent: &VecDeque<EpisodeSummary>,
-    stats: Option<UpdateStats>,
-    finished: bool,
-) -> Result<(), HrlError> {
-    let buffer = config.checkpoint_buffer.then_some(buffer);
-    agent.save_checkpoint(&run.checkpoint_path(), buffer)?;
-    let bytes = serde_json::to_vec(state).map_err(|e| HrlError::Run {
-        path: run.loop_state_path(),
-        problem: e.to_string(),
-    })?;
-    crate::run::write_atomic(&run.loop_state_path(), &bytes)?;
-    run.save_meta(&RunMeta {
-        stage: config.stage.name().into(),
-        seed: config.seed,
-        commits: state.commits.clone(),
-        wall_seconds: state.wall_seconds,
-        env_steps: state.env_steps,
-        updates: agent.counters().updates,
-        finished,
-        last_metrics: metrics_row(state, agent, recent, stats, 0.0),
-    })
+    use super::*;
+    use crate::config::Stage;
+
+    fn smoke_config() -> TrainConfig {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/smoke.toml");
+        TrainConfig::from_file(&path).expect("configs/smoke.toml is valid")
+    }
+
+    /// Every reward in the loop's replay buffer (sampled with replacement, many times over).
+    fn stored_rewards(training: &TrainingLoop<'_>) -> Vec<f32> {
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        let mut batch = sac::Batch::default();
+        let draws = training.buffer.len() * 20;
+        training
+            .buffer
+            .sample_into(&mut rng, draws, &mut batch)
+            .unwrap();
+        batch.reward
+    }
+
+    /// A high level over a smoke low level, stepped `steps` times with decisions held for
+    /// `hold` steps.
+    fn high_level_rewards(low_policy: &Path, hold: usize, hindsight: usize) -> Vec<f32> {
+        let dir = std::env::temp_dir().join(format!(
+            "hrl-hold-{hold}-{hindsight}-{}",
+            std::process::id()
+        ));
+        let _ = std::fs::remove_dir_all(&dir);
+        let mut config = smoke_config();
+        config.stage = Stage::EcHrl;
+        config.high_level.low_level_policy = low_policy.to_path_buf();
+        config.high_level.hold = hold;
+        config.high_level.hindsight_goals = hindsight;
+        let run = RunDir::new(&dir);
+        let mut training = TrainingLoop::start(&config, &run, false, "test").unwrap();
+        for _ in 0..60 {
+            training.decide().unwrap();
+            let results = training.step_worlds().unwrap();
+            training.record(results).unwrap();
+        }
+        let rewards = stored_rewards(&training);
+        std::fs::remove_dir_all(&dir).unwrap();
+        rewards
+    }
+
+    #[test]
+    fn held_decisions_sum_the_steps_they_span() {
+        let dir = std::env::temp_dir().join(format!("hrl-hold-low-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let run = RunDir::new(&dir);
+        let stop = AtomicBool::new(false);
+        train(&smoke_config(), &run, false, "test", &stop, &mut |_, _| {}).unwrap();
+        let low = run.policy_path("low_level");
+
+        // Eq. 5 pays -1 per step (0 on reaching the goal): a decision held for 3 steps
+        // collects -3, fewer only when its episode ends first.
+        let held = high_level_rewards(&low, 3, 0);
+        assert!(held.iter().all(|&r| (-3.0..=0.0).contains(&r)), "{held:?}");
+        assert!(held.contains(&-3.0), "no decision spanned three steps");
+        let single = high_level_rewards(&low, 1, 0);
+        assert!(single.iter().all(|&r| (-1.0..=0.0).contains(&r)));
+        // Hindsight copies of held decisions are judged on the same spans.
+        let relabelled = high_level_rewards(&low, 3, 2);
+        assert!(relabelled.iter().all(|&r| (-3.0..=0.0).contains(&r)));
+        assert!(relabelled.len() > held.len(), "hindsight stored no copies");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }

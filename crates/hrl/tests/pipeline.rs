@@ -2,11 +2,12 @@
 //! it; interruption and resume; the trained hierarchy driving the simulator.
 
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use hrl::baseline::BaselineController;
-use hrl::config::{Stage, TrainConfig};
-use hrl::controller::Navigator;
+use hrl::config::{Stage, StageKind, TrainConfig};
+use hrl::controller::{BaselineController, LowLevelController, Navigator};
+use hrl::model::ModelCard;
 use hrl::run::{MetricsRow, RunDir};
 use hrl::train::{Finish, train};
 use nav_sim::env::{EnvSource, NavEnv};
@@ -70,6 +71,22 @@ fn every_stage_trains_and_the_hierarchy_drives() {
             );
             obs = env.step([v, w]).unwrap().observation;
         }
+        assert_eq!(navigator.decisions(), 20, "hold 1 decides every step");
+        // The same policy holding each decision for 3 steps decides at steps 0, 3, 6, 9.
+        let (card, policy) = ModelCard::load_policy(&high_policy, &device).unwrap();
+        let StageKind::Level(level) = card.stage.kind() else {
+            panic!("{stage} is a level of the hierarchy");
+        };
+        let low = LowLevelController::load(&low_policy, &device).unwrap();
+        let mut held =
+            Navigator::hierarchy(low, card.encoder(level).unwrap(), Arc::new(policy), 3);
+        for _ in 0..10 {
+            let action = held.act(&obs).unwrap();
+            obs = env.step(action).unwrap().observation;
+        }
+        assert_eq!(held.decisions(), 4);
+        held.reset();
+        assert_eq!(held.decisions(), 0);
         // A high-level policy is not a low-level one, and the other way round.
         assert!(Navigator::load_hierarchy(&low_policy, &low_policy, &device).is_err());
         assert!(Navigator::load_hierarchy(&high_policy, &high_policy, &device).is_err());
@@ -121,7 +138,9 @@ fn same_seed_same_policy_bit_for_bit() {
     let config = smoke_config();
     let a = run_to_end(&config, &root.join("a"));
     let b = run_to_end(&config, &root.join("b"));
-    // Policy files carry random parameter ids, so compare what the policies do.
+    // Same seed, same config: the same policy file, byte for byte.
+    let bytes = |r: &RunDir| std::fs::read(r.policy_path("low_level")).unwrap();
+    assert_eq!(bytes(&a), bytes(&b));
     let device = config.device.device().unwrap();
     let probe: Vec<f32> = (0..4 * (512 + 10))
         .map(|i| ((i * 37 % 101) as f32 / 101.0) - 0.5)

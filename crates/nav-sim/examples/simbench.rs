@@ -6,7 +6,6 @@
 //! simbench env-step [--steps 20000] [--seed 0]
 //! simbench vec-env --threads 2 [--worlds 8] [--steps 2000] [--source corridor|training]
 //!                  [--spin-us 200]
-//! simbench handoff [--joins 2000]
 //! ```
 //!
 //! `env-step` runs one thread with random actions, 512 beams, on 50 x 50 m indoor training
@@ -15,10 +14,6 @@
 //! moved and a new scan was cast), resets excluded. `vec-env` times the vectorised env on one thread and on `--threads` threads, and
 //! reports the process CPU time per step for both (where `/proc/self/stat` exists), which
 //! shows the work the threads add when the machine is too busy for wall-clock speed-ups.
-//! `handoff` measures what splitting work between two rayon threads costs on this machine:
-//! `rayon::join` of two busy-waits of `work_us` each, with `gap_us` of one-thread work
-//! between joins (the time `vec-env` spends between steps), against the `work_us` a perfect
-//! split takes and the `2 * work_us` of doing both halves on one thread.
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -39,8 +34,7 @@ fn main() {
         Some("lidar") => lidar(&args[1..]),
         Some("env-step") => env_step(&args[1..]),
         Some("vec-env") => vec_env(&args[1..]),
-        Some("handoff") => handoff(&args[1..]),
-        _ => Err("usage: simbench lidar|env-step|vec-env|handoff [options]".to_string()),
+        _ => Err("usage: simbench lidar|env-step|vec-env [options]".to_string()),
     };
     if let Err(e) = result {
         eprintln!("simbench: {e}");
@@ -309,40 +303,6 @@ fn vec_env(args: &[String]) -> Result<(), String> {
         rates[1],
         rates[1] / rates[0]
     );
-    Ok(())
-}
-
-/// Prints, per gap between joins and per work size, the mean wall time of one two-thread
-/// `rayon::join` of two equal busy-waits.
-fn handoff(args: &[String]) -> Result<(), String> {
-    let joins: u32 = parse(args, "--joins", 2000)?;
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(2)
-        .build()
-        .map_err(|e| e.to_string())?;
-    let busy = |us: u64| {
-        let start = Instant::now();
-        while start.elapsed().as_micros() < u128::from(us) {
-            std::hint::spin_loop();
-        }
-    };
-    for gap_us in [0_u64, 5, 20, 50, 200] {
-        for work_us in [5_u64, 15, 30, 100] {
-            let elapsed = pool.install(|| {
-                let start = Instant::now();
-                for _ in 0..joins {
-                    rayon::join(|| busy(work_us), || busy(work_us));
-                    busy(gap_us);
-                }
-                start.elapsed()
-            });
-            let per_join = elapsed.as_secs_f64() * 1e6 / f64::from(joins) - gap_us as f64;
-            println!(
-                "{{\"bench\":\"handoff\",\"gap_us\":{gap_us},\"work_us\":{work_us},\"us_per_join\":{per_join:.1},\"split_us\":{work_us},\"serial_us\":{}}}",
-                2 * work_us
-            );
-        }
-    }
     Ok(())
 }
 

@@ -80,10 +80,10 @@ pub enum EnvError {
     #[error(transparent)]
     Config(#[from] ConfigError),
     /// No training map could be generated.
-    #[error("training map: {0}")]
+    #[error(transparent)]
     MapGen(#[from] MapGenError),
     /// The pedestrians could not be set up.
-    #[error("pedestrians: {0}")]
+    #[error(transparent)]
     Crowd(#[from] CrowdError),
     /// `step` was called before `reset`.
     #[error("step called before reset")]

@@ -181,7 +181,7 @@ pub enum MapGenError {
         detour: f32,
     },
     /// The grid could not be built.
-    #[error("training map grid: {0}")]
+    #[error(transparent)]
     Grid(#[from] GridError),
 }
 

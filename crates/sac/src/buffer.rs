@@ -286,7 +286,7 @@ mod persist {
     use std::path::Path;
 
     use super::*;
-    use crate::fileio::{FramedReader, FramedWriter};
+    use crate::framed::{FramedReader, FramedWriter};
 
     const MAGIC: &[u8] = b"SAC-REPLAY-1\n";
 
@@ -355,16 +355,34 @@ mod persist {
             let mut r = FramedReader::new(path, bytes, MAGIC, "a SAC replay buffer file")?;
             let header: Header = serde_json::from_slice(r.section("header")?)
                 .map_err(|e| SacError::checkpoint(path, format!("bad header: {e}")))?;
+            let mismatch = |what: &str| {
+                SacError::checkpoint(path, format!("section `{what}` has the wrong size"))
+            };
+            // Check the declared sizes against the data that is there before allocating.
+            let frames = r.section("frames")?;
+            header.layout.validate()?;
+            let value_bytes = match header.storage {
+                Storage::F32 => 4,
+                Storage::F16 => 2,
+            };
+            let expected = header
+                .capacity
+                .checked_add(header.capacity.div_ceil(32) + 1)
+                .and_then(|slots| slots.checked_mul(header.layout.stored_dim()))
+                .and_then(|values| values.checked_mul(value_bytes));
+            if expected != Some(frames.len()) {
+                return Err(mismatch("frames"));
+            }
+            let actions = header.capacity.checked_mul(header.act_dim);
+            if actions.is_none_or(|n| n.saturating_mul(4) > bytes.len()) {
+                return Err(mismatch("act"));
+            }
             let mut buffer = Self::new(
                 header.capacity,
                 &header.layout,
                 header.act_dim,
                 header.storage,
             )?;
-            let mismatch = |what: &str| {
-                SacError::checkpoint(path, format!("section `{what}` has the wrong size"))
-            };
-            let frames = r.section("frames")?;
             match &mut buffer.frames {
                 Frames::F32(v) if frames.len() == 4 * v.len() => *v = f32_values(frames),
                 Frames::F16(v) if frames.len() == 2 * v.len() => {

@@ -3,15 +3,15 @@
 //! A checkpoint directory holds `manifest.json` (configuration, layout, bounds, counters,
 //! temperature, RNG state, and the length and checksum of every other file), the weights
 //! `actor.bpk`, `critics.bpk`, `targets.bpk`, the Adam states `actor_optim.bin` and
-//! `critic_optim.bin`, and optionally `replay.bin`. It is written into a temporary sibling
-//! directory that is then renamed over the old one.
+//! `critic_optim.bin`, optionally `replay.bin`, and any files of the caller's (a training
+//! loop's own state) so that one rename commits all of them. It is written into a temporary
+//! sibling directory that is then renamed over the old one ([`fileio::replace_dir`]).
 //!
 //! The replay buffer is left out by default: it is by far the largest part (about a
 //! kilobyte per transition for raw 512-beam scans, gigabytes for a full buffer) and a
 //! policy or a warm restart does not need it. Continuing a run bit for bit does: pass the
 //! buffer to [`Sac::save_checkpoint`] and load it back with [`Sac::load_checkpoint`].
 
-use std::fs;
 use std::path::{Path, PathBuf};
 
 use burn::tensor::Device;
@@ -24,12 +24,12 @@ use crate::agent::{Counters, Sac};
 use crate::buffer::ReplayBuffer;
 use crate::config::SacConfig;
 use crate::error::{Result, SacError};
-use crate::fileio::{self, fnv1a64, sibling};
+use crate::framed::fnv1a64;
 use crate::layout::ObsLayout;
 use crate::policy::{ActionBounds, load_module, module_bytes, save_policy};
 use crate::temperature::Temperature;
 
-const FORMAT: &str = "sac-checkpoint-1";
+const FORMAT: &str = "sac-checkpoint-2";
 const MANIFEST: &str = "manifest.json";
 const REPLAY: &str = "replay.bin";
 
@@ -66,13 +66,17 @@ struct Manifest {
 }
 
 impl Sac {
-    /// Write a checkpoint to `dir` (replacing any old one), with the replay buffer if given.
-    pub fn save_checkpoint(&self, dir: &Path, buffer: Option<&ReplayBuffer>) -> Result<()> {
-        let tmp = sibling(dir, &format!(".tmp-{}", std::process::id()));
-        if tmp.exists() {
-            fs::remove_dir_all(&tmp).map_err(|e| SacError::io(&tmp, e))?;
-        }
-        fs::create_dir_all(&tmp).map_err(|e| SacError::io(&tmp, e))?;
+    /// Write a checkpoint to `dir`, replacing any old one in one step: with the replay buffer
+    /// if given, and with the caller's `extras` (name, bytes), which the manifest checksums
+    /// like its own files and [`read_checkpoint_file`] reads back. A process killed while
+    /// writing leaves the old checkpoint (or a retired copy of it that
+    /// [`fileio::recover_dir`] puts back), never a mix of two.
+    pub fn save_checkpoint(
+        &self,
+        dir: &Path,
+        buffer: Option<&ReplayBuffer>,
+        extras: &[(&str, &[u8])],
+    ) -> Result<()> {
         let mut parts: Vec<(&str, Vec<u8>)> = vec![
             ("actor.bpk", module_bytes(dir, &self.actor)?),
             ("critics.bpk", module_bytes(dir, &self.critics)?),
@@ -83,16 +87,22 @@ impl Sac {
         if let Some(buffer) = buffer {
             parts.push((REPLAY, buffer.to_bytes()));
         }
-        let mut files = Vec::new();
-        for (name, bytes) in &parts {
-            let path = tmp.join(name);
-            fs::write(&path, bytes).map_err(|e| SacError::io(&path, e))?;
-            files.push(FileEntry {
+        for (name, bytes) in extras {
+            if *name == MANIFEST || parts.iter().any(|(n, _)| n == name) {
+                return Err(SacError::input(format!(
+                    "checkpoint file name `{name}` is taken by the learner"
+                )));
+            }
+            parts.push((name, bytes.to_vec()));
+        }
+        let files = parts
+            .iter()
+            .map(|(name, bytes)| FileEntry {
                 name: name.to_string(),
                 bytes: bytes.len() as u64,
                 fnv1a64: fnv1a64(bytes),
-            });
-        }
+            })
+            .collect();
         let manifest = Manifest {
             format: FORMAT.into(),
             config: self.config.clone(),
@@ -107,54 +117,19 @@ impl Sac {
             },
             files,
         };
-        let text = serde_json::to_vec_pretty(&manifest)
-            .map_err(|e| SacError::checkpoint(dir, e.to_string()))?;
-        fileio::write_atomic(&tmp.join(MANIFEST), &text)?;
-        swap_in(&tmp, dir)
+        let text = fileio::to_json(&dir.join(MANIFEST), &manifest)?;
+        let mut all: Vec<(&str, &[u8])> = parts.iter().map(|(n, b)| (*n, b.as_slice())).collect();
+        // The manifest goes last: a folder is complete once it is there.
+        all.push((MANIFEST, &text));
+        Ok(fileio::replace_dir(dir, &all)?)
     }
 
     /// Load a checkpoint onto `device`. Returns the agent and the replay buffer if the
     /// checkpoint holds one.
     pub fn load_checkpoint(dir: &Path, device: &Device) -> Result<(Self, Option<ReplayBuffer>)> {
+        let manifest = Manifest::load(dir)?;
         let manifest_path = dir.join(MANIFEST);
-        let manifest: Manifest =
-            serde_json::from_slice(&fileio::read(&manifest_path)?).map_err(|e| {
-                SacError::checkpoint(&manifest_path, format!("not a valid manifest: {e}"))
-            })?;
-        if manifest.format != FORMAT {
-            return Err(SacError::checkpoint(
-                &manifest_path,
-                format!("format `{}`, expected `{FORMAT}`", manifest.format),
-            ));
-        }
-        let read = |name: &str| -> Result<(PathBuf, Vec<u8>)> {
-            let entry = manifest
-                .files
-                .iter()
-                .find(|f| f.name == name)
-                .ok_or_else(|| {
-                    SacError::checkpoint(&manifest_path, format!("lists no `{name}`"))
-                })?;
-            let path = dir.join(name);
-            let bytes = fileio::read(&path)?;
-            if bytes.len() as u64 != entry.bytes {
-                return Err(SacError::checkpoint(
-                    &path,
-                    format!(
-                        "{} bytes, the manifest says {} (truncated?)",
-                        bytes.len(),
-                        entry.bytes
-                    ),
-                ));
-            }
-            if fnv1a64(&bytes) != entry.fnv1a64 {
-                return Err(SacError::checkpoint(
-                    &path,
-                    "checksum mismatch: the file is damaged",
-                ));
-            }
-            Ok((path, bytes))
-        };
+        let read = |name: &str| manifest.read(dir, name);
         let low = &manifest.bounds.low;
         let mut agent = Sac::new(
             &manifest.config,
@@ -229,17 +204,49 @@ impl Sac {
     }
 }
 
-/// Replace `dir` by `tmp`: rename the old directory aside, rename the new one in, remove the
-/// old one.
-fn swap_in(tmp: &Path, dir: &Path) -> Result<()> {
-    let old = sibling(dir, &format!(".old-{}", std::process::id()));
-    let had_old = dir.exists();
-    if had_old {
-        fs::rename(dir, &old).map_err(|e| SacError::io(dir, e))?;
+/// Reads the file `name` that the checkpoint in `dir` lists (one of the `extras` given to
+/// [`Sac::save_checkpoint`]), checked against the manifest's size and checksum.
+pub fn read_checkpoint_file(dir: &Path, name: &str) -> Result<Vec<u8>> {
+    Ok(Manifest::load(dir)?.read(dir, name)?.1)
+}
+
+impl Manifest {
+    /// The manifest of the checkpoint in `dir`, of this format.
+    fn load(dir: &Path) -> Result<Self> {
+        let path = dir.join(MANIFEST);
+        let manifest: Manifest = fileio::read_json(&path)?;
+        if manifest.format != FORMAT {
+            return Err(SacError::checkpoint(
+                &path,
+                format!("format `{}`, expected `{FORMAT}`", manifest.format),
+            ));
+        }
+        Ok(manifest)
     }
-    fs::rename(tmp, dir).map_err(|e| SacError::io(dir, e))?;
-    if had_old {
-        fs::remove_dir_all(&old).map_err(|e| SacError::io(&old, e))?;
+
+    /// The listed file `name` of the checkpoint in `dir`, checked against its entry.
+    fn read(&self, dir: &Path, name: &str) -> Result<(PathBuf, Vec<u8>)> {
+        let entry = self.files.iter().find(|f| f.name == name).ok_or_else(|| {
+            SacError::checkpoint(dir.join(MANIFEST), format!("lists no `{name}`"))
+        })?;
+        let path = dir.join(name);
+        let bytes = fileio::read(&path)?;
+        if bytes.len() as u64 != entry.bytes {
+            return Err(SacError::checkpoint(
+                &path,
+                format!(
+                    "{} bytes, the manifest says {} (truncated?)",
+                    bytes.len(),
+                    entry.bytes
+                ),
+            ));
+        }
+        if fnv1a64(&bytes) != entry.fnv1a64 {
+            return Err(SacError::checkpoint(
+                &path,
+                "checksum mismatch: the file is damaged",
+            ));
+        }
+        Ok((path, bytes))
     }
-    Ok(())
 }

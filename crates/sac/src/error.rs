@@ -21,14 +21,9 @@ pub enum SacError {
     /// A device was asked for that is unknown or not compiled in.
     #[error("device: {0}")]
     Device(String),
-    /// Reading or writing a file failed.
-    #[error("{}: {source}", path.display())]
-    Io {
-        /// The file.
-        path: PathBuf,
-        /// The operating system's error.
-        source: std::io::Error,
-    },
+    /// Reading or writing a file failed (the error names the file).
+    #[error(transparent)]
+    File(#[from] fileio::FileError),
     /// A checkpoint or policy file is damaged or does not match what loads it.
     #[error("{}: {message}", path.display())]
     Checkpoint {
@@ -55,10 +50,7 @@ impl SacError {
 
     /// An I/O error for `path`.
     pub(crate) fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
-        Self::Io {
-            path: path.into(),
-            source,
-        }
+        Self::File(fileio::FileError::io(path, source))
     }
 }
 

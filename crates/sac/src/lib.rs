@@ -34,7 +34,7 @@ mod config;
 mod device;
 pub mod envs;
 mod error;
-mod fileio;
+mod framed;
 mod layout;
 mod nets;
 mod policy;
@@ -44,6 +44,7 @@ mod train;
 
 pub use agent::{Counters, Sac, UpdateStats};
 pub use buffer::{Batch, ReplayBuffer, Storage};
+pub use checkpoint::read_checkpoint_file;
 pub use burn::tensor::Device;
 pub use config::{SacConfig, UpdateOrder};
 pub use device::{DeviceChoice, with_cpu_threads};

@@ -2,7 +2,7 @@
 
 use std::path::Path;
 
-use burn::module::Module;
+use burn::module::{Module, ModuleMapper, Param, ParamId};
 use burn::store::ModuleRecord;
 use burn::tensor::{Device, Tensor, TensorData};
 use rand::SeedableRng;
@@ -10,7 +10,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Result, SacError};
-use crate::fileio::{self, FramedReader, FramedWriter};
+use crate::framed::{FramedReader, FramedWriter};
 use crate::layout::ObsLayout;
 use crate::nets::{Actor, squashed_gaussian};
 
@@ -233,12 +233,26 @@ impl Policy {
     }
 }
 
-/// Write an actor and its description as a policy file.
+/// Write an actor and its description as a policy file. The parameters are numbered in
+/// visiting order in the file instead of carrying their random ids, so the same weights
+/// always give the same bytes.
 pub(crate) fn save_policy(path: &Path, actor: &Actor, spec: &PolicySpec) -> Result<()> {
     let mut w = FramedWriter::new(POLICY_MAGIC);
     w.section(&serde_json::to_vec(spec).map_err(|e| SacError::checkpoint(path, e.to_string()))?);
-    w.section(&module_bytes(path, actor)?);
-    fileio::write_atomic(path, &w.finish())
+    let numbered = actor.clone().map(&mut NumberParams(0));
+    w.section(&module_bytes(path, &numbered)?);
+    Ok(fileio::write_atomic(path, &w.finish())?)
+}
+
+/// Gives every parameter the id of its position in visiting order (1, 2, ...).
+struct NumberParams(u64);
+
+impl ModuleMapper for NumberParams {
+    fn map_float<const D: usize>(&mut self, param: Param<Tensor<D>>) -> Param<Tensor<D>> {
+        self.0 += 1;
+        let (_, tensor, mapper) = param.consume();
+        Param::from_mapped_value(ParamId::from(self.0), tensor, mapper)
+    }
 }
 
 /// A module's parameters as burnpack bytes.

@@ -64,7 +64,7 @@ fn resume_continues_the_run_bit_for_bit() {
         .run(&mut first, &mut buffer, N, |_| {})
         .unwrap();
     first
-        .save_checkpoint(&dir.join("ckpt"), Some(&buffer))
+        .save_checkpoint(&dir.join("ckpt"), Some(&buffer), &[])
         .unwrap();
     drop((first, buffer));
 
@@ -93,9 +93,9 @@ fn round_trip_without_buffer_and_overwrite() {
         .run(&mut agent, &mut buffer, 150, |_| {})
         .unwrap();
     let ckpt = dir.join("ckpt");
-    agent.save_checkpoint(&ckpt, None).unwrap();
+    agent.save_checkpoint(&ckpt, None, &[]).unwrap();
     // Saving again replaces the old checkpoint atomically.
-    agent.save_checkpoint(&ckpt, None).unwrap();
+    agent.save_checkpoint(&ckpt, None, &[]).unwrap();
     let leftovers: Vec<_> = std::fs::read_dir(&dir).unwrap().collect();
     assert_eq!(leftovers.len(), 1, "temporary directories were left behind");
 
@@ -105,6 +105,28 @@ fn round_trip_without_buffer_and_overwrite() {
     assert_eq!(loaded.config(), agent.config());
     assert_eq!(loaded.counters(), agent.counters());
     assert_eq!(fingerprint(&mut loaded), fingerprint(&mut agent));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn extra_files_commit_with_the_checkpoint_and_are_checked() {
+    let dir = scratch_dir("extras");
+    let (agent, _) = fresh(2);
+    let ckpt = dir.join("ckpt");
+    agent
+        .save_checkpoint(&ckpt, None, &[("state.json", &b"{\"k\":1}"[..])])
+        .unwrap();
+    assert_eq!(
+        sac::read_checkpoint_file(&ckpt, "state.json").unwrap(),
+        b"{\"k\":1}"
+    );
+    let err = sac::read_checkpoint_file(&ckpt, "other.json").unwrap_err();
+    assert!(err.to_string().contains("lists no `other.json`"), "{err}");
+    std::fs::write(ckpt.join("state.json"), b"{\"k\":2}").unwrap();
+    let err = sac::read_checkpoint_file(&ckpt, "state.json").unwrap_err();
+    assert!(err.to_string().contains("checksum"), "{err}");
+    // The learner's own names are not free.
+    assert!(agent.save_checkpoint(&ckpt, None, &[("actor.bpk", &b"x"[..])]).is_err());
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -146,7 +168,7 @@ fn damaged_or_foreign_files_are_errors_that_name_the_file() {
     let device = DeviceChoice::Flex.device().unwrap();
     let error = |ckpt: &Path| Sac::load_checkpoint(ckpt, &device).unwrap_err().to_string();
 
-    agent.save_checkpoint(&ckpt, Some(&buffer)).unwrap();
+    agent.save_checkpoint(&ckpt, Some(&buffer), &[]).unwrap();
     flip_byte(&ckpt.join("critics.bpk"), 100);
     let err = error(&ckpt);
     assert!(
@@ -154,7 +176,7 @@ fn damaged_or_foreign_files_are_errors_that_name_the_file() {
         "{err}"
     );
 
-    agent.save_checkpoint(&ckpt, Some(&buffer)).unwrap();
+    agent.save_checkpoint(&ckpt, Some(&buffer), &[]).unwrap();
     let replay = ckpt.join("replay.bin");
     let bytes = std::fs::read(&replay).unwrap();
     std::fs::write(&replay, &bytes[..bytes.len() / 2]).unwrap();
@@ -164,13 +186,13 @@ fn damaged_or_foreign_files_are_errors_that_name_the_file() {
         "{err}"
     );
 
-    agent.save_checkpoint(&ckpt, None).unwrap();
+    agent.save_checkpoint(&ckpt, None, &[]).unwrap();
     std::fs::write(ckpt.join("manifest.json"), b"{\"format\": 3").unwrap();
     let err = error(&ckpt);
     assert!(err.contains("manifest.json"), "{err}");
 
     // A file of another kind where a policy is expected.
-    agent.save_checkpoint(&ckpt, Some(&buffer)).unwrap();
+    agent.save_checkpoint(&ckpt, Some(&buffer), &[]).unwrap();
     let err = Policy::load(&ckpt.join("replay.bin"), &device)
         .unwrap_err()
         .to_string();

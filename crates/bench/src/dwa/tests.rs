@@ -292,15 +292,3 @@ fn config_rejects_unknown_keys_and_bad_values() {
     assert_eq!(err.field, "w_samples");
     assert!(err.to_string().contains("w_samples"));
 }
-
-#[test]
-fn wrap_angle_stays_in_range() {
-    for a in [-10.0f32, -PI, -1.0, 0.0, 1.0, PI, 4.0, 10.0] {
-        let w = wrap_angle(a);
-        assert!(w > -PI - 1e-6 && w <= PI + 1e-6);
-        assert!(
-            ((w - a) / (2.0 * PI)).fract().abs() < 1e-4
-                || ((w - a) / (2.0 * PI)).fract().abs() > 0.9999
-        );
-    }
-}

@@ -263,4 +263,6 @@ fn episode_seeds_differ_between_runs_and_base_seeds() {
     assert_eq!(a.len(), 1000);
     assert_ne!(episode_seed(1, 0), episode_seed(2, 0));
     assert_eq!(episode_seed(5, 3), episode_seed(5, 3));
+    // The value every shipped evaluation table was drawn with.
+    assert_eq!(episode_seed(0, 0), 0xE220_A839_7B1D_CDAF);
 }

@@ -8,7 +8,7 @@ use bench::table::{csv, json_lines, markdown};
 use clap::{Parser, ValueEnum};
 use nav_cli::eval::{EvalPlan, evaluate_scenario};
 use nav_cli::methods::{Method, select};
-use nav_cli::output::write_atomic;
+use fileio::write_atomic;
 use nav_sim::config::EnvConfig;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -104,6 +104,7 @@ fn run(args: Args) -> Result<()> {
     if methods.is_empty() {
         bail!("no method can be evaluated");
     }
+    check_writable(&args.out)?;
     let plan = EvalPlan {
         runs: args.runs as usize,
         seed: args.seed,
@@ -145,6 +146,14 @@ fn run(args: Args) -> Result<()> {
     write_atomic(&args.out.join("summary.csv"), csv(&all).as_bytes())?;
     write_atomic(&args.out.join("summary.jsonl"), json_lines(&all).as_bytes())?;
     Ok(())
+}
+
+/// Fails now, not after the evaluation, when the output folder cannot be written.
+fn check_writable(out: &Path) -> Result<()> {
+    let probe = out.join(".nav-eval-write-test");
+    write_atomic(&probe, b"")
+        .and_then(|()| std::fs::remove_file(&probe).map_err(|e| fileio::FileError::io(&probe, e)))
+        .with_context(|| format!("--out {} cannot be written", out.display()))
 }
 
 /// The name and file of a scenario given by name (looked up in `dir`) or by path.

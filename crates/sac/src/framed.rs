@@ -1,12 +1,10 @@
-//! Small file helpers: atomic writes, a checksum, and a framed binary format.
+//! A checksum and a framed binary format for the learner's files.
 //!
 //! A framed file is `magic`, then sections of `u64 length + bytes`, then the FNV-1a 64-bit
 //! checksum of everything before it. A reader checks the magic, every length and the
 //! checksum, so a truncated, damaged or foreign file is an error naming the file.
 
-use std::fs;
-use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use crate::error::{Result, SacError};
 
@@ -18,26 +16,6 @@ pub(crate) fn fnv1a64(bytes: &[u8]) -> u64 {
         hash = hash.wrapping_mul(0x0000_0100_0000_01b3);
     }
     hash
-}
-
-/// A sibling path of `path` with `suffix` appended to its file name.
-pub(crate) fn sibling(path: &Path, suffix: &str) -> PathBuf {
-    let mut name = path.file_name().unwrap_or_default().to_os_string();
-    name.push(suffix);
-    path.with_file_name(name)
-}
-
-/// Write `bytes` to `path` through a temporary file and a rename, so that readers see the
-/// old file or the new one, never half of one.
-pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let tmp = sibling(path, &format!(".tmp-{}", std::process::id()));
-    let write = || -> std::io::Result<()> {
-        let mut file = fs::File::create(&tmp)?;
-        file.write_all(bytes)?;
-        file.sync_all()
-    };
-    write().map_err(|e| SacError::io(&tmp, e))?;
-    fs::rename(&tmp, path).map_err(|e| SacError::io(path, e))
 }
 
 /// Builds a framed file in memory.
@@ -109,11 +87,6 @@ impl<'a> FramedReader<'a> {
         self.rest = rest;
         Ok(data)
     }
-}
-
-/// Read a whole file, naming it in the error.
-pub(crate) fn read(path: &Path) -> Result<Vec<u8>> {
-    fs::read(path).map_err(|e| SacError::io(path, e))
 }
 
 #[cfg(test)]

@@ -1,0 +1,247 @@
+//! nav-train as a user drives it: bad configs, resuming missing or damaged runs, Ctrl-C, and
+//! runs killed at arbitrary moments and resumed until they finish.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn nav_train() -> Command {
+    let mut command = Command::new(env!("CARGO_BIN_EXE_nav-train"));
+    command.current_dir(root());
+    command
+}
+
+fn run(args: &[&str]) -> Output {
+    nav_train().args(args).output().expect("nav-train runs")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("nav-train-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn smoke() -> String {
+    root().join("configs/smoke.toml").display().to_string()
+}
+
+/// The smoke config with `steps` and no other change, spawned into `out` (or resumed there).
+fn spawn(out: &Path, resume: bool, steps: u64) -> Child {
+    let steps = steps.to_string();
+    let out = out.display().to_string();
+    let config = smoke();
+    let args: Vec<&str> = if resume {
+        vec!["--resume", &out, "--steps", &steps]
+    } else {
+        vec!["--config", &config, "--steps", &steps, "--out", &out]
+    };
+    nav_train()
+        .args(&args)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("nav-train starts")
+}
+
+fn siblings_left(out: &Path) -> Vec<String> {
+    std::fs::read_dir(out)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with('.'))
+        .collect()
+}
+
+#[test]
+fn a_config_with_an_unknown_key_names_file_key_and_line_and_writes_nothing() {
+    let dir = scratch("badkey");
+    let config = dir.join("bad.toml");
+    std::fs::write(&config, "stage = \"low_level\"\nsteps = 10\nlearning_rat = 3\n").unwrap();
+    let out = dir.join("run");
+    let o = run(&[
+        "--config",
+        &config.display().to_string(),
+        "--out",
+        &out.display().to_string(),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    let e = stderr(&o);
+    assert!(
+        e.contains("bad.toml") && e.contains("learning_rat") && e.contains("line 3"),
+        "{e}"
+    );
+    assert!(!out.exists(), "a rejected config left a run folder");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_high_level_over_a_missing_low_level_fails_before_making_a_folder() {
+    let dir = scratch("nolow");
+    let out = dir.join("run");
+    let o = run(&[
+        "--config",
+        &smoke(),
+        "--stage",
+        "ec_hrl",
+        "--low-level",
+        &dir.join("missing.policy").display().to_string(),
+        "--out",
+        &out.display().to_string(),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("missing.policy"), "{}", stderr(&o));
+    assert!(!out.exists());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn resuming_a_missing_or_damaged_run_is_a_clear_error() {
+    let dir = scratch("resume-bad");
+    let missing = dir.join("nothing-here");
+    let o = run(&["--resume", &missing.display().to_string()]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("nothing-here"), "{}", stderr(&o));
+    // Each cause is printed once.
+    let o = run(&["--config", &dir.join("absent.toml").display().to_string()]);
+    assert_eq!(o.status.code(), Some(1));
+    let e = stderr(&o);
+    assert_eq!(e.matches("No such file").count(), 1, "{e}");
+
+    let out = dir.join("run");
+    let o = run(&["--config", &smoke(), "--out", &out.display().to_string()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    // Resuming a finished run without a larger budget says so.
+    let o = run(&["--resume", &out.display().to_string()]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("240 steps already"), "{}", stderr(&o));
+    let o = run(&["--resume", &out.display().to_string(), "--steps", "100"]);
+    assert_eq!(o.status.code(), Some(1));
+    // A damaged learner file is named.
+    let actor = out.join("checkpoint").join("actor.bpk");
+    let mut bytes = std::fs::read(&actor).unwrap();
+    let middle = bytes.len() / 2;
+    bytes[middle] ^= 0xff;
+    std::fs::write(&actor, bytes).unwrap();
+    let o = run(&["--resume", &out.display().to_string(), "--steps", "480"]);
+    assert_eq!(o.status.code(), Some(1));
+    let e = stderr(&o);
+    assert!(e.contains("actor.bpk") && e.contains("checksum"), "{e}");
+    assert_eq!(e.matches("checksum").count(), 1, "{e}");
+    assert!(!e.contains("panicked"), "{e}");
+    // A missing manifest too.
+    std::fs::remove_file(out.join("checkpoint").join("manifest.json")).unwrap();
+    let o = run(&["--resume", &out.display().to_string(), "--steps", "480"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("no checkpoint"), "{}", stderr(&o));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Waits until `path` exists, or panics after `limit`.
+fn wait_for(path: &Path, limit: Duration) {
+    let start = Instant::now();
+    while !path.exists() {
+        assert!(start.elapsed() < limit, "{} never appeared", path.display());
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+#[test]
+fn ctrl_c_saves_a_checkpoint_and_exits_130_and_the_run_resumes() {
+    let dir = scratch("ctrlc");
+    let out = dir.join("run");
+    let mut child = spawn(&out, false, 1_000_000);
+    wait_for(&out.join("checkpoint").join("manifest.json"), Duration::from_secs(120));
+    let killed = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(killed.success());
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(130), "{}", stderr(&o));
+    assert!(stderr(&o).contains("resume"), "{}", stderr(&o));
+    assert!(!out.join("low_level.policy").exists());
+    let meta: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("meta.json")).unwrap()).unwrap();
+    let done = meta["env_steps"].as_u64().unwrap();
+    assert!(done > 0 && meta["finished"] == false, "{meta}");
+
+    let budget = (done + 240).to_string();
+    let o = run(&["--resume", &out.display().to_string(), "--steps", &budget]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(out.join("low_level.policy").is_file());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_run_killed_at_arbitrary_moments_resumes_to_its_budget() {
+    let dir = scratch("sigkill");
+    let out = dir.join("run");
+    let budget = 2400;
+    // Kill delays from a fixed list, so the test is the same every time; they fall on every
+    // phase (start-up, stepping, updates, checkpoint writes, the end).
+    let delays_ms = [150, 40, 700, 260, 90, 520, 330, 610, 15, 440, 200, 800, 120, 380];
+    let mut finished = false;
+    let mut kills = 0;
+    for (attempt, delay) in delays_ms.iter().cycle().take(60).enumerate() {
+        // What a script around nav-train does: resume when a checkpoint was committed (a
+        // kill between the two renames of a commit leaves it retired beside its folder).
+        let committed = out.join("checkpoint").exists()
+            || (out.exists()
+                && siblings_left(&out)
+                    .iter()
+                    .any(|n| n.starts_with(".checkpoint.old-")));
+        let mut child = spawn(&out, committed, budget);
+        std::thread::sleep(Duration::from_millis(*delay));
+        match child.try_wait().unwrap() {
+            Some(status) => {
+                let o = child.wait_with_output().unwrap();
+                assert!(status.success(), "attempt {attempt}: {}", stderr(&o));
+                finished = true;
+                break;
+            }
+            None => {
+                child.kill().unwrap();
+                let o = child.wait_with_output().unwrap();
+                if o.status.success() {
+                    finished = true;
+                    break;
+                }
+                // Killed (no exit code), never an error of its own.
+                assert_eq!(o.status.code(), None, "attempt {attempt}: {}", stderr(&o));
+                kills += 1;
+            }
+        }
+    }
+    if !finished {
+        // Let the last resume run to the end.
+        let o = run(&[
+            "--resume",
+            &out.display().to_string(),
+            "--steps",
+            &budget.to_string(),
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+    }
+    assert!(kills >= 3, "only {kills} kills landed");
+    assert!(out.join("low_level.policy").is_file());
+    assert_eq!(siblings_left(&out), Vec::<String>::new());
+    assert_eq!(siblings_left(&out.join("checkpoint")), Vec::<String>::new());
+    // The metrics log holds each logged step once, in order.
+    let csv = std::fs::read_to_string(out.join("metrics.csv")).unwrap();
+    let steps: Vec<u64> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap().parse().unwrap())
+        .collect();
+    assert!(steps.windows(2).all(|w| w[0] < w[1]), "{steps:?}");
+    assert_eq!(steps.last(), Some(&budget));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
