@@ -127,7 +127,7 @@ pub fn run(args: TrainArgs) -> Result<Finish> {
     let threads = config.threads;
     let finish = sac::with_cpu_threads(threads, || {
         let mut on_row = |row: &MetricsRow, total: u64| display.show(row, total);
-        train(&config, &run_dir, resume, &commit, &stop, &mut on_row)
+        train(&config, &run_dir, resume, &commit, &stop, &mut on_row, None)
     })??;
     display.finish();
     plot_learning_curve(&run_dir)?;

@@ -185,12 +185,18 @@ fn a_run_killed_at_arbitrary_moments_resumes_to_its_budget() {
     let dir = scratch("sigkill");
     let out = dir.join("run");
     let budget = 2400;
-    // Kill delays from a fixed list, so the test is the same every time; they fall on every
-    // phase (start-up, stepping, updates, checkpoint writes, the end).
-    let delays_ms = [150, 40, 700, 260, 90, 520, 330, 610, 15, 440, 200, 800, 120, 380];
+    // An uninterrupted run sets the time scale: the kills land at fixed fractions of its
+    // wall time, on every phase (start-up, stepping, updates, checkpoint writes, the end),
+    // however fast or busy the machine is.
+    let reference = dir.join("reference");
+    let started = Instant::now();
+    let o = spawn(&reference, false, budget).wait_with_output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let full = started.elapsed().as_secs_f64();
+    let fractions = [0.3, 0.05, 0.6, 0.45, 0.15, 0.8, 0.35, 0.7, 0.02, 0.5, 0.25, 0.9];
     let mut finished = false;
     let mut kills = 0;
-    for (attempt, delay) in delays_ms.iter().cycle().take(60).enumerate() {
+    for (attempt, fraction) in fractions.iter().cycle().take(40).enumerate() {
         // What a script around nav-train does: resume when a checkpoint was committed (a
         // kill between the two renames of a commit leaves it retired beside its folder).
         let committed = out.join("checkpoint").exists()
@@ -199,7 +205,7 @@ fn a_run_killed_at_arbitrary_moments_resumes_to_its_budget() {
                     .iter()
                     .any(|n| n.starts_with(".checkpoint.old-")));
         let mut child = spawn(&out, committed, budget);
-        std::thread::sleep(Duration::from_millis(*delay));
+        std::thread::sleep(Duration::from_secs_f64(full * fraction));
         match child.try_wait().unwrap() {
             Some(status) => {
                 let o = child.wait_with_output().unwrap();

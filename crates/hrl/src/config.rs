@@ -191,6 +191,32 @@ pub struct TrainConfig {
     /// High-level settings (used by `ec_hrl` and `hrl`).
     #[serde(default)]
     pub high_level: HighLevelConfig,
+    /// Periodic validation of the policy being trained (off by default).
+    #[serde(default)]
+    pub validation: ValidationConfig,
+}
+
+/// Periodic evaluation of the policy being trained on a benchmark suite of layouts it is
+/// not trained on; the policy with the best validation success is kept beside the final one.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ValidationConfig {
+    /// Environment steps between two validations; 0 switches validation off.
+    pub every: u64,
+    /// The suite file (relative paths are taken from the config file's folder).
+    pub suite: PathBuf,
+    /// Runs per layout of the suite.
+    pub runs: usize,
+}
+
+impl Default for ValidationConfig {
+    fn default() -> Self {
+        Self {
+            every: 0,
+            suite: PathBuf::new(),
+            runs: 1,
+        }
+    }
 }
 
 fn default_envs() -> usize {
@@ -224,6 +250,9 @@ impl TrainConfig {
         let base = path.parent().unwrap_or(Path::new("."));
         if config.high_level.low_level_policy.is_relative() {
             config.high_level.low_level_policy = base.join(&config.high_level.low_level_policy);
+        }
+        if config.validation.every > 0 && config.validation.suite.is_relative() {
+            config.validation.suite = base.join(&config.validation.suite);
         }
         config.validate().map_err(|e| HrlError::ConfigFile {
             file: path.to_path_buf(),
@@ -292,6 +321,14 @@ impl TrainConfig {
                 "high_level.hindsight_goals",
                 "must be at most 16 (each one stores another copy of every decision)",
             );
+        }
+        if self.validation.every > 0 {
+            if self.validation.suite.as_os_str().is_empty() {
+                return bad("validation.suite", "is needed when validation.every is above 0");
+            }
+            if self.validation.runs == 0 {
+                return bad("validation.runs", "must be at least 1");
+            }
         }
         let high = self.stage.is_high_level();
         if self.high_level.hindsight_goals > 0 && !high {

@@ -74,6 +74,30 @@ impl MetricsRow {
     }
 }
 
+/// Column names of the validation log, in order.
+pub const VALIDATION_HEADER: &str = "env_steps,success_rate,collision_rate";
+
+/// Keeps the header of the CSV log at `path` and its whole rows up to `env_steps`.
+fn truncate_log(path: &Path, header: &str, env_steps: u64) -> Result<(), HrlError> {
+    let Ok(text) = fs::read_to_string(path) else {
+        return Ok(());
+    };
+    let columns = header.split(',').count();
+    let mut kept = String::with_capacity(text.len());
+    for (i, line) in text.lines().enumerate() {
+        let whole = line.split(',').count() == columns;
+        let step = line.split(',').next().and_then(|s| s.parse::<u64>().ok());
+        if i == 0 || (whole && step.is_some_and(|s| s <= env_steps)) {
+            kept.push_str(line);
+            kept.push('\n');
+        }
+    }
+    if kept != text {
+        fileio::write_atomic(path, kept.as_bytes())?;
+    }
+    Ok(())
+}
+
 /// Metadata of a run, rewritten at every checkpoint and at the end.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -158,27 +182,38 @@ impl RunDir {
             .map_err(|e| HrlError::io(&path, e))
     }
 
-    /// Drops the metrics rows past `env_steps` (written after the checkpoint a resumed run
-    /// starts from) and a last line cut short by a kill.
-    pub fn truncate_metrics(&self, env_steps: u64) -> Result<(), HrlError> {
-        let path = self.metrics_path();
-        let Ok(text) = fs::read_to_string(&path) else {
-            return Ok(());
+    /// The validation log: one row per validation of the policy being trained.
+    pub fn validation_path(&self) -> PathBuf {
+        self.root.join("validation.csv")
+    }
+
+    /// Appends a validation row (writing the header first when the log is new).
+    pub fn append_validation(
+        &self,
+        env_steps: u64,
+        success: f64,
+        collision: f64,
+    ) -> Result<(), HrlError> {
+        let path = self.validation_path();
+        let header = if path.exists() {
+            String::new()
+        } else {
+            format!("{VALIDATION_HEADER}\n")
         };
-        let columns = METRICS_HEADER.split(',').count();
-        let mut kept = String::with_capacity(text.len());
-        for (i, line) in text.lines().enumerate() {
-            let whole = line.split(',').count() == columns;
-            let step = line.split(',').next().and_then(|s| s.parse::<u64>().ok());
-            if i == 0 || (whole && step.is_some_and(|s| s <= env_steps)) {
-                kept.push_str(line);
-                kept.push('\n');
-            }
-        }
-        if kept != text {
-            fileio::write_atomic(&path, kept.as_bytes())?;
-        }
-        Ok(())
+        let mut file = OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(&path)
+            .map_err(|e| HrlError::io(&path, e))?;
+        file.write_all(format!("{header}{env_steps},{success:.4},{collision:.4}\n").as_bytes())
+            .map_err(|e| HrlError::io(&path, e))
+    }
+
+    /// Drops the rows of the metrics and validation logs past `env_steps` (written after the
+    /// checkpoint a resumed run starts from) and a last line cut short by a kill.
+    pub fn truncate_metrics(&self, env_steps: u64) -> Result<(), HrlError> {
+        truncate_log(&self.metrics_path(), METRICS_HEADER, env_steps)?;
+        truncate_log(&self.validation_path(), VALIDATION_HEADER, env_steps)
     }
 
     /// Reads the metadata.

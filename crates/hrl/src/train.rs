@@ -66,6 +66,36 @@ pub enum Finish {
 /// What the caller learns after every log interval.
 pub type ProgressFn<'a> = dyn FnMut(&MetricsRow, u64) + 'a;
 
+/// How a policy did on the validation suite.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ValidationScore {
+    /// Share of the runs that reached the goal.
+    pub success: f64,
+    /// Share of the runs with at least one crash.
+    pub collision: f64,
+}
+
+impl ValidationScore {
+    /// Whether `self` is better than `other`: more successes, or as many with fewer crashes.
+    pub fn beats(&self, other: &ValidationScore) -> bool {
+        self.success > other.success
+            || (self.success == other.success && self.collision < other.collision)
+    }
+}
+
+/// Evaluates the policy file given (its model card beside it) on the validation suite of
+/// `config.validation`; the caller provides it (the evaluation lives above this crate).
+pub type ValidateFn<'a> = dyn FnMut(&std::path::Path) -> Result<ValidationScore, String> + 'a;
+
+/// The best validation so far.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct BestValidation {
+    env_steps: u64,
+    score: ValidationScore,
+}
+
 /// The loop's own state, saved inside the learner's checkpoint.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -81,6 +111,9 @@ struct LoopState {
     updates_due: f64,
     /// The last `metrics_window` finished episodes, oldest first.
     recent: VecDeque<EpisodeSummary>,
+    /// The best validation so far, when validation is on.
+    #[serde(default)]
+    best: Option<BestValidation>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -287,8 +320,9 @@ struct EpisodeTally {
 /// Trains `config.stage` into `run`. With `resume`, continues the run's last checkpoint
 /// (its config is the run's, not `config`, except for `steps`). `commit` is recorded in the
 /// run's metadata; `stop` is polled every loop step; `progress` hears every log row and the
-/// step budget. A fresh run that fails before its first checkpoint removes the folder it
-/// created.
+/// step budget; `validate` scores a policy on the validation suite (needed when
+/// `config.validation.every` is above 0). A fresh run that fails before its first checkpoint
+/// removes the folder it created.
 pub fn train(
     config: &TrainConfig,
     run: &RunDir,
@@ -296,8 +330,15 @@ pub fn train(
     commit: &str,
     stop: &AtomicBool,
     progress: &mut ProgressFn<'_>,
+    mut validate: Option<&mut ValidateFn<'_>>,
 ) -> Result<Finish, HrlError> {
     config.validate()?;
+    if config.validation.every > 0 && validate.is_none() {
+        return Err(HrlError::Config {
+            field: "validation.every".into(),
+            problem: "validation needs an evaluator of the suite (nav-train has one)".into(),
+        });
+    }
     // A run killed at any moment leaves its last committed checkpoint and perhaps some
     // temporary files: put the one back in place and remove the others.
     fileio::recover_dir(&run.checkpoint_path())?;
@@ -321,7 +362,13 @@ pub fn train(
             training.record(results)?;
             training.update()?;
             training.log(progress)?;
+            if let Some(validate) = validate.as_deref_mut() {
+                training.validate_if_due(validate, false)?;
+            }
             training.checkpoint_if_due()?;
+        }
+        if let Some(validate) = validate.as_deref_mut() {
+            training.validate_if_due(validate, true)?;
         }
         training.finish()?;
         Ok(Finish::Completed)
@@ -362,6 +409,7 @@ struct TrainingLoop<'a> {
     interval: (Instant, u64),
     next_log: u64,
     next_checkpoint: u64,
+    next_validation: u64,
 }
 
 impl<'a> TrainingLoop<'a> {
@@ -421,6 +469,10 @@ impl<'a> TrainingLoop<'a> {
             interval: (Instant::now(), steps),
             next_log: (steps / config.log_every + 1) * config.log_every,
             next_checkpoint: (steps / config.checkpoint_every + 1) * config.checkpoint_every,
+            next_validation: match config.validation.every {
+                0 => u64::MAX,
+                every => (steps / every + 1) * every,
+            },
         };
         training.observations = training.envs.reset()?;
         for w in 0..n {
@@ -622,6 +674,45 @@ impl<'a> TrainingLoop<'a> {
         Ok(())
     }
 
+    /// Every `validation.every` steps: the current policy is scored on the validation suite,
+    /// logged to `validation.csv`, and kept as `STAGE.best.policy` when it beats the best;
+    /// with `last`, the policy at the end of the run (unless it was just scored).
+    fn validate_if_due(
+        &mut self,
+        validate: &mut ValidateFn<'_>,
+        last: bool,
+    ) -> Result<(), HrlError> {
+        let every = self.config.validation.every;
+        let just_scored = self.next_validation.saturating_sub(every) == self.state.env_steps;
+        if every == 0 || (last && just_scored) || (!last && self.state.env_steps < self.next_validation)
+        {
+            return Ok(());
+        }
+        self.next_validation = (self.state.env_steps / every + 1) * every;
+        let stage = self.config.stage.name();
+        let latest = self.run.root().join(format!("{stage}.latest.policy"));
+        self.save_policy(&latest)?;
+        let score = validate(&latest).map_err(|problem| HrlError::Run {
+            path: self.config.validation.suite.clone(),
+            problem: format!("validation at step {}: {problem}", self.state.env_steps),
+        })?;
+        self.run.append_validation(self.state.env_steps, score.success, score.collision)?;
+        if self.state.best.is_none_or(|best| score.beats(&best.score)) {
+            let best = self.run.root().join(format!("{stage}.best.policy"));
+            for (from, to) in [
+                (latest.clone(), best.clone()),
+                (ModelCard::path_beside(&latest), ModelCard::path_beside(&best)),
+            ] {
+                fileio::write_atomic(&to, &fileio::read(&from)?)?;
+            }
+            self.state.best = Some(BestValidation {
+                env_steps: self.state.env_steps,
+                score,
+            });
+        }
+        Ok(())
+    }
+
     fn checkpoint_if_due(&mut self) -> Result<(), HrlError> {
         if self.state.env_steps >= self.next_checkpoint && !self.budget_reached() {
             self.next_checkpoint += self.config.checkpoint_every;
@@ -657,9 +748,13 @@ impl<'a> TrainingLoop<'a> {
     /// The last checkpoint, the policy file and its model card.
     fn finish(mut self) -> Result<(), HrlError> {
         self.save_checkpoint(true)?;
+        self.save_policy(&self.run.policy_path(self.config.stage.name()))
+    }
+
+    /// The current actor as a policy file at `policy_path`, with its model card.
+    fn save_policy(&self, policy_path: &std::path::Path) -> Result<(), HrlError> {
         let config = self.config;
-        let policy_path = self.run.policy_path(config.stage.name());
-        self.agent.save_actor(&policy_path)?;
+        self.agent.save_actor(policy_path)?;
         ModelCard {
             stage: config.stage,
             observation: config.observation.clone(),
@@ -675,7 +770,7 @@ impl<'a> TrainingLoop<'a> {
                 updates: self.agent.counters().updates,
             },
         }
-        .save_beside(&policy_path)
+        .save_beside(policy_path)
     }
 
     fn metrics_row(&self, steps_per_s: f64) -> MetricsRow {
@@ -741,6 +836,7 @@ fn fresh_learner(
         world_episodes: vec![0; config.envs],
         updates_due: 0.0,
         recent: VecDeque::new(),
+        best: None,
     };
     Ok((agent, buffer, state))
 }
@@ -860,7 +956,7 @@ mod tests {
         let _ = std::fs::remove_dir_all(&dir);
         let run = RunDir::new(&dir);
         let stop = AtomicBool::new(false);
-        train(&smoke_config(), &run, false, "test", &stop, &mut |_, _| {}).unwrap();
+        train(&smoke_config(), &run, false, "test", &stop, &mut |_, _| {}, None).unwrap();
         let low = run.policy_path("low_level");
 
         // Eq. 5 pays -1 per step (0 on reaching the goal): a decision held for 3 steps
@@ -874,6 +970,47 @@ mod tests {
         let relabelled = high_level_rewards(&low, 3, 2);
         assert!(relabelled.iter().all(|&r| (-3.0..=0.0).contains(&r)));
         assert!(relabelled.len() > held.len(), "hindsight stored no copies");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn validation_keeps_the_best_policy_and_logs_every_score() {
+        let dir = std::env::temp_dir().join(format!("hrl-validation-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let mut config = smoke_config();
+        config.validation.every = 80;
+        config.validation.suite = "suite.toml".into();
+        let run = RunDir::new(&dir);
+        let stop = AtomicBool::new(false);
+        // Without an evaluator, validation is refused.
+        let err = train(&config, &run, false, "test", &stop, &mut |_, _| {}, None).unwrap_err();
+        assert!(err.to_string().contains("validation.every"), "{err}");
+        let mut scores = [0.2, 0.5, 0.3].into_iter();
+        let mut seen = Vec::new();
+        let mut validate = |policy: &std::path::Path| {
+            let card = ModelCard::load_beside(policy).map_err(|e| e.to_string())?;
+            seen.push(card.provenance.env_steps);
+            Ok(ValidationScore {
+                success: scores.next().ok_or("too many validations")?,
+                collision: 0.1,
+            })
+        };
+        let finish = train(
+            &config,
+            &run,
+            false,
+            "test",
+            &stop,
+            &mut |_, _| {},
+            Some(&mut validate),
+        )
+        .unwrap();
+        assert_eq!(finish, Finish::Completed);
+        assert_eq!(seen, vec![80, 160, 240]);
+        let log = std::fs::read_to_string(run.validation_path()).unwrap();
+        assert_eq!(log.lines().count(), 4, "{log}");
+        let best = ModelCard::load_beside(&dir.join("low_level.best.policy")).unwrap();
+        assert_eq!(best.provenance.env_steps, 160);
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

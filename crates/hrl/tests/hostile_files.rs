@@ -126,7 +126,7 @@ fn smoke_run(dir: &Path) -> RunDir {
         let config =
             TrainConfig::from_file(&repo().join("configs/smoke.toml")).expect("smoke config");
         let stop = AtomicBool::new(false);
-        hrl::train::train(&config, &run, false, "test", &stop, &mut |_, _| {}).unwrap();
+        hrl::train::train(&config, &run, false, "test", &stop, &mut |_, _| {}, None).unwrap();
     }
     run
 }

@@ -26,7 +26,7 @@ fn scratch(name: &str) -> PathBuf {
 fn run_to_end(config: &TrainConfig, dir: &Path) -> RunDir {
     let run = RunDir::new(dir);
     let stop = AtomicBool::new(false);
-    let finish = train(config, &run, false, "test", &stop, &mut |_, _| {}).unwrap();
+    let finish = train(config, &run, false, "test", &stop, &mut |_, _| {}, None).unwrap();
     assert_eq!(finish, Finish::Completed);
     run
 }
@@ -169,7 +169,7 @@ fn an_interrupted_run_resumes_to_its_budget() {
     let stop = AtomicBool::new(false);
     // Raise the stop flag at the first log row, as Ctrl-C does.
     let mut on_row = |_: &MetricsRow, _: u64| stop.store(true, Ordering::SeqCst);
-    let finish = train(&config, &run, false, "test", &stop, &mut on_row).unwrap();
+    let finish = train(&config, &run, false, "test", &stop, &mut on_row, None).unwrap();
     assert_eq!(finish, Finish::Interrupted);
     let meta = run.load_meta().unwrap();
     assert!(!meta.finished);
@@ -177,7 +177,7 @@ fn an_interrupted_run_resumes_to_its_budget() {
     assert!(!run.policy_path("low_level").exists());
 
     let stop = AtomicBool::new(false);
-    let finish = train(&config, &run, true, "test2", &stop, &mut |_, _| {}).unwrap();
+    let finish = train(&config, &run, true, "test2", &stop, &mut |_, _| {}, None).unwrap();
     assert_eq!(finish, Finish::Completed);
     let meta = run.load_meta().unwrap();
     assert!(meta.finished);
@@ -187,7 +187,7 @@ fn an_interrupted_run_resumes_to_its_budget() {
 
     // A damaged loop state is an error that names the file.
     std::fs::write(run.loop_state_path(), b"{ not json").unwrap();
-    let err = train(&config, &run, true, "test3", &stop, &mut |_, _| {}).unwrap_err();
+    let err = train(&config, &run, true, "test3", &stop, &mut |_, _| {}, None).unwrap_err();
     assert!(err.to_string().contains("loop_state.json"), "{err}");
     std::fs::remove_dir_all(&root).unwrap();
 }
