@@ -1,5 +1,5 @@
 //! Properties that hold for every scan: scale invariance, rotation equivariance, bounds,
-//! and finite output for any `f32` input.
+//! finite output for any `f32` input, and success for every input the documentation allows.
 
 use ec_metrics::{
     EcConfig, Neighbourhood, ScanView, Topology, features_from_points, features_from_scan,
@@ -105,21 +105,44 @@ proptest! {
 
     #[test]
     fn any_f32_input_gives_finite_features_or_an_error(
-        ranges in prop::collection::vec(any::<f32>(), 1..80),
-        range_max in any::<f32>(),
-        angle_min in any::<f32>(),
-        angle_increment in any::<f32>(),
+        ranges in prop_oneof![
+            prop::collection::vec(any::<f32>(), 1..80),
+            prop::collection::vec(-1e3_f32..1e3, 1..80),
+        ],
+        range_max in prop_oneof![any::<f32>(), 0.01_f32..100.0],
+        angle_min in prop_oneof![any::<f32>(), -10.0_f32..10.0],
+        angle_increment in prop_oneof![any::<f32>(), -1.0_f32..1.0],
         directions in 1_usize..12,
         half_width in 0_usize..5,
     ) {
         let config = EcConfig::new(directions, 2 * half_width + 1).unwrap();
+        let size = 2 * half_width + 1;
         let scan = ScanView { ranges: &ranges, angle_min, angle_increment, range_max };
         let mut out = vec![0.0_f32; config.feature_len()];
-        if features_from_scan(&scan, &config, &mut out).is_ok() {
+        // Exactly the documented refusals: bad scan fields, or a scan too short for the
+        // directions or the neighbourhood. Any range value, NaN included, is accepted.
+        let scan_valid = range_max.is_finite()
+            && range_max > 0.0
+            && angle_min.is_finite()
+            && angle_increment.is_finite()
+            && angle_increment != 0.0
+            && directions <= ranges.len()
+            && size <= ranges.len();
+        let result = features_from_scan(&scan, &config, &mut out);
+        prop_assert_eq!(result.is_ok(), scan_valid, "{:?}", result);
+        if result.is_ok() {
             prop_assert!(out.iter().all(|x| x.is_finite()), "{:?}", out);
         }
         let points: Vec<[f32; 2]> = ranges.chunks(2).map(|c| [c[0], *c.last().unwrap()]).collect();
-        if features_from_points(&points, Topology::Open, &config, &mut out).is_ok() {
+        // Finite points that fit must succeed; a non-finite point may be refused.
+        let points_valid = points.iter().flatten().all(|c| c.is_finite())
+            && directions <= points.len()
+            && size <= points.len();
+        let result = features_from_points(&points, Topology::Open, &config, &mut out);
+        if points_valid {
+            prop_assert!(result.is_ok(), "{:?}", result);
+        }
+        if result.is_ok() {
             prop_assert!(out.iter().all(|x| x.is_finite()), "{:?}", out);
         }
     }

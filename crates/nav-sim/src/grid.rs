@@ -30,11 +30,34 @@ pub enum GridError {
     /// The resolution is not a positive finite number.
     #[error("grid resolution {0} m is not a positive finite number")]
     BadResolution(f32),
+    /// `width * height` does not fit in memory's address range.
+    #[error("grid size {width} x {height} has more cells than can be addressed")]
+    TooManyCells {
+        /// Cells along x.
+        width: usize,
+        /// Cells along y.
+        height: usize,
+    },
     /// The origin is not finite.
     #[error("grid origin ({0}, {1}) is not finite")]
     BadOrigin(f32, f32),
+    /// The grid's far corner (origin plus size times resolution) is not a finite number.
+    #[error(
+        "grid of {width} x {height} cells of {resolution} m at ({}, {}) reaches beyond the largest number",
+        origin[0], origin[1]
+    )]
+    BadExtent {
+        /// Cells along x.
+        width: usize,
+        /// Cells along y.
+        height: usize,
+        /// Side of one cell in metres.
+        resolution: f32,
+        /// The bottom-left corner.
+        origin: [f32; 2],
+    },
     /// The cell vector does not have `width * height` entries.
-    #[error("grid has {got} cells, expected {width} x {height} = {}", width * height)]
+    #[error("grid has {got} cells, expected {width} x {height}")]
     WrongCellCount {
         /// Cells along x.
         width: usize,
@@ -54,13 +77,10 @@ impl OccupancyGrid {
         resolution: f32,
         origin: [f32; 2],
     ) -> Result<Self, GridError> {
-        Self::from_cells(
-            width,
-            height,
-            resolution,
-            origin,
-            vec![false; width * height],
-        )
+        let cells = width
+            .checked_mul(height)
+            .ok_or(GridError::TooManyCells { width, height })?;
+        Self::from_cells(width, height, resolution, origin, vec![false; cells])
     }
 
     /// A grid from row-major cells (`occupied[iy * width + ix]`, row 0 at the bottom).
@@ -80,7 +100,19 @@ impl OccupancyGrid {
         if !(origin[0].is_finite() && origin[1].is_finite()) {
             return Err(GridError::BadOrigin(origin[0], origin[1]));
         }
-        if occupied.len() != width * height {
+        let far = [
+            origin[0] + width as f32 * resolution,
+            origin[1] + height as f32 * resolution,
+        ];
+        if !(far[0].is_finite() && far[1].is_finite()) {
+            return Err(GridError::BadExtent {
+                width,
+                height,
+                resolution,
+                origin,
+            });
+        }
+        if width.checked_mul(height) != Some(occupied.len()) {
             return Err(GridError::WrongCellCount {
                 width,
                 height,
@@ -193,5 +225,11 @@ mod tests {
         assert!(OccupancyGrid::new_free(2, 3, -0.5, [0.0, 0.0]).is_err());
         assert!(OccupancyGrid::new_free(2, 3, 0.5, [f32::NAN, 0.0]).is_err());
         assert!(OccupancyGrid::from_cells(2, 3, 0.5, [0.0, 0.0], vec![false; 5]).is_err());
+        // A finite resolution whose extent is not: refused before anything uses the extent.
+        assert!(matches!(
+            OccupancyGrid::new_free(4, 3, 1e38, [0.0, 0.0]),
+            Err(GridError::BadExtent { .. })
+        ));
+        assert!(OccupancyGrid::new_free(4, 3, 1.0, [f32::MAX, 0.0]).is_err());
     }
 }

@@ -60,6 +60,58 @@ pub enum PlannerError {
     /// `heuristic_weight` is outside [1, 10].
     #[error("planner field `heuristic_weight` is {0}: it must lie in [1, 10]")]
     BadHeuristicWeight(f32),
+    /// `inflation` spans more than [`MAX_INFLATION_CELLS`] coarse cells.
+    #[error(
+        "planner field `inflation` is {inflation} m: it may span at most {MAX_INFLATION_CELLS} cells of {cell} m"
+    )]
+    InflationTooWide {
+        /// The inflation in metres.
+        inflation: f32,
+        /// The coarse cell in metres.
+        cell: f32,
+    },
+    /// The map would need more than [`MAX_PLANNER_CELLS`] coarse cells.
+    #[error(
+        "a map of {:.1} x {:.1} m needs {width:.0} x {height:.0} planner cells of {cell} m, more than the limit of {MAX_PLANNER_CELLS}",
+        extent[0], extent[1]
+    )]
+    TooManyCells {
+        /// The map's width and height in metres.
+        extent: [f32; 2],
+        /// The coarse cell in metres.
+        cell: f32,
+        /// Coarse cells along x it would need.
+        width: f64,
+        /// Coarse cells along y it would need.
+        height: f64,
+    },
+}
+
+/// Most coarse cells a planner may have: 4 Mi, a 512 m square at the default 0.25 m cell.
+/// Building one takes about 40 bytes a cell (160 MiB at the limit); the shipped scenario maps
+/// need at most 0.2 Mi cells.
+pub const MAX_PLANNER_CELLS: usize = 1 << 22;
+
+/// Largest inflation, in coarse cells: the free-space test visits every cell this close to a
+/// wall cell's neighbours, so its time grows with the square of this.
+pub const MAX_INFLATION_CELLS: f32 = 64.0;
+
+/// The coarse grid size for `extent` metres in cells of `cell` metres, or why there is none
+/// within [`MAX_PLANNER_CELLS`]; computed without allocating anything.
+fn coarse_size(extent: [f32; 2], cell: f32) -> Result<(usize, usize), PlannerError> {
+    let along = |len: f32| (len / cell - 1e-4).ceil().max(1.0);
+    let (width, height) = (along(extent[0]), along(extent[1]));
+    let cells = f64::from(width) * f64::from(height);
+    if cells.is_finite() && cells <= MAX_PLANNER_CELLS as f64 {
+        Ok((width as usize, height as usize))
+    } else {
+        Err(PlannerError::TooManyCells {
+            extent,
+            cell,
+            width: f64::from(width),
+            height: f64::from(height),
+        })
+    }
 }
 
 impl PlannerConfig {
@@ -70,6 +122,12 @@ impl PlannerConfig {
         }
         if !(self.inflation.is_finite() && self.inflation >= 0.0) {
             return Err(PlannerError::BadInflation(self.inflation));
+        }
+        if self.inflation > MAX_INFLATION_CELLS * self.cell {
+            return Err(PlannerError::InflationTooWide {
+                inflation: self.inflation,
+                cell: self.cell,
+            });
         }
         if self.waypoint_every == 0 {
             return Err(PlannerError::BadWaypointEvery);
@@ -112,24 +170,37 @@ pub struct CoarsePlanner {
 }
 
 impl CoarsePlanner {
-    /// Builds the coarse grid for `grid`, validating `cfg` first.
+    /// Builds the coarse grid for `grid`, validating `cfg` first and checking that the grid
+    /// stays within [`MAX_PLANNER_CELLS`] before allocating it.
     pub fn try_new(grid: &OccupancyGrid, cfg: &PlannerConfig) -> Result<Self, PlannerError> {
         cfg.validate()?;
-        Ok(Self::build(grid, *cfg))
+        let size = coarse_size(grid.extent(), cfg.cell)?;
+        Ok(Self::build(grid, *cfg, size))
     }
 
     /// Builds the coarse grid for `grid`. A config that fails [`PlannerConfig::validate`] is
     /// replaced field by field with safe values (cell: the grid resolution, inflation: 0,
-    /// waypoint_every: 1, heuristic_weight: clamped to [1, 10], or 1 when not finite); use [`CoarsePlanner::try_new`] to get an error instead.
+    /// waypoint_every: 1, heuristic_weight: clamped to [1, 10], or 1 when not finite); a cell
+    /// that would give more than [`MAX_PLANNER_CELLS`] cells is doubled until the grid fits,
+    /// and the inflation is then capped at [`MAX_INFLATION_CELLS`] cells. Use
+    /// [`CoarsePlanner::try_new`] to get an error instead.
     pub fn new(grid: &OccupancyGrid, cfg: &PlannerConfig) -> Self {
+        let mut cell = if cfg.cell.is_finite() && cfg.cell > 0.0 {
+            cfg.cell
+        } else {
+            grid.resolution()
+        };
+        // A grid's extent is finite, so doubling ends within the exponent range of f32.
+        let size = loop {
+            match coarse_size(grid.extent(), cell) {
+                Ok(size) => break size,
+                Err(_) => cell *= 2.0,
+            }
+        };
         let safe = PlannerConfig {
-            cell: if cfg.cell.is_finite() && cfg.cell > 0.0 {
-                cfg.cell
-            } else {
-                grid.resolution()
-            },
+            cell,
             inflation: if cfg.inflation.is_finite() && cfg.inflation >= 0.0 {
-                cfg.inflation
+                cfg.inflation.min(MAX_INFLATION_CELLS * cell)
             } else {
                 0.0
             },
@@ -140,13 +211,11 @@ impl CoarsePlanner {
                 1.0
             },
         };
-        Self::build(grid, safe)
+        Self::build(grid, safe, size)
     }
 
-    fn build(grid: &OccupancyGrid, cfg: PlannerConfig) -> Self {
-        let extent = grid.extent();
-        let cells_along = |len: f32| ((len / cfg.cell - 1e-4).ceil() as usize).max(1);
-        let (width, height) = (cells_along(extent[0]), cells_along(extent[1]));
+    /// Builds the coarse grid of `width x height` cells (from [`coarse_size`]) for `grid`.
+    fn build(grid: &OccupancyGrid, cfg: PlannerConfig, (width, height): (usize, usize)) -> Self {
         let occupied = coarse_occupancy(grid, cfg.cell, width, height);
         let clearance = chessboard_clearance(&occupied, width, height);
         let nearest_wall = nearest_sites(&occupied, width, height);
@@ -1073,5 +1142,52 @@ mod tests {
         assert!(toml::from_str::<PlannerConfig>("cell = 0.5\nbogus = 1").is_err());
         let parsed: PlannerConfig = toml::from_str("inflation = 0.5").unwrap();
         assert_eq!(parsed.cell, 0.25);
+    }
+
+    #[test]
+    fn planner_memory_is_bounded_before_anything_is_built() {
+        // 800 x 800 pixels of 1e30 m: finite, but 3.2e33 planner cells along each side.
+        let huge = OccupancyGrid::new_free(800, 800, 1e30, [0.0, 0.0]).unwrap();
+        let cfg = PlannerConfig::default();
+        let Err(PlannerError::TooManyCells { width, height, .. }) =
+            CoarsePlanner::try_new(&huge, &cfg)
+        else {
+            panic!("a grid of 1e33 cells was accepted");
+        };
+        assert!(width > 1e33 && height > 1e33);
+        // `new` doubles the cell until the grid fits.
+        let p = CoarsePlanner::new(&huge, &cfg);
+        let (w, h) = p.size();
+        assert!(
+            w * h <= MAX_PLANNER_CELLS && w * h > MAX_PLANNER_CELLS / 4,
+            "{w} x {h}"
+        );
+        // Exactly at the limit is fine: 2048 x 2048 cells of 0.25 m.
+        let edge = OccupancyGrid::new_free(512, 512, 1.0, [0.0, 0.0]).unwrap();
+        assert_eq!(
+            CoarsePlanner::try_new(&edge, &cfg).unwrap().size(),
+            (2048, 2048)
+        );
+        let over = OccupancyGrid::new_free(513, 512, 1.0, [0.0, 0.0]).unwrap();
+        assert!(CoarsePlanner::try_new(&over, &cfg).is_err());
+    }
+
+    #[test]
+    fn inflation_is_bounded_in_cells() {
+        let g = OccupancyGrid::new_free(20, 20, 0.1, [0.0, 0.0]).unwrap();
+        let wide = PlannerConfig {
+            inflation: 1e6,
+            ..PlannerConfig::default()
+        };
+        assert_eq!(
+            wide.validate(),
+            Err(PlannerError::InflationTooWide {
+                inflation: 1e6,
+                cell: 0.25
+            })
+        );
+        let p = CoarsePlanner::new(&g, &wide);
+        assert_eq!(p.config().inflation, MAX_INFLATION_CELLS * 0.25);
+        assert!(!p.is_free([1.0, 1.0]));
     }
 }

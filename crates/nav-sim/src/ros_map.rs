@@ -6,10 +6,58 @@
 //! A pixel value `p` gives the occupancy `(255 - p) / 255` (or `p / 255` with `negate: 1`);
 //! above `occupied_thresh` the cell is occupied, below `free_thresh` it is free, otherwise it is
 //! unknown, which counts as occupied unless [`MapFrame::unknown_is_occupied`] says otherwise.
+//!
+//! Files are read within limits, checked before anything is allocated for them: a YAML file of
+//! at most [`MAX_TEXT_FILE_BYTES`], an image of at most [`MAX_MAP_CELLS`] pixels whose header
+//! fits in [`MAX_PGM_HEADER_BYTES`], and only as many image bytes as the header's size needs
+//! (ASCII images: at most [`MAX_ASCII_BYTES_PER_PIXEL`] a pixel, plus [`MAX_PGM_HEADER_BYTES`]
+//! for comments), so memory stays proportional to what the header declares and the data holds.
 
+use std::io::Read;
 use std::path::{Path, PathBuf};
 
 use crate::grid::{GridError, OccupancyGrid};
+
+/// Most pixels a map image may have: 16 Mi (a 4096 x 4096 image, 205 m square at 0.05 m a
+/// pixel). The world built from it takes about 40 bytes a pixel, 0.6 GiB at the limit; the
+/// shipped maps have at most 3.5 Mi pixels.
+pub const MAX_MAP_CELLS: usize = 1 << 24;
+
+/// Largest YAML or TOML file read (map metadata, scenarios): 1 MiB.
+pub const MAX_TEXT_FILE_BYTES: u64 = 1 << 20;
+
+/// Longest PGM header (magic, size, maxval and their comments): 64 KiB.
+pub const MAX_PGM_HEADER_BYTES: usize = 1 << 16;
+
+/// Most bytes an ASCII (P2) image may take per pixel, separators and comments included, on
+/// average (`65535` and a space take 6).
+pub const MAX_ASCII_BYTES_PER_PIXEL: usize = 8;
+
+/// Reads at most `limit` bytes of `path`; a longer file is an error, found without reading
+/// more than one byte past the limit (so neither a huge file nor an endless stream is held).
+pub(crate) fn read_bounded(path: &Path, limit: u64) -> std::io::Result<Vec<u8>> {
+    let mut data = Vec::new();
+    std::fs::File::open(path)?
+        .take(limit + 1)
+        .read_to_end(&mut data)?;
+    if data.len() as u64 > limit {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!("file is larger than the limit of {limit} bytes"),
+        ));
+    }
+    Ok(data)
+}
+
+/// Reads a UTF-8 text file of at most [`MAX_TEXT_FILE_BYTES`].
+pub(crate) fn read_text_bounded(path: &Path) -> std::io::Result<String> {
+    String::from_utf8(read_bounded(path, MAX_TEXT_FILE_BYTES)?).map_err(|e| {
+        std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!("not UTF-8 text (byte {})", e.utf8_error().valid_up_to()),
+        )
+    })
+}
 
 /// How the metric frame of a loaded map is set up.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -58,16 +106,20 @@ pub enum MapError {
     Image {
         /// The image file.
         path: PathBuf,
-        /// Which part: `magic`, `width`, `height`, `maxval` or `pixels`.
+        /// Which part: `header`, `magic`, `width`, `height`, `maxval` or `pixels`.
         field: &'static str,
         /// What is wrong with it.
         problem: String,
     },
     /// The scaled resolution or the origin gives no valid grid.
-    #[error("{}: {source}", path.display())]
+    #[error("{}: field `resolution` {resolution} m times the resolution factor {factor}: {source}", path.display())]
     Grid {
         /// The YAML file.
         path: PathBuf,
+        /// The resolution as written in the file.
+        resolution: f32,
+        /// The factor the frame multiplied it by.
+        factor: f32,
         /// Why the grid was refused.
         source: GridError,
     },
@@ -120,13 +172,15 @@ pub fn load_ros_map(yaml_path: &Path, frame: &MapFrame) -> Result<OccupancyGrid,
     }
     OccupancyGrid::from_cells(w, h, resolution, origin, occupied).map_err(|source| MapError::Grid {
         path: yaml_path.to_path_buf(),
+        resolution: meta.resolution,
+        factor: frame.resolution_factor,
         source,
     })
 }
 
 /// Parses the map_server keys of a YAML file; unknown keys and bad values are errors.
 pub fn read_metadata(yaml_path: &Path) -> Result<MapMetadata, MapError> {
-    let text = std::fs::read_to_string(yaml_path).map_err(|source| MapError::Io {
+    let text = read_text_bounded(yaml_path).map_err(|source| MapError::Io {
         path: yaml_path.to_path_buf(),
         source,
     })?;
@@ -141,6 +195,7 @@ pub fn read_metadata(yaml_path: &Path) -> Result<MapMetadata, MapError> {
     let mut negate = false;
     let mut occupied_thresh = None;
     let mut free_thresh = None;
+    let mut seen: Vec<(&str, usize)> = Vec::new();
     for (n, raw) in text.lines().enumerate() {
         let line = raw.split('#').next().unwrap_or("").trim();
         if line.is_empty() {
@@ -153,6 +208,14 @@ pub fn read_metadata(yaml_path: &Path) -> Result<MapMetadata, MapError> {
             ));
         };
         let (key, value) = (key.trim(), value.trim());
+        if let Some(&(_, first)) = seen.iter().find(|&&(k, _)| k == key) {
+            return Err(err(
+                key,
+                format!("given twice (lines {first} and {})", n + 1),
+            ));
+        }
+        seen.push((key, n + 1));
+        let err = |field: &str, problem: String| err(field, format!("{problem} (line {})", n + 1));
         match key {
             "image" => image = Some(unquote(value).to_string()),
             "resolution" => resolution = Some(parse_positive(value).map_err(|p| err(key, p))?),
@@ -259,31 +322,47 @@ struct GreyImage {
     pixels: Vec<u8>,
 }
 
-/// Reads a binary (P5) or ascii (P2) PGM image.
+/// Reads a binary (P5) or ascii (P2) PGM image: the header first, then only the bytes its
+/// size needs, after checking that size against [`MAX_MAP_CELLS`].
 fn read_pgm(path: &Path) -> Result<GreyImage, MapError> {
-    let data = std::fs::read(path).map_err(|source| MapError::Io {
+    let io = |source| MapError::Io {
         path: path.to_path_buf(),
         source,
-    })?;
+    };
     let err = |field: &'static str, problem: String| MapError::Image {
         path: path.to_path_buf(),
         field,
         problem,
     };
+    let mut file = std::fs::File::open(path).map_err(io)?;
+    let mut data = Vec::new();
+    (&mut file)
+        .take(MAX_PGM_HEADER_BYTES as u64)
+        .read_to_end(&mut data)
+        .map_err(io)?;
+    // Whether `data` may stop short of the file's end.
+    let cut = data.len() == MAX_PGM_HEADER_BYTES;
     let mut cursor = PgmCursor { data: &data, at: 0 };
-    let magic = cursor.token();
-    let binary = match magic {
+    let mut token = |field: &'static str| {
+        let token = cursor.token();
+        if cut && cursor.at >= data.len() {
+            return Err(err(
+                "header",
+                format!("is longer than {MAX_PGM_HEADER_BYTES} bytes before `{field}` ends"),
+            ));
+        }
+        Ok(token)
+    };
+    let binary = match token("magic")? {
         Some(b"P5") => true,
         Some(b"P2") => false,
         other => {
-            let got = other.map_or("nothing".into(), |m| {
-                format!("`{}`", String::from_utf8_lossy(m))
-            });
+            let got = other.map_or("nothing".into(), |m| format!("`{}`", lossy_excerpt(m)));
             return Err(err("magic", format!("{got}, expected P5 or P2")));
         }
     };
     let mut header = |field: &'static str| -> Result<usize, MapError> {
-        let token = cursor.token().ok_or_else(|| err(field, "missing".into()))?;
+        let token = token(field)?.ok_or_else(|| err(field, "missing".into()))?;
         std::str::from_utf8(token)
             .ok()
             .and_then(|t| t.parse::<usize>().ok())
@@ -291,10 +370,7 @@ fn read_pgm(path: &Path) -> Result<GreyImage, MapError> {
             .ok_or_else(|| {
                 err(
                     field,
-                    format!(
-                        "`{}` is not a positive integer",
-                        String::from_utf8_lossy(token)
-                    ),
+                    format!("`{}` is not a positive integer", lossy_excerpt(token)),
                 )
             })
     };
@@ -306,14 +382,35 @@ fn read_pgm(path: &Path) -> Result<GreyImage, MapError> {
     }
     let count = width
         .checked_mul(height)
-        .ok_or_else(|| err("width", "width x height overflows".into()))?;
+        .filter(|&n| n <= MAX_MAP_CELLS)
+        .ok_or_else(|| {
+            err(
+                "width",
+                format!(
+                    "{width} x {height} pixels is more than the limit of {MAX_MAP_CELLS} pixels"
+                ),
+            )
+        })?;
+    // Exactly one whitespace byte separates a binary header from the pixels.
+    let start = cursor.at + usize::from(binary);
+    let bytes_per_pixel = if maxval > 255 { 2 } else { 1 };
+    // The most bytes the pixels may take; more in the file is an error for ASCII images and
+    // ignored after binary ones. `count` is at most 2^24, so none of this overflows.
+    let body_limit = if binary {
+        count * bytes_per_pixel
+    } else {
+        count * MAX_ASCII_BYTES_PER_PIXEL + MAX_PGM_HEADER_BYTES
+    };
+    let wanted = (start + body_limit + usize::from(!binary)).saturating_sub(data.len());
+    if cut {
+        file.take(wanted as u64)
+            .read_to_end(&mut data)
+            .map_err(io)?;
+    }
+    let body = data.get(start..).unwrap_or(&[]);
     let scale = |v: usize| -> u8 { ((v.min(maxval) * 255 + maxval / 2) / maxval) as u8 };
     let pixels = if binary {
-        // Exactly one whitespace byte separates the header from the pixels.
-        let start = cursor.at + 1;
-        let bytes_per_pixel = if maxval > 255 { 2 } else { 1 };
-        let body = data.get(start..).unwrap_or(&[]);
-        if body.len() < count * bytes_per_pixel {
+        if body.len() < body_limit {
             return Err(err(
                 "pixels",
                 format!(
@@ -334,6 +431,26 @@ fn read_pgm(path: &Path) -> Result<GreyImage, MapError> {
                 .collect()
         }
     } else {
+        if body.len() > body_limit {
+            return Err(err(
+                "pixels",
+                format!(
+                    "take more than {MAX_ASCII_BYTES_PER_PIXEL} bytes a pixel (plus {MAX_PGM_HEADER_BYTES}) for {width} x {height} pixels"
+                ),
+            ));
+        }
+        // Every value takes a digit and all but the last a separator: check that the data
+        // can hold them before reserving room for them.
+        if body.len() < 2 * count - 1 {
+            return Err(err(
+                "pixels",
+                format!(
+                    "truncated: {} bytes cannot hold {width} x {height} pixel values",
+                    body.len()
+                ),
+            ));
+        }
+        let mut cursor = PgmCursor { data: body, at: 0 };
         let mut pixels = Vec::with_capacity(count);
         for i in 0..count {
             let token = cursor.token().ok_or_else(|| {
@@ -351,7 +468,7 @@ fn read_pgm(path: &Path) -> Result<GreyImage, MapError> {
                         "pixels",
                         format!(
                             "pixel {i}: `{}` is not an integer in [0, {maxval}]",
-                            String::from_utf8_lossy(token)
+                            lossy_excerpt(token)
                         ),
                     )
                 })?;
@@ -364,6 +481,17 @@ fn read_pgm(path: &Path) -> Result<GreyImage, MapError> {
         height,
         pixels,
     })
+}
+
+/// At most the first 32 bytes of `bytes` as text, for quoting a bad token in an error.
+fn lossy_excerpt(bytes: &[u8]) -> String {
+    const KEEP: usize = 32;
+    let text = String::from_utf8_lossy(&bytes[..bytes.len().min(KEEP)]);
+    if bytes.len() > KEEP {
+        format!("{text}...")
+    } else {
+        text.into_owned()
+    }
 }
 
 /// Walks PGM header tokens, skipping whitespace and `#` comments.

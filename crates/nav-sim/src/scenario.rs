@@ -4,6 +4,10 @@
 //! The map path in a scenario file is relative to the scenario file's folder. The map's
 //! resolution is the YAML resolution times `resolution_factor`, and its origin is moved to
 //! (0, 0), as the reference does; all points are in that frame.
+//!
+//! Nothing in a file is dropped or capped silently: a point has exactly two numbers,
+//! `max_steps` at most [`MAX_SCENARIO_STEPS`], at most [`MAX_SCENARIO_PEDESTRIANS`] routes,
+//! and a TOML error names the line, the column and, where it can, the field.
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -12,15 +16,55 @@ use serde::Deserialize;
 
 use crate::collision::MovingBodies;
 use crate::config::EnvConfig;
-use crate::ros_map::{MapFrame, load_ros_map};
+use crate::planner::PlannerError;
+use crate::ros_map::{MapError, MapFrame, load_ros_map, read_text_bounded};
 use crate::world::StaticWorld;
+
+/// Longest episode a scenario may ask for: the step limit of an evaluation run.
+pub const MAX_SCENARIO_STEPS: usize = 100_000;
+
+/// Most pedestrian routes a scenario may have (the shipped ones have at most 9; a step's
+/// cost grows with the square of the count).
+pub const MAX_SCENARIO_PEDESTRIANS: usize = 1000;
+
+/// A metric point `[x, y]`: exactly two numbers, so that `[x, y, z]` is an error rather than
+/// a silently dropped `z`.
+fn point<'de, D: serde::Deserializer<'de>>(d: D) -> Result<[f32; 2], D::Error> {
+    struct PointVisitor;
+    impl<'de> serde::de::Visitor<'de> for PointVisitor {
+        type Value = [f32; 2];
+        fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+            f.write_str("a point [x, y] of two numbers")
+        }
+        fn visit_seq<A: serde::de::SeqAccess<'de>>(self, mut seq: A) -> Result<[f32; 2], A::Error> {
+            use serde::de::Error;
+            let x = seq
+                .next_element()?
+                .ok_or_else(|| A::Error::invalid_length(0, &self))?;
+            let y = seq
+                .next_element()?
+                .ok_or_else(|| A::Error::invalid_length(1, &self))?;
+            let mut extra = 0;
+            while seq.next_element::<serde::de::IgnoredAny>()?.is_some() {
+                extra += 1;
+            }
+            if extra > 0 {
+                return Err(A::Error::invalid_length(2 + extra, &self));
+            }
+            Ok([x, y])
+        }
+    }
+    d.deserialize_seq(PointVisitor)
+}
 
 /// The robot's part of a scenario file.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RobotSpec {
+    #[serde(deserialize_with = "point")]
     start: [f32; 2],
     heading: f32,
+    #[serde(deserialize_with = "point")]
     goal: [f32; 2],
 }
 
@@ -28,7 +72,9 @@ struct RobotSpec {
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RouteSpec {
+    #[serde(deserialize_with = "point")]
     start: [f32; 2],
+    #[serde(deserialize_with = "point")]
     goal: [f32; 2],
 }
 
@@ -83,6 +129,49 @@ pub struct Scenario {
     pub world: Arc<StaticWorld>,
 }
 
+/// A TOML error as a [`ScenarioError`]: the field is the key on the error's line (dotted
+/// below its table, `pedestrians[2].goal`) when there is one, and the problem names the line
+/// and column.
+fn toml_error(file: &Path, text: &str, e: &toml::de::Error) -> ScenarioError {
+    let span = e.span().unwrap_or(0..0);
+    let at = text.floor_char_boundary(span.start.min(text.len()));
+    let before = &text[..at];
+    let line = before.matches('\n').count() + 1;
+    let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    // A span over several lines is a table (a missing field): no one key to name.
+    let one_line = !text[at..text.floor_char_boundary(span.end.min(text.len()))].contains('\n');
+    let field = one_line.then(|| toml_field_at(text, line)).flatten();
+    ScenarioError {
+        file: file.to_path_buf(),
+        field: field.unwrap_or_else(|| "(toml)".into()),
+        problem: format!("line {line}, column {column}: {}", e.message().trim_end()),
+    }
+}
+
+/// The dotted name of the key set on line `line` (1-based), with the table it is in and the
+/// index of an array-of-tables entry; `None` when that line sets no plain key.
+fn toml_field_at(text: &str, line: usize) -> Option<String> {
+    let mut table = String::new();
+    let mut entries: std::collections::HashMap<&str, usize> = Default::default();
+    for raw in text.lines().take(line - 1) {
+        let l = raw.trim();
+        if let Some(name) = l.strip_prefix("[[").and_then(|l| l.split("]]").next()) {
+            let name = name.trim();
+            let count = entries.entry(name).or_insert(0);
+            table = format!("{name}[{count}].");
+            *count += 1;
+        } else if let Some(name) = l.strip_prefix('[').and_then(|l| l.split(']').next()) {
+            table = format!("{}.", name.trim());
+        }
+    }
+    let key = text.lines().nth(line - 1)?.split_once('=')?.0.trim();
+    let plain = !key.is_empty()
+        && key
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.'));
+    plain.then(|| format!("{table}{key}"))
+}
+
 /// Why a scenario could not be loaded; names the scenario file and the field.
 #[derive(Debug, thiserror::Error)]
 #[error("{}: field `{field}`: {problem}", file.display())]
@@ -105,9 +194,11 @@ impl Scenario {
             field: field.to_string(),
             problem,
         };
-        let text = std::fs::read_to_string(file).map_err(|e| err("(file)", e.to_string()))?;
-        let spec: ScenarioFile =
-            toml::from_str(&text).map_err(|e| err("(toml)", e.message().to_string()))?;
+        let text = read_text_bounded(file).map_err(|e| err("(file)", e.to_string()))?;
+        let spec: ScenarioFile = toml::from_str(&text).map_err(|e| toml_error(file, &text, &e))?;
+        if spec.name.trim().is_empty() {
+            return Err(err("name", "is empty".into()));
+        }
         if !(spec.resolution_factor.is_finite() && spec.resolution_factor > 0.0) {
             return Err(err(
                 "resolution_factor",
@@ -120,8 +211,20 @@ impl Scenario {
                 format!("{} must be a positive number", spec.goal_radius),
             ));
         }
-        if spec.max_steps == 0 {
-            return Err(err("max_steps", "must be at least 1".into()));
+        if !(1..=MAX_SCENARIO_STEPS).contains(&spec.max_steps) {
+            return Err(err(
+                "max_steps",
+                format!("{} must lie in [1, {MAX_SCENARIO_STEPS}]", spec.max_steps),
+            ));
+        }
+        if spec.pedestrians.len() > MAX_SCENARIO_PEDESTRIANS {
+            return Err(err(
+                "pedestrians",
+                format!(
+                    "{} routes, more than the limit of {MAX_SCENARIO_PEDESTRIANS}",
+                    spec.pedestrians.len()
+                ),
+            ));
         }
         let map = file.parent().unwrap_or(Path::new("")).join(&spec.map);
         let frame = MapFrame {
@@ -129,8 +232,27 @@ impl Scenario {
             origin_at_zero: true,
             unknown_is_occupied: true,
         };
-        let grid = load_ros_map(&map, &frame).map_err(|e| err("map", e.to_string()))?;
-        let world = StaticWorld::new(grid, &config.planner);
+        // A scaled resolution that gives no grid, or one too large for the planner, is the
+        // factor's doing as much as the map's: both are named.
+        let grid = load_ros_map(&map, &frame).map_err(|e| match e {
+            MapError::Grid { .. } => err(
+                "resolution_factor",
+                format!("{}: {e}", spec.resolution_factor),
+            ),
+            e => err("map", e.to_string()),
+        })?;
+        let scaled = grid.resolution();
+        let world = StaticWorld::try_new(grid, &config.planner).map_err(|e| match e {
+            PlannerError::TooManyCells { .. } => err(
+                "resolution_factor",
+                format!(
+                    "{} times the `resolution` of {} gives {scaled} m a pixel: {e}",
+                    spec.resolution_factor,
+                    map.display()
+                ),
+            ),
+            e => err("(env config) planner", e.to_string()),
+        })?;
         let routes: Vec<_> = spec.pedestrians.iter().map(|r| (r.start, r.goal)).collect();
         let scenario = Self {
             name: spec.name,

@@ -136,3 +136,105 @@ fn broken_files_give_errors_naming_file_and_field() {
         "{msg}"
     );
 }
+
+#[test]
+fn huge_pgm_headers_are_refused_before_anything_is_allocated() {
+    use nav_sim::ros_map::MAX_MAP_CELLS;
+    let limit = MAX_MAP_CELLS.to_string();
+    // 2^32 x 2^31 pixels of two bytes: 2^64 bytes, once a "capacity overflow" panic.
+    let msg = error_of(
+        "huge16",
+        YAML,
+        b"P5 4294967296 2147483648 65535\n\x00\x01\x02\x03",
+    );
+    assert!(
+        msg.contains("m.pgm: PGM width") && msg.contains("4294967296 x 2147483648"),
+        "{msg}"
+    );
+    assert!(msg.contains(&limit), "{msg}");
+    // 10^10 ASCII pixels, once a 10 GB reservation.
+    let msg = error_of("huge-ascii", YAML, b"P2 100000 100000 255 0 1 2 3");
+    assert!(
+        msg.contains("100000 x 100000") && msg.contains(&limit),
+        "{msg}"
+    );
+    // Within the limit but with the data missing: refused by what the file holds, before
+    // room for the pixels is reserved.
+    let msg = error_of("ascii-short", YAML, b"P2 4096 4096 255 0 1 2 3");
+    assert!(
+        msg.contains("PGM pixels: truncated") && msg.contains("cannot hold"),
+        "{msg}"
+    );
+    let msg = error_of("binary-short", YAML, b"P5 4096 4096 65535\n\x00\x01");
+    assert!(msg.contains("PGM pixels: truncated: 2 bytes"), "{msg}");
+    // One more pixel than the limit.
+    let msg = error_of(
+        "over-by-one",
+        YAML,
+        format!("P5 {} 1 255\n", MAX_MAP_CELLS + 1).as_bytes(),
+    );
+    assert!(msg.contains(&limit), "{msg}");
+}
+
+#[test]
+fn pgm_files_are_read_within_their_declared_size() {
+    use nav_sim::ros_map::MAX_PGM_HEADER_BYTES;
+    // A header drowned in comments.
+    let mut long = b"P5\n".to_vec();
+    long.extend(
+        std::iter::repeat_n(b"# padding\n".as_slice(), MAX_PGM_HEADER_BYTES / 10 + 1).flatten(),
+    );
+    long.extend_from_slice(b"2 1 255\n\x00\xff");
+    let msg = error_of("long-header", YAML, &long);
+    assert!(msg.contains("PGM header: is longer than"), "{msg}");
+    // An ASCII image far larger than its pixels need.
+    let mut padded = b"P2 2 1 255 0 255".to_vec();
+    padded.resize(padded.len() + 2 * MAX_PGM_HEADER_BYTES, b' ');
+    let msg = error_of("ascii-padded", YAML, &padded);
+    assert!(msg.contains("bytes a pixel"), "{msg}");
+    // Bytes after a binary image's pixels are not read and do no harm.
+    let mut trailing = b"P5 2 1 255\n\x00\xff".to_vec();
+    trailing.resize(4 * MAX_PGM_HEADER_BYTES, 7);
+    let dir = folder("trailing");
+    let grid = load_ros_map(&write(&dir, YAML, &trailing), &MapFrame::default()).unwrap();
+    assert_eq!(grid.cells(), &[true, false]);
+    // A 60 kB bad token is quoted cut short.
+    let mut token = b"P5 ".to_vec();
+    token.resize(60_000, b'9');
+    token.extend_from_slice(b"x 1 255\n");
+    let msg = error_of("long-token", YAML, &token);
+    assert!(
+        msg.len() < 300 && msg.contains("PGM "),
+        "{} bytes: {}",
+        msg.len(),
+        &msg[..msg.len().min(300)]
+    );
+}
+
+#[test]
+fn yaml_files_are_bounded_and_keys_given_once() {
+    use nav_sim::ros_map::MAX_TEXT_FILE_BYTES;
+    let good = b"P5 2 1 255\n\x00\xff".to_vec();
+    let msg = error_of("twice", &format!("{YAML}resolution: 0.1\n"), &good);
+    assert!(
+        msg.contains("m.yaml: field `resolution`: given twice (lines 2 and 7)"),
+        "{msg}"
+    );
+    let msg = error_of("line", &YAML.replace("0.65", "high"), &good);
+    assert!(
+        msg.contains("field `occupied_thresh`") && msg.contains("(line 5)"),
+        "{msg}"
+    );
+    let huge = format!("{YAML}#{}\n", "x".repeat(MAX_TEXT_FILE_BYTES as usize));
+    let msg = error_of("huge-yaml", &huge, &good);
+    assert!(
+        msg.contains("m.yaml: cannot read") && msg.contains("limit"),
+        "{msg}"
+    );
+    // A resolution whose map reaches past the largest float.
+    let msg = error_of("far", &YAML.replace("0.05", "3e38"), &good);
+    assert!(
+        msg.contains("m.yaml: field `resolution`") && msg.contains("beyond"),
+        "{msg}"
+    );
+}
