@@ -57,6 +57,31 @@ fn point<'de, D: serde::Deserializer<'de>>(d: D) -> Result<[f32; 2], D::Error> {
     d.deserialize_seq(PointVisitor)
 }
 
+/// A step limit: a whole number in [1, [`MAX_SCENARIO_STEPS`]], so that neither a float nor
+/// a number beyond the limit passes (the evaluation would otherwise cut it off silently).
+fn step_limit<'de, D: serde::Deserializer<'de>>(d: D) -> Result<usize, D::Error> {
+    struct StepsVisitor;
+    impl serde::de::Visitor<'_> for StepsVisitor {
+        type Value = usize;
+        fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+            write!(f, "a whole number of steps in [1, {MAX_SCENARIO_STEPS}]")
+        }
+        fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<usize, E> {
+            usize::try_from(v)
+                .ok()
+                .filter(|n| (1..=MAX_SCENARIO_STEPS).contains(n))
+                .ok_or_else(|| E::invalid_value(serde::de::Unexpected::Unsigned(v), &self))
+        }
+        fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<usize, E> {
+            match u64::try_from(v) {
+                Ok(v) => self.visit_u64(v),
+                Err(_) => Err(E::invalid_value(serde::de::Unexpected::Signed(v), &self)),
+            }
+        }
+    }
+    d.deserialize_u64(StepsVisitor)
+}
+
 /// The robot's part of a scenario file.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -95,7 +120,7 @@ struct ScenarioFile {
     resolution_factor: f32,
     #[serde(default = "default_goal_radius")]
     goal_radius: f32,
-    #[serde(default = "default_max_steps")]
+    #[serde(default = "default_max_steps", deserialize_with = "step_limit")]
     max_steps: usize,
     robot: RobotSpec,
     #[serde(default)]
@@ -209,12 +234,6 @@ impl Scenario {
             return Err(err(
                 "goal_radius",
                 format!("{} must be a positive number", spec.goal_radius),
-            ));
-        }
-        if !(1..=MAX_SCENARIO_STEPS).contains(&spec.max_steps) {
-            return Err(err(
-                "max_steps",
-                format!("{} must lie in [1, {MAX_SCENARIO_STEPS}]", spec.max_steps),
             ));
         }
         if spec.pedestrians.len() > MAX_SCENARIO_PEDESTRIANS {

@@ -14,8 +14,15 @@ use nav_sim::ros_map::{MAX_MAP_CELLS, MapFrame, load_ros_map};
 use nav_sim::scenario::{MAX_SCENARIO_PEDESTRIANS, MAX_SCENARIO_STEPS, Scenario};
 use proptest::prelude::*;
 
-/// Cases per sweep.
+/// Cases per sweep, unless `PROPTEST_CASES` says otherwise.
 const CASES: u32 = 3000;
+
+fn cases() -> u32 {
+    std::env::var("PROPTEST_CASES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(CASES)
+}
 
 /// Longest a single case may take (a release build needs well under a second).
 const CASE_TIME: Duration = Duration::from_secs(10);
@@ -53,9 +60,11 @@ fn check_budget(started: Instant, case: &str) -> Result<(), TestCaseError> {
 /// A header number: small, at the limits, huge, or not a number at all.
 fn header_number() -> impl Strategy<Value = String> {
     prop_oneof![
-        4 => (0_u64..64).prop_map(|n| n.to_string()),
+        3 => (0_u64..64).prop_map(|n| n.to_string()),
         1 => (0_u64..5000).prop_map(|n| n.to_string()),
-        1 => prop::sample::select(vec![
+        // Powers of two and their neighbours: products that reach and pass 2^64.
+        3 => (0_u32..64, -1_i8..=1).prop_map(|(k, d)| (1_u64 << k).wrapping_add_signed(d.into()).to_string()),
+        2 => prop::sample::select(vec![
             "4096", "4097", "16777216", "16777217", "65535", "65536", "100000",
             "2147483648", "4294967296", "18446744073709551615", "18446744073709551616",
             "99999999999999999999999", "-1", "0", "+3", "1e3", "0x10", "",
@@ -79,7 +88,11 @@ fn separator() -> impl Strategy<Value = String> {
 /// A PGM file: a random header (magic, width, height, maxval) and a random body, or a valid
 /// small image with a few of its bytes changed.
 fn pgm_file() -> impl Strategy<Value = Vec<u8>> {
-    let magic = prop::sample::select(vec!["P5", "P2", "P6", "p5", "P", ""]);
+    let magic = prop_oneof![
+        4 => Just("P5"),
+        4 => Just("P2"),
+        1 => prop::sample::select(vec!["P6", "p5", "P", ""]),
+    ];
     let header = (
         magic,
         header_number(),
@@ -214,7 +227,8 @@ fn load(dir: &Path, yaml: &str, pgm: &[u8], frame: &MapFrame) -> Result<(), Test
         }
         Err(e) => {
             let msg = e.to_string();
-            prop_assert!(msg.contains("m.pgm") || msg.contains("m.yaml"), "{msg}");
+            // It names the file: the YAML, the PGM, or the image the YAML points at.
+            prop_assert!(msg.starts_with(&dir.display().to_string()), "{msg}");
         }
     }
     check_budget(started, "map")
@@ -318,7 +332,7 @@ fn scenario_file() -> impl Strategy<Value = String> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: CASES, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: cases(), ..ProptestConfig::default() })]
 
     #[test]
     #[ignore = "long sweep: run with --ignored"]

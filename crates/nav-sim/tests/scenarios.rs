@@ -156,16 +156,21 @@ fn nothing_in_a_scenario_is_dropped_or_capped_silently() {
         t.replace("max_steps = 1000", "max_steps = 1e12")
     });
     assert!(
-        msg.contains("field `max_steps`: line 8, column 13"),
+        msg.contains("field `max_steps`: line 8, column 13: invalid type: floating point")
+            && msg.contains("expected a whole number of steps in [1, 100000]"),
         "{msg}"
     );
     let msg = corridor_error("steps-big", |t| {
         t.replace("max_steps = 1000", "max_steps = 1000000000000")
     });
     assert!(
-        msg.contains("field `max_steps`: 1000000000000 must lie in [1, 100000]"),
+        msg.contains("field `max_steps`: line 8, column 13: invalid value: integer `1000000000000`, expected a whole number of steps in [1, 100000]"),
         "{msg}"
     );
+    let msg = corridor_error("steps-zero", |t| {
+        t.replace("max_steps = 1000", "max_steps = 0")
+    });
+    assert!(msg.contains("invalid value: integer `0`"), "{msg}");
     let msg = corridor_error("syntax", |t| t.replace("heading = 0.0", "heading = 0.0.0"));
     assert!(
         msg.contains("field `robot.heading`: line 12, column"),
