@@ -230,6 +230,7 @@ mod tests {
             OccupancyGrid::new_free(4, 3, 1e38, [0.0, 0.0]),
             Err(GridError::BadExtent { .. })
         ));
-        assert!(OccupancyGrid::new_free(4, 3, 1.0, [f32::MAX, 0.0]).is_err());
+        assert!(OccupancyGrid::new_free(4, 3, 1e37, [3.3e38, 0.0]).is_err());
+        assert!(OccupancyGrid::new_free(4, 3, 1e37, [3.0e38, 0.0]).is_ok());
     }
 }
