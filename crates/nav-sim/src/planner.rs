@@ -88,8 +88,9 @@ pub enum PlannerError {
 }
 
 /// Most coarse cells a planner may have: 4 Mi, a 512 m square at the default 0.25 m cell.
-/// Building one takes about 40 bytes a cell (160 MiB at the limit); the shipped scenario maps
-/// need at most 0.2 Mi cells.
+/// Building one at the limit peaks at about 70 MiB (17 bytes a cell, measured), and each
+/// thread's A* buffers take 12 bytes a cell more; A* costs stay far below `u32::MAX`. The
+/// shipped scenario maps need at most 0.2 Mi cells.
 pub const MAX_PLANNER_CELLS: usize = 1 << 22;
 
 /// Largest inflation, in coarse cells: the free-space test visits every cell this close to a

@@ -19,8 +19,9 @@ use std::path::{Path, PathBuf};
 use crate::grid::{GridError, OccupancyGrid};
 
 /// Most pixels a map image may have: 16 Mi (a 4096 x 4096 image, 205 m square at 0.05 m a
-/// pixel). The world built from it takes about 40 bytes a pixel, 0.6 GiB at the limit; the
-/// shipped maps have at most 3.5 Mi pixels.
+/// pixel). Building the world of a grid at the limit peaks at about 300 MiB (18 bytes a
+/// pixel, measured, most of it the ray caster's distance transform); the shipped maps have at
+/// most 3.5 Mi pixels.
 pub const MAX_MAP_CELLS: usize = 1 << 24;
 
 /// Largest YAML or TOML file read (map metadata, scenarios): 1 MiB.

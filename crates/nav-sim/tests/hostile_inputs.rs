@@ -3,7 +3,7 @@
 //! error that names the file, never in a panic, and the process's peak memory must stay far
 //! below what a hostile header declares. The sweeps take minutes, so they are ignored by
 //! default; run them with
-//! `cargo test --release -p nav-sim --test hostile_inputs -- --ignored`.
+//! `cargo test -p nav-sim --test hostile_inputs -- --ignored` (`PROPTEST_CASES` sets the cases).
 //! (The concrete faults they look for have fast tests in `map_loader.rs` and `scenarios.rs`.)
 
 use std::path::{Path, PathBuf};
@@ -15,7 +15,7 @@ use nav_sim::scenario::{MAX_SCENARIO_PEDESTRIANS, MAX_SCENARIO_STEPS, Scenario};
 use proptest::prelude::*;
 
 /// Cases per sweep, unless `PROPTEST_CASES` says otherwise.
-const CASES: u32 = 3000;
+const CASES: u32 = 10_000;
 
 fn cases() -> u32 {
     std::env::var("PROPTEST_CASES")
