@@ -85,12 +85,12 @@ impl Default for MapFrame {
 #[derive(Debug, thiserror::Error)]
 pub enum MapError {
     /// The file could not be read.
-    #[error("{}: cannot read: {source}", path.display())]
+    #[error("{}: cannot read: {cause}", path.display())]
     Io {
         /// The file.
         path: PathBuf,
         /// What the system said.
-        source: std::io::Error,
+        cause: std::io::Error,
     },
     /// A YAML line or key is wrong.
     #[error("{}: field `{field}`: {problem}", path.display())]
@@ -113,7 +113,7 @@ pub enum MapError {
         problem: String,
     },
     /// The scaled resolution or the origin gives no valid grid.
-    #[error("{}: field `resolution` {resolution} m times the resolution factor {factor}: {source}", path.display())]
+    #[error("{}: field `resolution` {resolution} m times the resolution factor {factor}: {cause}", path.display())]
     Grid {
         /// The YAML file.
         path: PathBuf,
@@ -122,7 +122,7 @@ pub enum MapError {
         /// The factor the frame multiplied it by.
         factor: f32,
         /// Why the grid was refused.
-        source: GridError,
+        cause: GridError,
     },
 }
 
@@ -171,19 +171,19 @@ pub fn load_ros_map(yaml_path: &Path, frame: &MapFrame) -> Result<OccupancyGrid,
             };
         }
     }
-    OccupancyGrid::from_cells(w, h, resolution, origin, occupied).map_err(|source| MapError::Grid {
+    OccupancyGrid::from_cells(w, h, resolution, origin, occupied).map_err(|cause| MapError::Grid {
         path: yaml_path.to_path_buf(),
         resolution: meta.resolution,
         factor: frame.resolution_factor,
-        source,
+        cause,
     })
 }
 
 /// Parses the map_server keys of a YAML file; unknown keys and bad values are errors.
 pub fn read_metadata(yaml_path: &Path) -> Result<MapMetadata, MapError> {
-    let text = read_text_bounded(yaml_path).map_err(|source| MapError::Io {
+    let text = read_text_bounded(yaml_path).map_err(|cause| MapError::Io {
         path: yaml_path.to_path_buf(),
-        source,
+        cause,
     })?;
     let err = |field: &str, problem: String| MapError::Yaml {
         path: yaml_path.to_path_buf(),
@@ -326,9 +326,9 @@ struct GreyImage {
 /// Reads a binary (P5) or ascii (P2) PGM image: the header first, then only the bytes its
 /// size needs, after checking that size against [`MAX_MAP_CELLS`].
 fn read_pgm(path: &Path) -> Result<GreyImage, MapError> {
-    let io = |source| MapError::Io {
+    let io = |cause| MapError::Io {
         path: path.to_path_buf(),
-        source,
+        cause,
     };
     let err = |field: &'static str, problem: String| MapError::Image {
         path: path.to_path_buf(),
