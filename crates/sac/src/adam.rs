@@ -14,8 +14,10 @@ use burn::tensor::{Tensor, TensorData};
 use crate::error::{Result, SacError};
 use crate::framed::{FramedReader, FramedWriter};
 
-/// Adam state for one module: first and second moments per parameter, in visiting order.
-#[derive(Debug, Clone, PartialEq)]
+/// Adam state for one module (or one host vector): first and second moments per parameter,
+/// in visiting order.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub(crate) struct Adam {
     beta1: f32,
     beta2: f32,
@@ -41,18 +43,30 @@ impl Adam {
 
     /// One step: `module`'s parameters with gradients in `grads` move, the others stay.
     pub(crate) fn step<M: Module>(&mut self, lr: f64, module: M, grads: GradientsParams) -> M {
-        self.t += 1;
-        let t = self.t as i32;
-        let bias1 = 1.0 - f64::from(self.beta1).powi(t);
-        let bias2 = 1.0 - f64::from(self.beta2).powi(t);
+        let (step_size, inv_sqrt_bias2) = self.advance(lr);
         let mut mapper = StepMapper {
             adam: self,
             grads,
             index: 0,
-            step_size: (lr / bias1) as f32,
-            inv_sqrt_bias2: (1.0 / bias2.sqrt()) as f32,
+            step_size,
+            inv_sqrt_bias2,
         };
         module.map(&mut mapper)
+    }
+
+    /// One step of a single host vector `p` with gradient `g`.
+    pub(crate) fn step_host(&mut self, lr: f64, p: &mut [f32], g: &[f32]) {
+        let (step_size, inv_sqrt_bias2) = self.advance(lr);
+        self.update(0, p, g, step_size, inv_sqrt_bias2);
+    }
+
+    /// Counts a step; returns its bias-corrected step size and `1 / sqrt(1 - beta2^t)`.
+    fn advance(&mut self, lr: f64) -> (f32, f32) {
+        self.t += 1;
+        let t = self.t as i32;
+        let bias1 = 1.0 - f64::from(self.beta1).powi(t);
+        let bias2 = 1.0 - f64::from(self.beta2).powi(t);
+        ((lr / bias1) as f32, (1.0 / bias2.sqrt()) as f32)
     }
 
     fn update(

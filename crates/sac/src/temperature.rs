@@ -1,57 +1,44 @@
 //! The entropy temperature alpha, learnt as `log alpha` with a scalar Adam.
 //!
 //! The loss is linear in `log alpha` with a gradient that is one number per update, so the
-//! temperature lives on the host: no tensor, no tape, and the same steps as PyTorch's Adam.
+//! temperature lives on the host: no tensor, no tape, and the networks' Adam on one value.
 
 use serde::{Deserialize, Serialize};
 
+use crate::adam::Adam;
 use crate::config::SacConfig;
 
-/// `log alpha`, its target entropy and its Adam moments.
+/// `log alpha`, its target entropy and its optimiser (the networks' Adam, on one value, as
+/// PyTorch steps a one-element `log_alpha` tensor).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(crate) struct Temperature {
-    pub(crate) log_alpha: f64,
+    pub(crate) log_alpha: f32,
     pub(crate) target_entropy: f64,
-    /// Adam first and second moments and step count.
-    pub(crate) m: f64,
-    pub(crate) v: f64,
-    pub(crate) t: u64,
-    beta1: f64,
-    beta2: f64,
-    epsilon: f64,
+    adam: Adam,
 }
 
 impl Temperature {
     pub(crate) fn new(config: &SacConfig, target_entropy: f64) -> Self {
         Self {
-            log_alpha: config.initial_alpha.ln(),
+            log_alpha: config.initial_alpha.ln() as f32,
             target_entropy,
-            m: 0.0,
-            v: 0.0,
-            t: 0,
-            beta1: 0.9,
-            beta2: 0.999,
-            epsilon: config.adam_epsilon,
+            adam: Adam::new(config.adam_epsilon),
         }
     }
 
     pub(crate) fn alpha(&self) -> f64 {
-        self.log_alpha.exp()
+        f64::from(self.log_alpha).exp()
     }
 
     /// One Adam step on `J(log alpha) = -log alpha * (mean_log_prob + H_target)`; returns `J`
     /// before the step.
     pub(crate) fn step(&mut self, mean_log_prob: f64, lr: f64) -> f64 {
         let slack = mean_log_prob + self.target_entropy;
-        let loss = -self.log_alpha * slack;
-        let grad = -slack;
-        self.t += 1;
-        self.m = self.beta1 * self.m + (1.0 - self.beta1) * grad;
-        self.v = self.beta2 * self.v + (1.0 - self.beta2) * grad * grad;
-        let m_hat = self.m / (1.0 - self.beta1.powi(self.t as i32));
-        let v_hat = self.v / (1.0 - self.beta2.powi(self.t as i32));
-        self.log_alpha -= lr * m_hat / (v_hat.sqrt() + self.epsilon);
+        let loss = -f64::from(self.log_alpha) * slack;
+        let mut p = [self.log_alpha];
+        self.adam.step_host(lr, &mut p, &[-slack as f32]);
+        self.log_alpha = p[0];
         loss
     }
 }
@@ -78,6 +65,6 @@ mod tests {
         // Adam's first step moves by the learning rate.
         let mut one = Temperature::new(&config, 0.0);
         one.step(-1.0, 1e-3);
-        assert!((one.log_alpha + 1e-3).abs() < 1e-9, "{}", one.log_alpha);
+        assert!((one.log_alpha + 1e-3).abs() < 1e-6, "{}", one.log_alpha);
     }
 }
