@@ -409,6 +409,5 @@ fn heading_score(pose: [f32; 3], goal: [f32; 2]) -> f32 {
     1.0 - error.abs() / PI
 }
 
-
 #[cfg(test)]
 mod tests;

@@ -1,7 +1,6 @@
 //! One scenario evaluated for every chosen method and protocol, with its figures.
 
 use crate::methods::Selected;
-use fileio::write_atomic;
 use crate::progress::RunProgress;
 use anyhow::{Context, Result};
 use bench::figure::{DrawnPath, TrajectoryFigure, svg_to_png, trajectory_svg};
@@ -9,6 +8,7 @@ use bench::protocol::Protocol;
 use bench::runner::{EvalConfig, EvalEnv, RunRecord, evaluate, outcomes};
 use bench::scenario::TestScenario;
 use bench::stats::{Summary, summarize};
+use fileio::write_atomic;
 use nav_sim::env::Observation;
 use std::path::Path;
 

@@ -64,7 +64,11 @@ fn siblings_left(out: &Path) -> Vec<String> {
 fn a_config_with_an_unknown_key_names_file_key_and_line_and_writes_nothing() {
     let dir = scratch("badkey");
     let config = dir.join("bad.toml");
-    std::fs::write(&config, "stage = \"low_level\"\nsteps = 10\nlearning_rat = 3\n").unwrap();
+    std::fs::write(
+        &config,
+        "stage = \"low_level\"\nsteps = 10\nlearning_rat = 3\n",
+    )
+    .unwrap();
     let out = dir.join("run");
     let o = run(&[
         "--config",
@@ -158,7 +162,10 @@ fn ctrl_c_saves_a_checkpoint_and_exits_130_and_the_run_resumes() {
     let dir = scratch("ctrlc");
     let out = dir.join("run");
     let mut child = spawn(&out, false, 1_000_000);
-    wait_for(&out.join("checkpoint").join("manifest.json"), Duration::from_secs(120));
+    wait_for(
+        &out.join("checkpoint").join("manifest.json"),
+        Duration::from_secs(120),
+    );
     let killed = Command::new("kill")
         .args(["-INT", &child.id().to_string()])
         .status()
@@ -193,7 +200,9 @@ fn a_run_killed_at_arbitrary_moments_resumes_to_its_budget() {
     let o = spawn(&reference, false, budget).wait_with_output().unwrap();
     assert!(o.status.success(), "{}", stderr(&o));
     let full = started.elapsed().as_secs_f64();
-    let fractions = [0.3, 0.05, 0.6, 0.45, 0.15, 0.8, 0.35, 0.7, 0.02, 0.5, 0.25, 0.9];
+    let fractions = [
+        0.3, 0.05, 0.6, 0.45, 0.15, 0.8, 0.35, 0.7, 0.02, 0.5, 0.25, 0.9,
+    ];
     let mut finished = false;
     let mut kills = 0;
     for (attempt, fraction) in fractions.iter().cycle().take(40).enumerate() {

@@ -98,10 +98,26 @@ fn recover_dir_puts_back_a_retired_folder_and_removes_leftovers() {
 #[test]
 fn siblings_are_recognised_by_name_and_pid() {
     let path = Path::new("runs/a/checkpoint");
-    assert!(is_sibling(path, "old", Path::new("runs/a/.checkpoint.old-123")));
-    assert!(!is_sibling(path, "old", Path::new("runs/a/.checkpoint.old-")));
-    assert!(!is_sibling(path, "old", Path::new("runs/a/.checkpoint.old-1x")));
-    assert!(!is_sibling(path, "tmp", Path::new("runs/a/.checkpoint.old-12")));
+    assert!(is_sibling(
+        path,
+        "old",
+        Path::new("runs/a/.checkpoint.old-123")
+    ));
+    assert!(!is_sibling(
+        path,
+        "old",
+        Path::new("runs/a/.checkpoint.old-")
+    ));
+    assert!(!is_sibling(
+        path,
+        "old",
+        Path::new("runs/a/.checkpoint.old-1x")
+    ));
+    assert!(!is_sibling(
+        path,
+        "tmp",
+        Path::new("runs/a/.checkpoint.old-12")
+    ));
     assert_eq!(
         sibling(path, "tmp"),
         PathBuf::from(format!("runs/a/.checkpoint.tmp-{}", std::process::id()))

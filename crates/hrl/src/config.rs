@@ -275,10 +275,7 @@ impl TrainConfig {
                 .get(span)
                 .map(|k| format!(" (at `{}`)", k.trim()))
                 .unwrap_or_default();
-            format!(
-                "line {line}, column {column}: {}{key}",
-                e.message().trim()
-            )
+            format!("line {line}, column {column}: {}{key}", e.message().trim())
         })
     }
 
@@ -324,7 +321,10 @@ impl TrainConfig {
         }
         if self.validation.every > 0 {
             if self.validation.suite.as_os_str().is_empty() {
-                return bad("validation.suite", "is needed when validation.every is above 0");
+                return bad(
+                    "validation.suite",
+                    "is needed when validation.every is above 0",
+                );
             }
             if self.validation.runs == 0 {
                 return bad("validation.runs", "must be at least 1");
@@ -366,7 +366,10 @@ mod tests {
     fn unknown_keys_are_rejected_with_their_name() {
         let err =
             TrainConfig::from_toml_str("stage = \"hrl\"\nsteps = 1\nstepz = 3\n").unwrap_err();
-        assert!(err.contains("stepz") && err.contains("line 3, column 1"), "{err}");
+        assert!(
+            err.contains("stepz") && err.contains("line 3, column 1"),
+            "{err}"
+        );
         let err =
             TrainConfig::from_toml_str("stage = \"hrl\"\nsteps = 1\n[sac]\nlearning_rat = 1e-3\n")
                 .unwrap_err();

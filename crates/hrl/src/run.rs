@@ -251,7 +251,10 @@ mod tests {
             METRICS_HEADER.split(',').count()
         );
         // A resume from step 0 drops the later row, and a half-written line.
-        let mut file = OpenOptions::new().append(true).open(run.metrics_path()).unwrap();
+        let mut file = OpenOptions::new()
+            .append(true)
+            .open(run.metrics_path())
+            .unwrap();
         file.write_all(b"9,1,2").unwrap();
         run.truncate_metrics(0).unwrap();
         let text = fs::read_to_string(run.metrics_path()).unwrap();

@@ -580,10 +580,9 @@ impl<'a> TrainingLoop<'a> {
         };
         self.buffer
             .push(&d.obs, &d.action, d.reward, &self.next_obs, step.terminated)?;
-        if let (TrainedLevel::High { episodes, .. }, true) = (
-            &mut self.level,
-            self.config.high_level.hindsight_goals > 0,
-        ) {
+        if let (TrainedLevel::High { episodes, .. }, true) =
+            (&mut self.level, self.config.high_level.hindsight_goals > 0)
+        {
             episodes[w].push(ClosedDecision {
                 obs: d.obs,
                 action: d.action,
@@ -633,9 +632,7 @@ impl<'a> TrainingLoop<'a> {
         }
         self.state.episodes += 1;
         self.state.world_episodes[w] += 1;
-        self.observations[w] = result
-            .reset_observation
-            .unwrap_or(result.step.observation);
+        self.observations[w] = result.reset_observation.unwrap_or(result.step.observation);
         self.begin_episode(w)
     }
 
@@ -647,8 +644,8 @@ impl<'a> TrainingLoop<'a> {
         {
             return Ok(());
         }
-        self.state.updates_due += self.decisions.len() as f64 * sac.updates_per_step as f64
-            / sac.train_every as f64;
+        self.state.updates_due +=
+            self.decisions.len() as f64 * sac.updates_per_step as f64 / sac.train_every as f64;
         while self.state.updates_due >= 1.0 {
             self.last_stats = Some(self.agent.update(&self.buffer)?);
             self.state.updates_due -= 1.0;
@@ -684,7 +681,9 @@ impl<'a> TrainingLoop<'a> {
     ) -> Result<(), HrlError> {
         let every = self.config.validation.every;
         let just_scored = self.next_validation.saturating_sub(every) == self.state.env_steps;
-        if every == 0 || (last && just_scored) || (!last && self.state.env_steps < self.next_validation)
+        if every == 0
+            || (last && just_scored)
+            || (!last && self.state.env_steps < self.next_validation)
         {
             return Ok(());
         }
@@ -696,12 +695,16 @@ impl<'a> TrainingLoop<'a> {
             path: self.config.validation.suite.clone(),
             problem: format!("validation at step {}: {problem}", self.state.env_steps),
         })?;
-        self.run.append_validation(self.state.env_steps, score.success, score.collision)?;
+        self.run
+            .append_validation(self.state.env_steps, score.success, score.collision)?;
         if self.state.best.is_none_or(|best| score.beats(&best.score)) {
             let best = self.run.root().join(format!("{stage}.best.policy"));
             for (from, to) in [
                 (latest.clone(), best.clone()),
-                (ModelCard::path_beside(&latest), ModelCard::path_beside(&best)),
+                (
+                    ModelCard::path_beside(&latest),
+                    ModelCard::path_beside(&best),
+                ),
             ] {
                 fileio::write_atomic(&to, &fileio::read(&from)?)?;
             }
@@ -862,13 +865,14 @@ fn resume_learner(
     let (agent, buffer) = Sac::load_checkpoint(&dir, device)?;
     agent.ensure_compatible(&layout, &sac::ActionBounds::new(&low, &high)?)?;
     let path = run.loop_state_path();
-    let mut state: LoopState = serde_json::from_slice(&sac::read_checkpoint_file(&dir, LOOP_STATE)?)
-        .map_err(|e| HrlError::Run {
-            path: path.clone(),
-            problem: format!("not a valid loop state: {e}"),
+    let mut state: LoopState =
+        serde_json::from_slice(&sac::read_checkpoint_file(&dir, LOOP_STATE)?).map_err(|e| {
+            HrlError::Run {
+                path: path.clone(),
+                problem: format!("not a valid loop state: {e}"),
+            }
         })?;
-    if state.env_steps != agent.counters().env_steps || state.world_episodes.len() != config.envs
-    {
+    if state.env_steps != agent.counters().env_steps || state.world_episodes.len() != config.envs {
         return Err(HrlError::Run {
             path,
             problem: "does not match the learner checkpoint beside it (different step count \
@@ -956,7 +960,16 @@ mod tests {
         let _ = std::fs::remove_dir_all(&dir);
         let run = RunDir::new(&dir);
         let stop = AtomicBool::new(false);
-        train(&smoke_config(), &run, false, "test", &stop, &mut |_, _| {}, None).unwrap();
+        train(
+            &smoke_config(),
+            &run,
+            false,
+            "test",
+            &stop,
+            &mut |_, _| {},
+            None,
+        )
+        .unwrap();
         let low = run.policy_path("low_level");
 
         // Eq. 5 pays -1 per step (0 on reaching the goal): a decision held for 3 steps

@@ -78,8 +78,7 @@ fn every_stage_trains_and_the_hierarchy_drives() {
             panic!("{stage} is a level of the hierarchy");
         };
         let low = LowLevelController::load(&low_policy, &device).unwrap();
-        let mut held =
-            Navigator::hierarchy(low, card.encoder(level).unwrap(), Arc::new(policy), 3);
+        let mut held = Navigator::hierarchy(low, card.encoder(level).unwrap(), Arc::new(policy), 3);
         for _ in 0..10 {
             let action = held.act(&obs).unwrap();
             obs = env.step(action).unwrap().observation;

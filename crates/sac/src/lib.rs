@@ -44,8 +44,8 @@ mod train;
 
 pub use agent::{Counters, Sac, UpdateStats};
 pub use buffer::{Batch, ReplayBuffer, Storage};
-pub use checkpoint::read_checkpoint_file;
 pub use burn::tensor::Device;
+pub use checkpoint::read_checkpoint_file;
 pub use config::{SacConfig, UpdateOrder};
 pub use device::{DeviceChoice, with_cpu_threads};
 pub use error::{Result, SacError};

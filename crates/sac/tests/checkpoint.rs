@@ -126,7 +126,11 @@ fn extra_files_commit_with_the_checkpoint_and_are_checked() {
     let err = sac::read_checkpoint_file(&ckpt, "state.json").unwrap_err();
     assert!(err.to_string().contains("checksum"), "{err}");
     // The learner's own names are not free.
-    assert!(agent.save_checkpoint(&ckpt, None, &[("actor.bpk", &b"x"[..])]).is_err());
+    assert!(
+        agent
+            .save_checkpoint(&ckpt, None, &[("actor.bpk", &b"x"[..])])
+            .is_err()
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
