@@ -175,10 +175,9 @@ fn ctrl_c_saves_a_checkpoint_and_exits_130_and_the_run_resumes() {
     assert_eq!(o.status.code(), Some(130), "{}", stderr(&o));
     assert!(stderr(&o).contains("resume"), "{}", stderr(&o));
     assert!(!out.join("low_level.policy").exists());
-    let meta: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(out.join("meta.json")).unwrap()).unwrap();
-    let done = meta["env_steps"].as_u64().unwrap();
-    assert!(done > 0 && meta["finished"] == false, "{meta}");
+    let meta = hrl::run::RunDir::new(&out).load_meta().unwrap();
+    let done = meta.env_steps;
+    assert!(done > 0 && !meta.finished, "{meta:?}");
 
     let budget = (done + 240).to_string();
     let o = run(&["--resume", &out.display().to_string(), "--steps", &budget]);
