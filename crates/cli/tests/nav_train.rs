@@ -161,7 +161,7 @@ fn wait_for(path: &Path, limit: Duration) {
 fn ctrl_c_saves_a_checkpoint_and_exits_130_and_the_run_resumes() {
     let dir = scratch("ctrlc");
     let out = dir.join("run");
-    let mut child = spawn(&out, false, 1_000_000);
+    let child = spawn(&out, false, 1_000_000);
     wait_for(
         &out.join("checkpoint").join("manifest.json"),
         Duration::from_secs(120),

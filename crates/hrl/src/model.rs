@@ -191,7 +191,8 @@ mod tests {
         std::fs::create_dir_all(&dir).unwrap();
         let policy = dir.join("x.policy");
         std::fs::write(&policy, b"").unwrap();
-        let bad: [(&str, fn(&mut ModelCard)); 7] = [
+        type Spoil = fn(&mut ModelCard);
+        let bad: [(&str, Spoil); 7] = [
             ("robot.v_max", |c| c.robot.v_max = 0.0),
             ("robot.v_max", |c| c.robot.v_max = -0.5),
             ("robot.v_max", |c| c.robot.v_max = 50.0),
