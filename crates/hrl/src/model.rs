@@ -165,9 +165,15 @@ impl ModelCard {
         )
     }
 
-    /// Writes the card beside `policy`, atomically.
+    /// Checks the card and writes it beside `policy`, atomically (a card that would not load
+    /// is never written).
     pub fn save_beside(&self, policy: &Path) -> Result<(), HrlError> {
-        Ok(fileio::write_json(&Self::path_beside(policy), self)?)
+        let path = Self::path_beside(policy);
+        self.validate().map_err(|problem| HrlError::Run {
+            path: path.clone(),
+            problem,
+        })?;
+        Ok(fileio::write_json(&path, self)?)
     }
 
     /// The encoder that feeds this policy at `level`.
@@ -192,31 +198,49 @@ mod tests {
         let policy = dir.join("x.policy");
         std::fs::write(&policy, b"").unwrap();
         type Spoil = fn(&mut ModelCard);
-        let bad: [(&str, Spoil); 7] = [
+        let card_path = ModelCard::path_beside(&policy);
+        let bad: [(&str, Spoil); 8] = [
             ("robot.v_max", |c| c.robot.v_max = 0.0),
             ("robot.v_max", |c| c.robot.v_max = -0.5),
             ("robot.v_max", |c| c.robot.v_max = 50.0),
             ("robot.w_max", |c| c.robot.w_max = 50.0),
-            ("robot.w_max", |c| c.robot.w_max = f32::NAN),
             ("beams = 0", |c| c.beams = 0),
             ("hold = 0", |c| c.hold = 0),
+            ("hold = 4", |c| {
+                c.stage = Stage::LowLevel;
+                c.hold = 4;
+            }),
+            ("robot.w_max", |c| c.robot.w_max = f32::NAN),
         ];
         for (field, spoil) in bad {
             let mut c = card();
             spoil(&mut c);
-            c.save_beside(&policy).unwrap();
+            let err = c.save_beside(&policy).unwrap_err().to_string();
+            assert!(
+                err.contains("x.card.json") && err.contains(field),
+                "{field}: {err}"
+            );
+            if c.robot.w_max.is_nan() {
+                continue; // JSON has no NaN: such a card cannot be written by hand either.
+            }
+            // Written by hand, the same card is refused on loading.
+            fileio::write_json(&card_path, &c).unwrap();
             let err = ModelCard::load_beside(&policy).unwrap_err().to_string();
             assert!(
                 err.contains("x.card.json") && err.contains(field),
                 "{field}: {err}"
             );
         }
-        let mut low = card();
-        low.stage = Stage::LowLevel;
-        low.hold = 4;
-        low.save_beside(&policy).unwrap();
+        // A card whose number is JSON's null (what a NaN serialises to) names file and place.
+        let mut value = serde_json::to_value(card()).unwrap();
+        value["robot"]["w_max"] = serde_json::Value::Null;
+        let text = serde_json::to_string(&value).unwrap();
+        std::fs::write(&card_path, text).unwrap();
         let err = ModelCard::load_beside(&policy).unwrap_err().to_string();
-        assert!(err.contains("hold = 4"), "{err}");
+        assert!(
+            err.contains("x.card.json") && err.contains("not a valid model card"),
+            "{err}"
+        );
         std::fs::remove_dir_all(&dir).unwrap();
     }
 
