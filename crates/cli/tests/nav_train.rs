@@ -212,8 +212,17 @@ fn a_run_killed_at_arbitrary_moments_resumes_to_its_budget() {
                 && siblings_left(&out)
                     .iter()
                     .any(|n| n.starts_with(".checkpoint.old-")));
+        // Each resume has less left to do: the kill lands at the fraction of what is left.
+        let done = if committed {
+            hrl::run::RunDir::new(&out)
+                .load_meta()
+                .map_or(0, |m| m.env_steps)
+        } else {
+            0
+        };
+        let left = (budget - done.min(budget)) as f64 / budget as f64;
         let mut child = spawn(&out, committed, budget);
-        std::thread::sleep(Duration::from_secs_f64(full * fraction));
+        std::thread::sleep(Duration::from_secs_f64(full * fraction * left.max(0.05)));
         match child.try_wait().unwrap() {
             Some(status) => {
                 let o = child.wait_with_output().unwrap();
