@@ -204,7 +204,17 @@ fn a_run_killed_at_arbitrary_moments_resumes_to_its_budget() {
     ];
     let mut finished = false;
     let mut kills = 0;
-    for (attempt, fraction) in fractions.iter().cycle().take(40).enumerate() {
+    // A run that ends before three kills landed (the machine got faster than during the
+    // reference run) starts again from nothing, with the time scale halved.
+    let mut scale = full;
+    for (attempt, fraction) in fractions.iter().cycle().take(60).enumerate() {
+        if finished {
+            if kills >= 3 {
+                break;
+            }
+            std::fs::remove_dir_all(&out).unwrap();
+            (finished, kills, scale) = (false, 0, scale / 2.0);
+        }
         // What a script around nav-train does: resume when a checkpoint was committed (a
         // kill between the two renames of a commit leaves it retired beside its folder).
         let committed = out.join("checkpoint").exists()
@@ -212,30 +222,20 @@ fn a_run_killed_at_arbitrary_moments_resumes_to_its_budget() {
                 && siblings_left(&out)
                     .iter()
                     .any(|n| n.starts_with(".checkpoint.old-")));
-        // Each resume has less left to do: the kill lands at the fraction of what is left.
-        let done = if committed {
-            hrl::run::RunDir::new(&out)
-                .load_meta()
-                .map_or(0, |m| m.env_steps)
-        } else {
-            0
-        };
-        let left = (budget - done.min(budget)) as f64 / budget as f64;
         let mut child = spawn(&out, committed, budget);
-        std::thread::sleep(Duration::from_secs_f64(full * fraction * left.max(0.05)));
+        std::thread::sleep(Duration::from_secs_f64(scale * fraction));
         match child.try_wait().unwrap() {
             Some(status) => {
                 let o = child.wait_with_output().unwrap();
                 assert!(status.success(), "attempt {attempt}: {}", stderr(&o));
                 finished = true;
-                break;
             }
             None => {
                 child.kill().unwrap();
                 let o = child.wait_with_output().unwrap();
                 if o.status.success() {
                     finished = true;
-                    break;
+                    continue;
                 }
                 // Killed (no exit code), never an error of its own.
                 assert_eq!(o.status.code(), None, "attempt {attempt}: {}", stderr(&o));

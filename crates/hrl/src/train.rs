@@ -880,7 +880,10 @@ fn resume_learner(
                 .into(),
         });
     }
-    if config.steps <= state.env_steps {
+    // A run killed after its last checkpoint but before its policy was written has its
+    // budget done and is resumed only to finish.
+    let finished = run.load_meta().is_ok_and(|m| m.finished);
+    if config.steps < state.env_steps || (config.steps == state.env_steps && finished) {
         return Err(HrlError::Config {
             field: "steps".into(),
             problem: format!(
