@@ -2,6 +2,7 @@
 //! speeds: on its own, or steering along the route a global planner found on the map.
 
 use crate::dwa::{Dwa, DwaConfig, DwaConfigError, DwaInput};
+use crate::route::{LookaheadError, RouteFollower};
 use crate::runner::{Action, Controller, ControllerFactory};
 
 /// An observation DWA can read.
@@ -15,67 +16,42 @@ pub trait ScanObservation {
 #[derive(Debug, Clone)]
 pub struct DwaController {
     dwa: Dwa,
-    /// How far ahead on the route the steered-for point lies, when following routes.
-    lookahead_m: Option<f32>,
-    /// The run's route (empty when there is none or routes are not followed).
-    route: Vec<[f32; 2]>,
-    /// Index of the route's waypoint steered for.
-    next: usize,
+    /// The route being followed, when following routes.
+    follower: Option<RouteFollower>,
 }
 
 impl DwaController {
     /// A controller with checked settings; it follows the run's route when `lookahead_m` is
     /// given.
     fn new(config: DwaConfig, lookahead_m: Option<f32>) -> Result<Self, DwaConfigError> {
-        if let Some(lookahead) = lookahead_m
-            && !(lookahead.is_finite() && lookahead > 0.0)
-        {
-            return Err(DwaConfigError {
+        let follower = lookahead_m
+            .map(RouteFollower::new)
+            .transpose()
+            .map_err(|LookaheadError(lookahead)| DwaConfigError {
                 field: "lookahead_m",
                 value: lookahead.to_string(),
                 problem: "must be a finite number of metres above 0",
-            });
-        }
+            })?;
         Ok(Self {
             dwa: Dwa::new(config)?,
-            lookahead_m,
-            route: Vec::new(),
-            next: 0,
+            follower,
         })
-    }
-
-    /// The goal DWA steers for, `(distance, angle)` in the robot frame at `pose`: the first
-    /// waypoint of the route farther than the lookahead (waypoints passed stay passed), the
-    /// observation's goal once that is the route's last.
-    fn steer_for(&mut self, input: &DwaInput<'_>, pose: [f32; 3]) -> (f32, f32) {
-        let Some(lookahead) = self.lookahead_m else {
-            return (input.goal_distance, input.goal_angle);
-        };
-        let distance = |p: [f32; 2]| (p[0] - pose[0]).hypot(p[1] - pose[1]);
-        while self.next + 1 < self.route.len() && distance(self.route[self.next]) < lookahead {
-            self.next += 1;
-        }
-        if self.next + 1 >= self.route.len() {
-            return (input.goal_distance, input.goal_angle);
-        }
-        let [x, y] = self.route[self.next];
-        let angle = (y - pose[1]).atan2(x - pose[0]) - pose[2];
-        (distance([x, y]), angle.sin().atan2(angle.cos()))
     }
 }
 
 impl<O: ScanObservation + ?Sized> Controller<O> for DwaController {
     fn reset(&mut self, _run_seed: u64, route: Option<&[[f32; 2]]>) {
-        self.route.clear();
-        if self.lookahead_m.is_some() {
-            self.route.extend_from_slice(route.unwrap_or_default());
+        if let Some(follower) = &mut self.follower {
+            follower.reset(route);
         }
-        self.next = 0;
     }
 
     fn act(&mut self, observation: &O, pose: [f32; 3]) -> Action {
         let mut input = observation.dwa_input();
-        (input.goal_distance, input.goal_angle) = self.steer_for(&input, pose);
+        if let Some(follower) = &mut self.follower {
+            (input.goal_distance, input.goal_angle) =
+                follower.steer_for((input.goal_distance, input.goal_angle), pose);
+        }
         let choice = self.dwa.choose(&input);
         Action {
             v: choice.v,
@@ -149,54 +125,19 @@ mod tests {
     }
 
     #[test]
-    fn a_route_follower_steers_for_the_first_waypoint_beyond_the_lookahead() {
-        let mut controller =
-            DwaController::new(DwaConfig::default(), Some(1.5)).expect("valid settings");
-        // An L-shaped route: 3 m east, then 5 m north; the goal is north-east.
-        let route = [
-            [0.0, 0.0],
-            [1.0, 0.0],
-            [2.0, 0.0],
-            [3.0, 0.0],
-            [3.0, 1.0],
-            [3.0, 2.0],
-            [3.0, 3.0],
-            [3.0, 4.0],
-            [3.0, 5.0],
-        ];
-        Controller::<OpenSpace>::reset(&mut controller, 0, Some(&route));
-        let observation = open_space((5.8, 1.03));
-        let input = observation.dwa_input();
-        // From the start, heading east: the waypoint 2 m ahead, straight on.
-        let (distance, angle) = controller.steer_for(&input, [0.0, 0.0, 0.0]);
-        assert_eq!(controller.next, 2);
-        assert!((distance - 2.0).abs() < 1e-6 && angle.abs() < 1e-6);
-        // At the corner, heading east: the waypoint 2 m north, to the left.
-        let (distance, angle) = controller.steer_for(&input, [2.9, 0.0, 0.0]);
-        assert_eq!(controller.next, 5);
-        assert!((distance - 2.0).abs() < 0.01, "{distance}");
-        assert!(angle > 1.5 && angle < 1.6, "{angle}");
-        // Heading north further up: straight on again.
-        let (_, angle) = controller.steer_for(&input, [3.0, 2.0, std::f32::consts::FRAC_PI_2]);
-        assert_eq!(controller.next, 7);
-        assert!(angle.abs() < 1e-6, "{angle}");
-        // Near the end the observation's goal takes over, and passed waypoints stay passed.
-        assert_eq!(controller.steer_for(&input, [3.0, 4.0, 0.0]), (5.8, 1.03));
-        assert_eq!(controller.steer_for(&input, [0.0, 0.0, 0.0]), (5.8, 1.03));
-    }
-
-    #[test]
-    fn without_a_route_or_lookahead_the_goal_is_steered_for() {
-        let observation = open_space((3.0, -0.5));
-        let input = observation.dwa_input();
+    fn a_route_follower_turns_towards_the_route_and_a_plain_dwa_towards_the_goal() {
+        // The goal is straight ahead, the route turns left at once.
+        let observation = open_space((6.0, 0.0));
+        let route = [[0.0, 0.0], [0.0, 1.0], [0.0, 2.0], [0.0, 3.0], [6.0, 0.0]];
         let mut follower =
             DwaController::new(DwaConfig::default(), Some(1.5)).expect("valid settings");
-        Controller::<OpenSpace>::reset(&mut follower, 0, None);
-        assert_eq!(follower.steer_for(&input, [1.0, 2.0, 0.3]), (3.0, -0.5));
+        Controller::<OpenSpace>::reset(&mut follower, 0, Some(&route));
+        let along = follower.act(&observation, [0.0, 0.0, 0.0]);
         let mut plain = DwaController::new(DwaConfig::default(), None).expect("valid settings");
-        Controller::<OpenSpace>::reset(&mut plain, 0, Some(&[[0.0, 0.0], [5.0, 0.0]]));
-        assert!(plain.route.is_empty());
-        assert_eq!(plain.steer_for(&input, [1.0, 2.0, 0.3]), (3.0, -0.5));
+        Controller::<OpenSpace>::reset(&mut plain, 0, Some(&route));
+        assert!(plain.follower.is_none());
+        let straight = plain.act(&observation, [0.0, 0.0, 0.0]);
+        assert!(along.w > straight.w + 0.1, "{along:?} {straight:?}");
     }
 
     #[test]

@@ -5,6 +5,7 @@ use hrl::controller::Navigator;
 use hrl::error::HrlError;
 use nav_sim::env::Observation;
 
+use crate::route::{LookaheadError, RouteFollower};
 use crate::runner::{Action, Controller, ControllerFactory};
 
 /// A loaded policy that drives the robot from observations alone: [`Navigator`] (the
@@ -41,34 +42,72 @@ impl LearnedDriver for BaselineController {
 #[derive(Debug, Clone)]
 pub struct LearnedFactory<D> {
     prototype: D,
+    /// Set when the controllers steer along each run's route.
+    follower: Option<RouteFollower>,
 }
 
 impl<D: LearnedDriver> LearnedFactory<D> {
-    /// Wraps a loaded driver.
+    /// Wraps a loaded driver; its controllers see the observations as they are.
     pub fn new(prototype: D) -> Self {
-        Self { prototype }
+        Self {
+            prototype,
+            follower: None,
+        }
+    }
+
+    /// Wraps a loaded driver as a local controller under a global planner: its controllers
+    /// see, in place of the goal, the point `lookahead_m` ahead on each run's route (the goal
+    /// itself once that is near, or where a run has no route).
+    pub fn following_routes(prototype: D, lookahead_m: f32) -> Result<Self, LookaheadError> {
+        Ok(Self {
+            prototype,
+            follower: Some(RouteFollower::new(lookahead_m)?),
+        })
     }
 }
 
 impl<D: LearnedDriver> ControllerFactory<Observation> for LearnedFactory<D> {
     fn make(&self) -> Box<dyn Controller<Observation>> {
-        Box::new(LearnedController(self.prototype.clone()))
+        Box::new(LearnedController {
+            driver: self.prototype.clone(),
+            follower: self.follower.clone(),
+            steered: None,
+        })
     }
 }
 
 /// One run's driver.
-struct LearnedController<D>(D);
+struct LearnedController<D> {
+    driver: D,
+    follower: Option<RouteFollower>,
+    /// The observation with its goal replaced by the route's point, when following routes.
+    steered: Option<Observation>,
+}
 
 impl<D: LearnedDriver> Controller<Observation> for LearnedController<D> {
-    fn reset(&mut self, _run_seed: u64, _route: Option<&[[f32; 2]]>) {
+    fn reset(&mut self, _run_seed: u64, route: Option<&[[f32; 2]]>) {
         // The deployed policies are deterministic: nothing to seed.
-        self.0.reset();
+        self.driver.reset();
+        if let Some(follower) = &mut self.follower {
+            follower.reset(route);
+        }
     }
 
-    fn act(&mut self, observation: &Observation, _pose: [f32; 3]) -> Action {
+    fn act(&mut self, observation: &Observation, pose: [f32; 3]) -> Action {
+        let seen = match &mut self.follower {
+            None => observation,
+            Some(follower) => {
+                let (distance, angle) =
+                    follower.steer_for((observation.goal[0], observation.goal[1]), pose);
+                let steered = self.steered.get_or_insert_with(|| observation.clone());
+                steered.clone_from(observation);
+                steered.goal = [distance, angle];
+                steered
+            }
+        };
         // The policies' layouts were checked against their model cards when loaded, so an
         // error here can only come from a malformed observation; the robot then stands still.
-        match self.0.act(observation) {
+        match self.driver.act(seen) {
             Ok([v, w]) => Action { v, w },
             Err(_) => Action { v: 0.0, w: 0.0 },
         }

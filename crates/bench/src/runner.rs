@@ -187,7 +187,7 @@ where
                     Err(e) => return Err(EvalError::Build(e.to_string().into())),
                 };
                 let mut controller = factory.make();
-                let record = run_one(env, controller.as_mut(), config, run);
+                let record = run_episode(env, controller.as_mut(), config, run);
                 on_run_done();
                 record
             },
@@ -195,8 +195,9 @@ where
         .collect()
 }
 
-/// One run from reset to the end of its episode.
-fn run_one<E: EvalEnv>(
+/// Run `run` of an evaluation, from reset (with [`episode_seed`]`(config.seed, run)`) to the
+/// end of its episode.
+pub fn run_episode<E: EvalEnv>(
     env: &mut E,
     controller: &mut dyn Controller<E::Observation>,
     config: &EvalConfig,

@@ -199,6 +199,23 @@ pub fn summarize(
     })
 }
 
+/// Success weighted by path length (SPL, Anderson et al. 2018): the mean over runs of
+/// `S * l / max(p, l)`, with `S` 1 for a successful run and 0 otherwise, `p` the length the
+/// robot drove and `l` the length of the shortest route of the run's task. `None` when there
+/// are no runs or some `l` is not a positive finite number.
+pub fn spl(runs: &[(RunOutcome, f64)]) -> Option<f64> {
+    if runs.iter().any(|&(_, l)| !(l.is_finite() && l > 0.0)) {
+        return None;
+    }
+    mean(runs.iter().map(|&(o, l)| {
+        if o.success {
+            l / o.path_length_m.max(l)
+        } else {
+            0.0
+        }
+    }))
+}
+
 /// The mean of the values, `None` when there are none.
 fn mean(values: impl Iterator<Item = f64>) -> Option<f64> {
     let (sum, n) = values.fold((0.0, 0usize), |(s, n), x| (s + x, n + 1));
@@ -274,6 +291,21 @@ mod tests {
         let json = serde_json::to_string(&s).unwrap();
         assert!(json.contains("\"path_length_m\":null"), "{json}");
         assert!(json.contains("\"protocol\":\"strict\""), "{json}");
+    }
+
+    #[test]
+    fn spl_weighs_successes_by_the_shortest_route_over_the_driven_path() {
+        let runs = [
+            (outcome(true, 0, false, 20.0), 10.0),
+            (outcome(true, 1, false, 8.0), 10.0),
+            (outcome(false, 0, true, 3.0), 10.0),
+            (outcome(true, 0, false, 12.5), 10.0),
+        ];
+        // (0.5 + 1 + 0 + 0.8) / 4: a path shorter than the route (the goal radius) counts 1.
+        assert!(close(spl(&runs).unwrap(), 0.575));
+        assert_eq!(spl(&[]), None);
+        assert_eq!(spl(&[(outcome(true, 0, false, 1.0), 0.0)]), None);
+        assert_eq!(spl(&[(outcome(true, 0, false, 1.0), f64::NAN)]), None);
     }
 
     #[test]

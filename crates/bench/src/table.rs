@@ -1,6 +1,7 @@
 //! Summaries as Markdown tables (the paper's layout), CSV and JSON lines.
 
 use crate::stats::{Rate, Summary};
+use crate::suite::SuiteRow;
 use std::fmt::Write;
 
 /// A Markdown table of the summaries, one row per summary, in the paper's layout:
@@ -49,29 +50,100 @@ path_length_m,path_length_all_m,time_to_goal_s,crashes_per_run";
 /// The summaries as CSV with a header line; rates in `[0, 1]`, missing values empty.
 pub fn csv(summaries: &[Summary]) -> String {
     let mut out = format!("{CSV_HEADER}\n");
-    let opt = |x: Option<f64>| x.map_or(String::new(), |x| x.to_string());
     for s in summaries {
+        out.push_str(&csv_row(s));
+        out.push('\n');
+    }
+    out
+}
+
+/// One summary as a CSV line of [`CSV_HEADER`]'s columns, without the line break.
+fn csv_row(s: &Summary) -> String {
+    let opt = |x: Option<f64>| x.map_or(String::new(), |x| x.to_string());
+    format!(
+        "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+        csv_field(&s.method),
+        csv_field(&s.scenario),
+        s.protocol,
+        s.runs,
+        s.success.rate,
+        s.success.low,
+        s.success.high,
+        s.collision.rate,
+        s.collision.low,
+        s.collision.high,
+        s.timeout.rate,
+        s.timeout.low,
+        s.timeout.high,
+        opt(s.path_length_m),
+        s.path_length_all_m,
+        opt(s.time_to_goal_s),
+        s.crashes_per_run,
+    )
+}
+
+/// A Markdown table of suite rows, one per (family, method) in the order given:
+/// `Family | Method | Layouts x runs | Success | Collision | Timeout | Path length | SPL`,
+/// rates with their Wilson 95 % interval, path length over successful runs and over all runs
+/// next to the mean shortest route.
+pub fn suite_markdown(rows: &[SuiteRow]) -> String {
+    let mut out = String::from(
+        "| Family | Method | Layouts x runs | Success | Collision | Timeout | Path length (success / all / route) | SPL |\n\
+         |---|---|---|---|---|---|---|---|\n",
+    );
+    for r in rows {
+        let s = &r.summary;
         let _ = writeln!(
             out,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
-            csv_field(&s.method),
-            csv_field(&s.scenario),
-            s.protocol,
-            s.runs,
-            s.success.rate,
-            s.success.low,
-            s.success.high,
-            s.collision.rate,
-            s.collision.low,
-            s.collision.high,
-            s.timeout.rate,
-            s.timeout.low,
-            s.timeout.high,
-            opt(s.path_length_m),
+            "| {} | {} | {} x {} | {} | {} | {} | {} / {:.1} / {:.1} m | {:.3} |",
+            s.scenario,
+            s.method,
+            r.layouts,
+            s.runs / r.layouts.max(1),
+            percent(&s.success),
+            percent(&s.collision),
+            percent(&s.timeout),
+            s.path_length_m
+                .map_or("n/a".to_string(), |p| format!("{p:.1}")),
             s.path_length_all_m,
-            opt(s.time_to_goal_s),
-            s.crashes_per_run,
+            r.route_length_m,
+            r.spl,
         );
+    }
+    out
+}
+
+/// Column names of [`suite_csv`]: those of [`CSV_HEADER`] (`scenario` holds the family, or
+/// `all`), then the suite's name, the layouts counted, SPL and the mean shortest route.
+pub const SUITE_CSV_HEADER: &str = "method,scenario,protocol,runs,success_rate,success_low,\
+success_high,collision_rate,collision_low,collision_high,timeout_rate,timeout_low,timeout_high,\
+path_length_m,path_length_all_m,time_to_goal_s,crashes_per_run,suite,layouts,spl,route_length_m";
+
+/// Suite rows as CSV with a header line ([`SUITE_CSV_HEADER`]).
+pub fn suite_csv(rows: &[SuiteRow]) -> String {
+    let mut out = format!("{SUITE_CSV_HEADER}\n");
+    for r in rows {
+        let _ = writeln!(
+            out,
+            "{},{},{},{},{}",
+            csv_row(&r.summary),
+            csv_field(&r.suite),
+            r.layouts,
+            r.spl,
+            r.route_length_m
+        );
+    }
+    out
+}
+
+/// Suite rows as JSON lines: the fields of [`Summary`] with `suite`, `layouts`, `spl` and
+/// `route_length_m`.
+pub fn suite_json_lines(rows: &[SuiteRow]) -> String {
+    let mut out = String::new();
+    for r in rows {
+        // A row holds only strings, numbers and options: serialisation cannot fail.
+        out.push_str(&serde_json::to_string(r).unwrap_or_default());
+        out.push('\n');
     }
     out
 }
@@ -150,6 +222,42 @@ mod tests {
         assert!(lines[1].starts_with("DWA,corridor,paper,2,0.5,"));
         assert!(lines[2].starts_with("\"EC-HRL, tuned\",corridor,paper,1,0,"));
         assert!(lines[2].contains(",,5,,0"), "{}", lines[2]);
+    }
+
+    #[test]
+    fn suite_tables_carry_the_family_spl_and_route() {
+        let rows: Vec<SuiteRow> = summaries()
+            .into_iter()
+            .map(|summary| SuiteRow {
+                suite: "test".into(),
+                summary,
+                layouts: 1,
+                spl: 0.25,
+                route_length_m: 30.0,
+            })
+            .collect();
+        let md = suite_markdown(&rows);
+        let line = md.lines().nth(2).unwrap();
+        assert_eq!(
+            line,
+            "| corridor | DWA | 1 x 2 | 50.00 % [9.5, 90.5] | 50.00 % [9.5, 90.5] \
+             | 50.00 % [9.5, 90.5] | 43.0 / 24.0 / 30.0 m | 0.250 |"
+        );
+        let text = suite_csv(&rows);
+        let lines: Vec<&str> = text.lines().collect();
+        assert_eq!(lines[0], SUITE_CSV_HEADER);
+        assert_eq!(
+            lines[1].split(',').count(),
+            SUITE_CSV_HEADER.split(',').count()
+        );
+        assert!(lines[1].ends_with(",test,1,0.25,30"), "{}", lines[1]);
+        let json = suite_json_lines(&rows);
+        let o: serde_json::Value = serde_json::from_str(json.lines().next().unwrap()).unwrap();
+        assert_eq!(o["spl"], 0.25);
+        assert_eq!(o["scenario"], "corridor");
+        assert_eq!(o["success_rate"], 0.5);
+        let back: SuiteRow = serde_json::from_str(json.lines().next().unwrap()).unwrap();
+        assert_eq!(back, rows[0]);
     }
 
     #[test]

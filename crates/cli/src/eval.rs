@@ -1,4 +1,5 @@
-//! One scenario evaluated for every chosen method and protocol, with its figures.
+//! One scenario, or one benchmark suite, evaluated for every chosen method and protocol,
+//! with figures.
 
 use crate::methods::Selected;
 use crate::output::write_atomic;
@@ -9,6 +10,7 @@ use bench::protocol::Protocol;
 use bench::runner::{EvalConfig, EvalEnv, RunRecord, evaluate, outcomes};
 use bench::scenario::TestScenario;
 use bench::stats::{Summary, summarize};
+use bench::suite::{Suite, SuiteRow, evaluate_suite, summarize_suite};
 use nav_sim::env::Observation;
 use std::path::Path;
 
@@ -76,6 +78,65 @@ where
         }
     }
     Ok(summaries)
+}
+
+/// Evaluates every method of `methods` on every layout of `suite` (`plan.runs` runs per
+/// layout) under every protocol of the plan, draws the first runs of each method on the
+/// first layout of each family, and returns the rows per family and overall, protocols
+/// outermost, then methods.
+pub fn evaluate_suite_methods(
+    suite: &Suite,
+    methods: &Selected,
+    plan: &EvalPlan<'_>,
+) -> Result<Vec<SuiteRow>> {
+    let mut rows = Vec::new();
+    let runs = plan.runs * suite.layouts.len();
+    for &protocol in plan.protocols {
+        let config = EvalConfig {
+            runs: plan.runs,
+            seed: plan.seed,
+            protocol,
+            max_steps: 100_000,
+        };
+        for (method, factory) in methods {
+            let label = format!("{} {} {protocol}", method.label(), suite.name);
+            let progress = RunProgress::start(&label, runs);
+            let records = evaluate_suite(suite, factory.as_ref(), &config, &|| progress.tick())
+                .with_context(|| format!("evaluating {label}"))?;
+            let method_rows = summarize_suite(method.label(), suite, protocol, &records)?;
+            if let Some(all) = method_rows.last() {
+                progress.finish(&format!(
+                    "success {:.0} %, collision {:.0} %, timeout {:.0} %, SPL {:.2}",
+                    100.0 * all.summary.success_rate,
+                    100.0 * all.summary.collision_rate,
+                    100.0 * all.summary.timeout_rate,
+                    all.spl
+                ));
+            }
+            if plan.figure_runs > 0 {
+                for family in suite.families() {
+                    let Some(j) = suite
+                        .layouts
+                        .iter()
+                        .position(|l| l.generated().family == family)
+                    else {
+                        continue;
+                    };
+                    let layout = &suite.layouts[j];
+                    let name = layout.generated().name();
+                    let file = format!("{}-{name}-{protocol}-{}", suite.name, method.slug());
+                    let title = format!("{} {name} {protocol}", method.label());
+                    let shown = &records[j][..plan.figure_runs.min(records[j].len())];
+                    let svg = figure(&title, layout, shown);
+                    let png = svg_to_png(&svg).with_context(|| format!("drawing {file}.png"))?;
+                    write_atomic(&plan.out.join(format!("{file}.svg")), svg.as_bytes())?;
+                    write_atomic(&plan.out.join(format!("{file}.png")), &png)?;
+                }
+            }
+            rows.extend(method_rows);
+        }
+    }
+    Ok(rows)
 }
 
 /// The first runs drawn on the scenario's map.

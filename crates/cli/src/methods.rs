@@ -6,6 +6,7 @@
 use bench::dwa::{DwaConfig, DwaConfigError};
 use bench::dwa_controller::DwaFactory;
 use bench::learned::LearnedFactory;
+use bench::route::LookaheadError;
 use bench::runner::ControllerFactory;
 use clap::ValueEnum;
 use hrl::baseline::{Baseline, BaselineController};
@@ -43,10 +44,22 @@ pub enum Method {
     /// the hierarchy would do without a high level (evaluated only when named).
     #[value(name = "low-level")]
     LowLevel,
+    /// HRL as the local controller under the A* route: its goal input is the point
+    /// [`LEARNED_ROUTE_LOOKAHEAD_M`] ahead on the route, as `dwa-route` (evaluated only when
+    /// named).
+    #[value(name = "hrl-route")]
+    HrlRoute,
+    /// EC-HRL as the local controller under the A* route (evaluated only when named).
+    #[value(name = "ec-hrl-route")]
+    EcHrlRoute,
 }
 
 /// How far ahead on its route [`Method::DwaRoute`] steers, in metres.
 pub const ROUTE_LOOKAHEAD_M: f32 = 1.5;
+
+/// How far ahead on its route [`Method::EcHrlRoute`] and [`Method::HrlRoute`] steer, in
+/// metres (chosen on the validation suite, docs/RESULTS.md).
+pub const LEARNED_ROUTE_LOOKAHEAD_M: f32 = 3.0;
 
 /// The skill weights of [`Method::LowLevel`].
 pub const FIXED_WEIGHTS: [f32; 5] = [0.1; 5];
@@ -83,7 +96,7 @@ pub enum MethodError {
 
 impl Method {
     /// Every method, in the order of the tables (the paper's, then the ablation).
-    pub const ALL: [Method; 7] = [
+    pub const ALL: [Method; 9] = [
         Method::Gring,
         Method::Long,
         Method::Dwa,
@@ -91,11 +104,26 @@ impl Method {
         Method::Hrl,
         Method::EcHrl,
         Method::LowLevel,
+        Method::HrlRoute,
+        Method::EcHrlRoute,
     ];
 
     /// Whether `nav-eval` evaluates the method when no method is named (the paper's).
     pub fn by_default(self) -> bool {
-        self != Method::LowLevel
+        !matches!(
+            self,
+            Method::LowLevel | Method::HrlRoute | Method::EcHrlRoute
+        )
+    }
+
+    /// How far ahead on the run's route the method steers by default, for the methods that
+    /// follow routes.
+    pub fn route_lookahead_m(self) -> Option<f32> {
+        match self {
+            Method::DwaRoute => Some(ROUTE_LOOKAHEAD_M),
+            Method::HrlRoute | Method::EcHrlRoute => Some(LEARNED_ROUTE_LOOKAHEAD_M),
+            _ => None,
+        }
     }
 
     /// The name used in tables.
@@ -108,6 +136,8 @@ impl Method {
             Method::Long => "LONG",
             Method::Gring => "GRING",
             Method::LowLevel => "Low level (w = 0.1)",
+            Method::HrlRoute => "HRL + A* route",
+            Method::EcHrlRoute => "EC-HRL + A* route",
         }
     }
 
@@ -121,14 +151,16 @@ impl Method {
             Method::Long => "long",
             Method::Gring => "gring",
             Method::LowLevel => "low-level",
+            Method::HrlRoute => "hrl-route",
+            Method::EcHrlRoute => "ec-hrl-route",
         }
     }
 
     /// The file name of its trained model inside the models folder, if it needs one.
     pub fn model_file(self) -> Option<&'static str> {
         match self {
-            Method::EcHrl => Some("ec_hrl.policy"),
-            Method::Hrl => Some("hrl.policy"),
+            Method::EcHrl | Method::EcHrlRoute => Some("ec_hrl.policy"),
+            Method::Hrl | Method::HrlRoute => Some("hrl.policy"),
             Method::Long => Some("long.policy"),
             Method::Gring => Some("gring.policy"),
             Method::LowLevel => Some(LOW_LEVEL_FILE),
@@ -136,16 +168,19 @@ impl Method {
         }
     }
 
-    /// A factory of this method's controllers, reading its model from `models` if it has one.
+    /// A factory of this method's controllers, reading its model from `models` if it has one;
+    /// a method that follows routes steers `lookahead_m` ahead when given, its
+    /// [`Method::route_lookahead_m`] otherwise.
     pub fn load(
         self,
         models: &Path,
+        lookahead_m: Option<f32>,
     ) -> Result<Box<dyn ControllerFactory<Observation>>, MethodError> {
+        let lookahead = self.route_lookahead_m().map(|m| lookahead_m.unwrap_or(m));
         let Some(file) = self.model_file() else {
-            let factory = if self == Method::DwaRoute {
-                DwaFactory::following_routes(DwaConfig::default(), ROUTE_LOOKAHEAD_M)
-            } else {
-                DwaFactory::new(DwaConfig::default())
+            let factory = match lookahead {
+                Some(m) => DwaFactory::following_routes(DwaConfig::default(), m),
+                None => DwaFactory::new(DwaConfig::default()),
             };
             let factory = factory.map_err(|source| MethodError::Settings {
                 method: self.label(),
@@ -165,7 +200,11 @@ impl Method {
             problem: e.to_string(),
         };
         match self {
-            Method::EcHrl | Method::Hrl | Method::LowLevel => {
+            Method::EcHrl
+            | Method::Hrl
+            | Method::LowLevel
+            | Method::EcHrlRoute
+            | Method::HrlRoute => {
                 let device = sac::DeviceChoice::Flex
                     .device()
                     .map_err(|e| model_error(&e))?;
@@ -177,7 +216,16 @@ impl Method {
                     let low = models.join(LOW_LEVEL_FILE);
                     Navigator::load_hierarchy(&path, &low, &device).map_err(|e| model_error(&e))?
                 };
-                Ok(Box::new(LearnedFactory::new(navigator)))
+                let factory = match lookahead {
+                    Some(m) => LearnedFactory::following_routes(navigator, m).map_err(|source| {
+                        MethodError::Lookahead {
+                            method: self.label(),
+                            source,
+                        }
+                    })?,
+                    None => LearnedFactory::new(navigator),
+                };
+                Ok(Box::new(factory))
             }
             Method::Long | Method::Gring => {
                 let device = sac::DeviceChoice::Flex
@@ -211,16 +259,18 @@ impl Method {
 pub type Selected = Vec<(Method, Box<dyn ControllerFactory<Observation>>)>;
 
 /// The methods to evaluate: those named, each of which must load, or, when none is named,
-/// every method that loads; the others are returned as warnings.
+/// every method that loads; the others are returned as warnings. `lookahead_m`, when given,
+/// replaces the route lookahead of every method that follows routes.
 pub fn select(
     named: &[Method],
     models: &Path,
+    lookahead_m: Option<f32>,
 ) -> Result<(Selected, Vec<MethodError>), MethodError> {
     let mut chosen = Vec::new();
     let mut skipped = Vec::new();
     if named.is_empty() {
         for m in Method::ALL.into_iter().filter(|m| m.by_default()) {
-            match m.load(models) {
+            match m.load(models, lookahead_m) {
                 Ok(f) => chosen.push((m, f)),
                 Err(e) => skipped.push(e),
             }
@@ -230,7 +280,7 @@ pub fn select(
         unique.sort_by_key(|m| Method::ALL.iter().position(|a| a == m));
         unique.dedup();
         for m in unique {
-            chosen.push((m, m.load(models)?));
+            chosen.push((m, m.load(models, lookahead_m)?));
         }
     }
     Ok((chosen, skipped))
@@ -243,11 +293,11 @@ mod tests {
     #[test]
     fn unnamed_methods_without_models_are_skipped_named_ones_fail() {
         let models = Path::new("no-such-models-folder");
-        let (chosen, skipped) = select(&[], models).unwrap();
+        let (chosen, skipped) = select(&[], models, None).unwrap();
         let chosen: Vec<Method> = chosen.iter().map(|(method, _)| *method).collect();
         assert_eq!(chosen, [Method::Dwa, Method::DwaRoute]);
         assert_eq!(skipped.len(), 4);
-        let err = select(&[Method::Dwa, Method::EcHrl], models).err().unwrap();
+        let err = select(&[Method::Dwa, Method::EcHrl], models, None).err().unwrap();
         let text = err.to_string();
         assert!(
             text.contains("EC-HRL") && text.contains("ec_hrl.policy"),
@@ -266,9 +316,9 @@ mod tests {
     #[test]
     fn the_low_level_ablation_runs_only_when_named() {
         let models = Path::new("no-such-models-folder");
-        let (_, skipped) = select(&[], models).unwrap();
+        let (_, skipped) = select(&[], models, None).unwrap();
         assert!(skipped.iter().all(|e| !e.to_string().contains("Low level")));
-        let err = select(&[Method::LowLevel], models).err().unwrap();
+        let err = select(&[Method::LowLevel], models, None).err().unwrap();
         assert!(err.to_string().contains("low_level.policy"), "{err}");
     }
 
@@ -284,18 +334,30 @@ mod tests {
             )
             .unwrap();
         }
-        let err = Method::Long.load(&dir).err().unwrap().to_string();
+        let err = Method::Long.load(&dir, None).err().unwrap().to_string();
         assert!(
             err.contains("long.policy") && err.contains("Gring"),
             "{err}"
         );
-        assert!(Method::Gring.load(&shipped).is_ok());
+        assert!(Method::Gring.load(&shipped, None).is_ok());
         std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]
+    fn route_methods_load_the_hierarchy_and_check_their_lookahead() {
+        let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models");
+        for m in [Method::EcHrlRoute, Method::HrlRoute] {
+            assert!(!m.by_default());
+            assert!(m.load(&shipped, None).is_ok());
+            let err = m.load(&shipped, Some(-1.0)).err().unwrap().to_string();
+            assert!(err.contains(m.label()) && err.contains("lookahead"), "{err}");
+        }
+        assert!(Method::EcHrl.load(&shipped, Some(-1.0)).is_ok());
+    }
+
+    #[test]
     fn named_methods_come_in_table_order_once() {
-        let (chosen, _) = select(&[Method::Dwa, Method::Dwa], Path::new(".")).unwrap();
+        let (chosen, _) = select(&[Method::Dwa, Method::Dwa], Path::new("."), None).unwrap();
         assert_eq!(chosen.len(), 1);
     }
 }

@@ -15,7 +15,8 @@ use crate::collision::MovingBodies;
 use crate::config::{ConfigError, CrashProtocol, EnvConfig};
 use crate::crowd::{Crowd, CrowdError, Pedestrian};
 use crate::lidar::{Disc, LaserScan, add_discs, add_noise, beam_directions};
-use crate::mapgen::{MapGenError, generate};
+use crate::layouts::LayoutWorld;
+use crate::mapgen::{MapGenError, TrainingMap, generate};
 use crate::reward::{RewardTerms, StepOutcome, reward_terms};
 use crate::robot::{goal_in_robot_frame, unicycle_step};
 use crate::scenario::Scenario;
@@ -29,6 +30,9 @@ pub enum EnvSource {
     Scenario(Arc<Scenario>),
     /// A new randomised training map per episode (`mapgen::generate`).
     TrainingMaps,
+    /// A fixed layout of a layout family: its map, start and goal, with wandering pedestrians,
+    /// their places, speeds and sensor noise drawn per episode.
+    Layout(Arc<LayoutWorld>),
 }
 
 /// What the robot observes.
@@ -219,22 +223,25 @@ impl NavEnv {
             }
             EnvSource::TrainingMaps => {
                 let map = generate(&cfg.training_maps, &mut setup)?;
-                let world = Arc::new(StaticWorld::new(map.grid, &cfg.planner));
-                let keep = cfg.pedestrian_keep_clear;
-                let crowd = Crowd::wandering(
-                    &world.planner,
-                    map.pedestrians,
-                    &[(map.start, keep), (map.goal, keep)],
-                    &cfg.crowd,
-                    &mut setup,
-                )?;
-                let start = [map.start[0], map.start[1], map.start_heading];
+                let world = Arc::new(StaticWorld::new(map.grid.clone(), &cfg.planner));
+                let (start, crowd) = wandering_episode(cfg, &world, &map, &mut setup)?;
                 (
                     world,
                     start,
                     map.goal,
                     cfg.goal_radius,
                     cfg.max_steps,
+                    crowd,
+                )
+            }
+            EnvSource::Layout(l) => {
+                let (start, crowd) = wandering_episode(cfg, &l.world, &l.layout.map, &mut setup)?;
+                (
+                    l.world.clone(),
+                    start,
+                    l.layout.map.goal,
+                    l.goal_radius,
+                    l.max_steps,
                     crowd,
                 )
             }
@@ -412,6 +419,25 @@ impl Episode {
             goal: goal_in_robot_frame(self.pose, self.goal),
         }
     }
+}
+
+/// The start pose of `map` and its wandering pedestrians on `world`, kept clear of the
+/// start and the goal.
+fn wandering_episode(
+    cfg: &EnvConfig,
+    world: &StaticWorld,
+    map: &TrainingMap,
+    setup: &mut ChaCha8Rng,
+) -> Result<([f32; 3], Crowd), CrowdError> {
+    let keep = cfg.pedestrian_keep_clear;
+    let crowd = Crowd::wandering(
+        &world.planner,
+        map.pedestrians,
+        &[(map.start, keep), (map.goal, keep)],
+        &cfg.crowd,
+        setup,
+    )?;
+    Ok(([map.start[0], map.start[1], map.start_heading], crowd))
 }
 
 fn distance(pose: [f32; 3], p: [f32; 2]) -> f32 {

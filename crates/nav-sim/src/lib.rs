@@ -11,6 +11,7 @@ pub mod crowd;
 pub mod env;
 pub mod footprint;
 pub mod grid;
+pub mod layouts;
 pub mod lidar;
 pub mod mapgen;
 pub mod planner;

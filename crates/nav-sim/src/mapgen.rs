@@ -28,7 +28,8 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::grid::{GridError, OccupancyGrid};
-use crate::planner::{CoarsePlanner, PlannerConfig, disc_clear, dist};
+use crate::layouts::LayoutFamily;
+use crate::planner::{CoarsePlanner, PlannerConfig, disc_clear, dist, path_length};
 
 /// Indoor (random-tree corridors) map settings.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -132,6 +133,8 @@ pub enum MapKind {
     Indoor,
     /// A walled field with square obstacles.
     Outdoor,
+    /// A building of one of the layout families ([`crate::layouts`]).
+    Building(LayoutFamily),
 }
 
 /// One generated training episode layout.
@@ -305,12 +308,13 @@ pub fn generate(cfg: &TrainingMapConfig, rng: &mut ChaCha8Rng) -> Result<Trainin
         heuristic_weight: 1.0,
     };
     for _ in 0..cfg.map_tries {
-        let grid = match kind {
-            MapKind::Indoor => indoor_grid(&cfg.indoor, cfg.resolution, rng)?,
-            MapKind::Outdoor => match outdoor_grid(&cfg.outdoor, cfg.resolution, rng)? {
+        let grid = if kind == MapKind::Indoor {
+            indoor_grid(&cfg.indoor, cfg.resolution, rng)?
+        } else {
+            match outdoor_grid(&cfg.outdoor, cfg.resolution, rng)? {
                 Some(grid) => grid,
                 None => continue,
-            },
+            }
         };
         let planner = CoarsePlanner::new(&grid, &planner_cfg);
         if let Some((start, goal)) = start_and_goal(cfg, &grid, &planner, rng) {
@@ -337,7 +341,7 @@ pub fn generate(cfg: &TrainingMapConfig, rng: &mut ChaCha8Rng) -> Result<Trainin
 }
 
 /// A uniform draw from `[lo, hi]` (just `lo` when the range is a point).
-fn uniform(rng: &mut ChaCha8Rng, [lo, hi]: [f32; 2]) -> f32 {
+pub(crate) fn uniform(rng: &mut ChaCha8Rng, [lo, hi]: [f32; 2]) -> f32 {
     if hi > lo {
         rng.random_range(lo..=hi)
     } else {
@@ -345,33 +349,56 @@ fn uniform(rng: &mut ChaCha8Rng, [lo, hi]: [f32; 2]) -> f32 {
     }
 }
 
-/// Row-major cells of a square map, `n` per side, and a way to set rectangles of them.
-struct Canvas {
-    n: usize,
+/// Row-major cells of a rectangular map with its origin at (0, 0), and a way to set rectangles
+/// of them (shared with the layout families of [`crate::layouts`]).
+pub(crate) struct Canvas {
+    width: usize,
+    height: usize,
     resolution: f32,
     cells: Vec<bool>,
 }
 
 impl Canvas {
+    /// A `width_m` x `height_m` map of cells of `resolution` metres, all `occupied` or all free.
+    pub(crate) fn new(width_m: f32, height_m: f32, resolution: f32, occupied: bool) -> Self {
+        let (width, height) = (
+            cells_per_side(width_m, resolution),
+            cells_per_side(height_m, resolution),
+        );
+        Self {
+            width,
+            height,
+            resolution,
+            cells: vec![occupied; width * height],
+        }
+    }
+
     /// Sets cells whose centres lie in `[x0, x1] x [y0, y1]` (metres) to `occupied`.
-    fn fill(&mut self, [x0, y0]: [f32; 2], [x1, y1]: [f32; 2], occupied: bool) {
-        let range = |lo: f32, hi: f32| {
+    pub(crate) fn fill(&mut self, [x0, y0]: [f32; 2], [x1, y1]: [f32; 2], occupied: bool) {
+        let range = |lo: f32, hi: f32, n: usize| {
             let first = (lo / self.resolution - 0.5).ceil().max(0.0) as usize;
-            let last = ((hi / self.resolution - 0.5).floor() as i64).min(self.n as i64 - 1);
+            let last = ((hi / self.resolution - 0.5).floor() as i64).min(n as i64 - 1);
             (first, last)
         };
-        let (cx0, cx1) = range(x0, x1);
-        let (cy0, cy1) = range(y0, y1);
+        let (cx0, cx1) = range(x0, x1, self.width);
+        let (cy0, cy1) = range(y0, y1, self.height);
         if cx1 < cx0 as i64 || cy1 < cy0 as i64 {
             return;
         }
         for cy in cy0..=cy1 as usize {
-            self.cells[cy * self.n + cx0..=cy * self.n + cx1 as usize].fill(occupied);
+            self.cells[cy * self.width + cx0..=cy * self.width + cx1 as usize].fill(occupied);
         }
     }
 
-    fn into_grid(self) -> Result<OccupancyGrid, GridError> {
-        OccupancyGrid::from_cells(self.n, self.n, self.resolution, [0.0, 0.0], self.cells)
+    /// The finished occupancy grid.
+    pub(crate) fn into_grid(self) -> Result<OccupancyGrid, GridError> {
+        OccupancyGrid::from_cells(
+            self.width,
+            self.height,
+            self.resolution,
+            [0.0, 0.0],
+            self.cells,
+        )
     }
 }
 
@@ -385,12 +412,7 @@ fn indoor_grid(
     resolution: f32,
     rng: &mut ChaCha8Rng,
 ) -> Result<OccupancyGrid, GridError> {
-    let n = cells_per_side(cfg.size, resolution);
-    let mut canvas = Canvas {
-        n,
-        resolution,
-        cells: vec![true; n * n],
-    };
+    let mut canvas = Canvas::new(cfg.size, cfg.size, resolution, true);
     let width = uniform(rng, cfg.corridor_width);
     let [lo, hi] = cfg.iterations;
     let iterations = rng.random_range(lo..=hi);
@@ -506,11 +528,7 @@ fn start_and_goal(
         let Some(path) = planner.path(start, goal) else {
             continue;
         };
-        let length: f32 = std::iter::once(start)
-            .chain(path.iter().copied())
-            .zip(path.iter().copied())
-            .map(|(a, b)| dist(a, b))
-            .sum();
+        let length = path_length(start, &path);
         if length <= cfg.max_detour * straight {
             return Some((start, goal));
         }
@@ -537,7 +555,7 @@ mod tests {
         let mut kinds = [0usize; 2];
         for seed in 0..12 {
             let map = generate(&cfg, &mut seeded(seed)).unwrap();
-            kinds[map.kind as usize] += 1;
+            kinds[usize::from(map.kind == MapKind::Outdoor)] += 1;
             let d = dist(map.start, map.goal);
             assert!((10.0..=20.0).contains(&d), "seed {seed}: distance {d}");
             assert!(disc_clear(&map.grid, map.start, cfg.robot_clearance));
@@ -546,10 +564,7 @@ mod tests {
             assert!(planner.connected(map.start, map.goal), "seed {seed}");
             assert!((5..=15).contains(&map.pedestrians));
             assert!((-std::f32::consts::PI..std::f32::consts::PI).contains(&map.start_heading));
-            let side = match map.kind {
-                MapKind::Indoor => 50.0,
-                MapKind::Outdoor => 20.0,
-            };
+            let side = if map.kind == MapKind::Indoor { 50.0 } else { 20.0 };
             assert_eq!(map.grid.extent(), [side, side]);
         }
         assert!(kinds[0] > 0 && kinds[1] > 0, "kinds drawn: {kinds:?}");

@@ -249,6 +249,51 @@ impl CoarsePlanner {
         Some(self.centre_of(cells[rng.random_range(0..cells.len())]))
     }
 
+    /// The length in metres of the shortest A* path (the same moves and costs) from `from`'s
+    /// cell to each free cell it can reach, with that cell's centre; `None` when `from` is not
+    /// free. A Dijkstra search over the whole component: one call answers for every goal.
+    pub fn path_lengths_from(&self, from: [f32; 2]) -> Option<Vec<([f32; 2], f32)>> {
+        use std::cmp::Reverse;
+        let start = self
+            .index_of(from)
+            .filter(|&i| self.component[i] != BLOCKED)?;
+        let w = self.width as u32;
+        let mut cost = vec![u32::MAX; self.moves.len()];
+        let mut open = std::collections::BinaryHeap::new();
+        cost[start] = 0;
+        open.push(Reverse((0u32, start as u32)));
+        while let Some(Reverse((c, cell))) = open.pop() {
+            if c > cost[cell as usize] {
+                continue;
+            }
+            let bits = self.moves[cell as usize];
+            let (x, y) = (cell % w, cell / w);
+            for (k, &(dx, dy)) in MOVES.iter().enumerate() {
+                if bits & (1 << k) == 0 {
+                    continue;
+                }
+                let next = y.wrapping_add_signed(dy as i32) * w + x.wrapping_add_signed(dx as i32);
+                let step = if dx != 0 && dy != 0 {
+                    DIAGONAL
+                } else {
+                    STRAIGHT
+                };
+                if c + step < cost[next as usize] {
+                    cost[next as usize] = c + step;
+                    open.push(Reverse((c + step, next)));
+                }
+            }
+        }
+        let metres = self.cfg.cell / STRAIGHT as f32;
+        Some(
+            cost.iter()
+                .enumerate()
+                .filter(|&(_, &c)| c != u32::MAX)
+                .map(|(i, &c)| (self.centre_of(i as u32), c as f32 * metres))
+                .collect(),
+        )
+    }
+
     /// The centre of the free cell nearest to `p` within `max_distance` metres (`p`'s own cell
     /// centre when that is free); `None` when there is none.
     pub fn nearest_free_point(&self, p: [f32; 2], max_distance: f32) -> Option<[f32; 2]> {
@@ -676,6 +721,16 @@ const MOVES: [(i64, i64); 8] = [
     (-1, 1),
     (-1, -1),
 ];
+
+/// Length in metres of the polyline from `from` through `waypoints` (a planner path, which
+/// ends at its goal).
+pub fn path_length(from: [f32; 2], waypoints: &[[f32; 2]]) -> f32 {
+    std::iter::once(from)
+        .chain(waypoints.iter().copied())
+        .zip(waypoints.iter().copied())
+        .map(|(a, b)| dist(a, b))
+        .sum()
+}
 
 /// Whether the disc of `radius` around `centre` overlaps no occupied cell of `grid` (cells
 /// outside the grid count as occupied). A cell overlaps when its square comes strictly closer

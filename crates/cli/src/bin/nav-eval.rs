@@ -1,13 +1,15 @@
-//! nav-eval: evaluates navigation methods on the test scenarios and writes tables and figures.
+//! nav-eval: evaluates navigation methods on the test scenarios, or on a benchmark suite of
+//! generated layouts, and writes tables and figures.
 
 use anyhow::{Context, Result, bail};
 use bench::navsim::NavScenario;
 use bench::protocol::Protocol;
 use bench::stats::Summary;
-use bench::table::{csv, json_lines, markdown};
+use bench::suite::{Suite, SuiteRow};
+use bench::table::{csv, json_lines, markdown, suite_csv, suite_json_lines, suite_markdown};
 use clap::{Parser, ValueEnum};
-use nav_cli::eval::{EvalPlan, evaluate_scenario};
-use nav_cli::methods::{Method, select};
+use nav_cli::eval::{EvalPlan, evaluate_scenario, evaluate_suite_methods};
+use nav_cli::methods::{Method, Selected, select};
 use nav_cli::output::write_atomic;
 use nav_sim::config::EnvConfig;
 use std::path::{Path, PathBuf};
@@ -24,13 +26,18 @@ struct Args {
     /// Scenario names (files SCENARIOS/NAME.toml) or paths to scenario files.
     #[arg(long, value_delimiter = ',', default_values = ["corridor", "mall"])]
     scenario: Vec<String>,
+    /// A benchmark suite file (configs/suites/*.toml) to evaluate in place of scenarios:
+    /// tables per layout family and overall, with SPL.
+    #[arg(long, conflicts_with = "scenario")]
+    suite: Option<PathBuf>,
     /// Methods to evaluate; by default every method of the paper whose model is present
     /// (`low-level`, the low level alone with fixed weights, only when named).
     #[arg(long, value_enum, value_delimiter = ',', ignore_case = true)]
     method: Vec<Method>,
-    /// Runs per method, scenario and protocol.
-    #[arg(long, default_value_t = 100, value_parser = clap::value_parser!(u64).range(1..=100_000))]
-    runs: u64,
+    /// Runs per method, scenario and protocol [default: 100]; with --suite, runs per layout
+    /// [default: 2].
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=100_000))]
+    runs: Option<u64>,
     /// Base seed: run k of every method uses the same episode seed.
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -49,10 +56,19 @@ struct Args {
     /// Format of the tables printed on stdout (all three are written to the output folder).
     #[arg(long, value_enum, default_value_t = Format::Markdown)]
     format: Format,
-    /// Runs per method drawn on the map.
+    /// Runs per method drawn on the map (with --suite: on the first layout of each family).
     #[arg(long, default_value_t = 10)]
     figure_runs: usize,
+    /// Metres ahead on the route that the route-following methods (dwa-route, hrl-route,
+    /// ec-hrl-route) steer for, in place of each one's default.
+    #[arg(long)]
+    route_lookahead: Option<f32>,
 }
+
+/// Runs per layout of a suite when --runs is not given.
+const SUITE_RUNS: u64 = 2;
+/// Runs per scenario when --runs is not given.
+const SCENARIO_RUNS: u64 = 100;
 
 /// Which crash protocols to evaluate.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -92,25 +108,33 @@ fn run(args: Args) -> Result<()> {
         ProtocolChoice::Strict => &[Protocol::Strict],
         ProtocolChoice::Both => &Protocol::ALL,
     };
-    let files = args
-        .scenario
-        .iter()
-        .map(|s| scenario_file(&args.scenarios, s))
-        .collect::<Result<Vec<_>>>()?;
-    let (methods, skipped) = select(&args.method, &args.models)?;
+    let (methods, skipped) = select(&args.method, &args.models, args.route_lookahead)?;
     for reason in &skipped {
         eprintln!("nav-eval: warning: skipping {reason}");
     }
     if methods.is_empty() {
         bail!("no method can be evaluated");
     }
+    let default_runs = if args.suite.is_some() {
+        SUITE_RUNS
+    } else {
+        SCENARIO_RUNS
+    };
     let plan = EvalPlan {
-        runs: args.runs as usize,
+        runs: args.runs.unwrap_or(default_runs) as usize,
         seed: args.seed,
         protocols,
         figure_runs: args.figure_runs,
         out: &args.out,
     };
+    if let Some(file) = &args.suite {
+        return run_suite(file, &methods, &plan, args.format);
+    }
+    let files = args
+        .scenario
+        .iter()
+        .map(|s| scenario_file(&args.scenarios, s))
+        .collect::<Result<Vec<_>>>()?;
     let mut all: Vec<Summary> = Vec::new();
     // The Markdown report: one headed table per scenario and protocol.
     let mut report = String::new();
@@ -144,6 +168,49 @@ fn run(args: Args) -> Result<()> {
     write_atomic(&args.out.join("summary.md"), report.trim_start().as_bytes())?;
     write_atomic(&args.out.join("summary.csv"), csv(&all).as_bytes())?;
     write_atomic(&args.out.join("summary.jsonl"), json_lines(&all).as_bytes())?;
+    Ok(())
+}
+
+/// Evaluates the suite in `file` and prints and writes its tables.
+fn run_suite(file: &Path, methods: &Selected, plan: &EvalPlan<'_>, format: Format) -> Result<()> {
+    let suite = Suite::load(file, &EnvConfig::default())?;
+    let rows = evaluate_suite_methods(&suite, methods, plan)?;
+    let mut report = String::new();
+    for &protocol in plan.protocols {
+        let mut group: Vec<SuiteRow> = rows
+            .iter()
+            .filter(|r| r.summary.protocol == protocol)
+            .cloned()
+            .collect();
+        // Families outermost (the `all` row last), methods in table order within each.
+        let families = suite.families();
+        group.sort_by_key(|r| {
+            families
+                .iter()
+                .position(|f| f.name() == r.summary.scenario)
+                .unwrap_or(usize::MAX)
+        });
+        let section = format!(
+            "\n### suite {}, {protocol} protocol ({} layouts, {} runs each, seed {})\n\n{}",
+            suite.name,
+            suite.layouts.len(),
+            plan.runs,
+            plan.seed,
+            suite_markdown(&group)
+        );
+        if format == Format::Markdown {
+            print!("{section}");
+        }
+        report.push_str(&section);
+    }
+    match format {
+        Format::Markdown => {}
+        Format::Csv => print!("{}", suite_csv(&rows)),
+        Format::Json => print!("{}", suite_json_lines(&rows)),
+    }
+    write_atomic(&plan.out.join("summary.md"), report.trim_start().as_bytes())?;
+    write_atomic(&plan.out.join("summary.csv"), suite_csv(&rows).as_bytes())?;
+    write_atomic(&plan.out.join("summary.jsonl"), suite_json_lines(&rows).as_bytes())?;
     Ok(())
 }
 

@@ -1,0 +1,117 @@
+use super::*;
+use crate::dwa::DwaConfig;
+use crate::dwa_controller::DwaFactory;
+
+const TINY: &str = r#"
+name = "tiny"
+set = "validation"
+
+[[entry]]
+family = "hall"
+seeds = [0, 1]
+distance_m = [6.0, 9.0]
+detour = [1.0, 1.3]
+
+[[entry]]
+family = "narrow"
+seeds = [0]
+distance_m = [6.0, 9.0]
+detour = [1.0, 2.0]
+"#;
+
+fn load(text: &str) -> Result<Suite, SuiteError> {
+    Suite::from_toml(text, Path::new("suites/x.toml"), &EnvConfig::default())
+}
+
+/// The error of `text` as text: it must name the file.
+fn problem(text: &str) -> String {
+    let e = load(text).expect_err("rejected").to_string();
+    assert!(e.starts_with("suites/x.toml: "), "{e}");
+    e
+}
+
+#[test]
+fn a_tiny_suite_loads_its_layouts_in_file_order() {
+    let suite = load(TINY).unwrap();
+    assert_eq!(suite.name, "tiny");
+    let names: Vec<String> = suite.layouts.iter().map(|l| l.generated().name()).collect();
+    assert_eq!(
+        names,
+        ["hall-validation-0", "hall-validation-1", "narrow-validation-0"]
+    );
+    assert_eq!(suite.families(), [LayoutFamily::Hall, LayoutFamily::Narrow]);
+    for l in &suite.layouts {
+        let w = l.layout_world();
+        assert_eq!(w.goal_radius, 1.0);
+        assert_eq!(
+            w.max_steps,
+            ((25.0 * w.layout.route_m).ceil() as usize).max(300)
+        );
+        assert!(!l.layout().walls.is_empty());
+    }
+}
+
+#[test]
+fn bad_suites_are_rejected_with_the_entry_and_the_problem() {
+    let entry = |family: &str, seeds: &str, distance: &str, detour: &str| {
+        format!(
+            "name = \"x\"\nset = \"test\"\n[[entry]]\nfamily = \"{family}\"\nseeds = {seeds}\n\
+             distance_m = {distance}\ndetour = {detour}\n"
+        )
+    };
+    let e = problem(&entry("kitchen", "[1]", "[6, 9]", "[1, 2]"));
+    assert!(
+        e.contains("entry 1: unknown family `kitchen`") && e.contains("office"),
+        "{e}"
+    );
+    let e = problem(&entry("maze", "[]", "[6, 9]", "[1, 2]"));
+    assert!(e.contains("entry 1: family `maze`: `seeds` is empty"), "{e}");
+    let e = problem(&entry("maze", "[3, 4, 3]", "[6, 9]", "[1, 2]"));
+    assert!(e.contains("seed 3 is listed twice"), "{e}");
+    let e = problem(&entry("maze", "[-3]", "[6, 9]", "[1, 2]"));
+    assert!(e.contains("-3"), "{e}");
+    let e = problem(&entry("maze", "[1]", "[6, 60]", "[1, 2]"));
+    assert!(e.contains("entry 1: maze layouts: impossible difficulty"), "{e}");
+    let e = problem(&entry("hall", "[1]", "[6, 9]", "[2.5, 3]"));
+    assert!(e.contains("outside the [1, 1.6]"), "{e}");
+    let twice = format!(
+        "{}[[entry]]\nfamily = \"maze\"\nseeds = [7, 1]\ndistance_m = [10, 20]\ndetour = [1, 3]\n",
+        entry("maze", "[1]", "[6, 9]", "[1, 2]")
+    );
+    let e = problem(&twice);
+    assert!(e.contains("entry 2: family `maze`: seed 1 is already drawn by entry 1"), "{e}");
+    let e = problem(&format!("{}colour = \"red\"\n", entry("maze", "[1]", "[6, 9]", "[1, 2]")));
+    assert!(e.contains("colour"), "{e}");
+    let e = problem(&entry("maze", "[1]", "[6, 9]", "[1, 2]").replace("\"test\"", "\"training\""));
+    assert!(e.contains("held-out"), "{e}");
+    let e = problem("name = \"x\"\nset = \"test\"\n");
+    assert!(e.contains("no [[entry]]"), "{e}");
+}
+
+#[test]
+fn suite_runs_are_paired_and_summarised_per_family_and_overall() {
+    let suite = load(TINY).unwrap();
+    let factory = DwaFactory::following_routes(DwaConfig::default(), 1.5).unwrap();
+    let config = EvalConfig {
+        runs: 2,
+        seed: 5,
+        protocol: Protocol::Strict,
+        max_steps: 400,
+    };
+    let records = evaluate_suite(&suite, &factory, &config, &|| {}).unwrap();
+    assert_eq!(records.len(), 3);
+    assert!(records.iter().all(|r| r.len() == 2));
+    assert_eq!(records[0][1].seed, episode_seed(episode_seed(5, 0), 1));
+    let again = evaluate_suite(&suite, &factory, &config, &|| {}).unwrap();
+    assert_eq!(records, again);
+    let rows = summarize_suite("DWA + A* route", &suite, Protocol::Strict, &records).unwrap();
+    let names: Vec<&str> = rows.iter().map(|r| r.summary.scenario.as_str()).collect();
+    assert_eq!(names, ["hall", "narrow", "all"]);
+    assert_eq!((rows[0].layouts, rows[0].summary.runs), (2, 4));
+    assert_eq!((rows[2].layouts, rows[2].summary.runs), (3, 6));
+    let successes: usize = rows[..2].iter().map(|r| r.summary.success.count).sum();
+    assert_eq!(successes, rows[2].summary.success.count);
+    for r in &rows {
+        assert!((0.0..=r.summary.success_rate + 1e-12).contains(&r.spl), "{r:?}");
+    }
+}
