@@ -36,7 +36,10 @@ const RANGE_QUANTILES: [f64; 2] = [0.005, 0.995];
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let models = PathBuf::from(args.first().map_or("models", String::as_str));
-    let suite_file = PathBuf::from(args.get(1).map_or("configs/suites/test.toml", String::as_str));
+    let suite_file = PathBuf::from(
+        args.get(1)
+            .map_or("configs/suites/test.toml", String::as_str),
+    );
     let number = |i: usize, default: usize| -> Result<usize, String> {
         args.get(i).map_or(Ok(default), |t| {
             t.parse().map_err(|e| format!("argument {i} {t:?}: {e}"))
@@ -102,9 +105,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let ranges = feature_ranges(&training.ec);
     println!(
         "EC features: reference range per feature = the [{}, {}] quantiles over {} steps of {ec_hrl_name} on {training_episodes} training-map episodes.\n",
-        RANGE_QUANTILES[0],
-        RANGE_QUANTILES[1],
-        training.steps
+        RANGE_QUANTILES[0], RANGE_QUANTILES[1], training.steps
     );
 
     for (name, driver) in &drivers {
@@ -114,7 +115,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             .enumerate()
             .map(|(j, layout)| -> Result<_, String> {
                 let mut trace = Trace::default();
-                let mut env = layout.make_env(Protocol::Paper).map_err(|e| e.to_string())?;
+                let mut env = layout
+                    .make_env(Protocol::Paper)
+                    .map_err(|e| e.to_string())?;
                 let mut driver = driver.clone();
                 for k in 0..runs {
                     let seed = episode_seed(episode_seed(0, j), k);
@@ -147,7 +150,9 @@ fn task_lengths(
         }
     }
     println!("Task lengths (straight start-goal distance, A* route, detour = route / straight):\n");
-    println!("| tasks | count | straight mean / max | route mean / max | detour mean / max | route > 40 m |");
+    println!(
+        "| tasks | count | straight mean / max | route mean / max | detour mean / max | route > 40 m |"
+    );
     println!("|---|---|---|---|---|---|");
     let row = |name: &str, tasks: &[(f32, f32)]| {
         let n = tasks.len().max(1) as f32;
@@ -303,7 +308,11 @@ fn report(name: &str, suite: &Suite, traces: &[(LayoutFamily, Trace)], weights: 
         .families()
         .into_iter()
         .map(|f| {
-            let t = traces.iter().filter(|(g, _)| *g == f).map(|(_, t)| t).collect();
+            let t = traces
+                .iter()
+                .filter(|(g, _)| *g == f)
+                .map(|(_, t)| t)
+                .collect();
             (f.name().to_string(), t)
         })
         .collect();
@@ -333,14 +342,15 @@ fn report(name: &str, suite: &Suite, traces: &[(LayoutFamily, Trace)], weights: 
             100.0 * share
         );
         if weights {
-            for (label, pick) in [
-                ("away from walls", (|t: &Trace| &t.weights_away) as fn(&Trace) -> _),
-                ("within 0.3 m of a wall", |t: &Trace| &t.weights_near),
-            ] {
+            for (label, near) in [("away from walls", false), ("within 0.3 m of a wall", true)] {
                 let mut sums = [0.0; WEIGHT_COUNT];
                 let mut n = 0;
                 for t in ts {
-                    let (s, k) = pick(t);
+                    let (s, k) = if near {
+                        &t.weights_near
+                    } else {
+                        &t.weights_away
+                    };
                     for (a, b) in sums.iter_mut().zip(s) {
                         *a += b;
                     }
@@ -350,7 +360,10 @@ fn report(name: &str, suite: &Suite, traces: &[(LayoutFamily, Trace)], weights: 
                     .iter()
                     .map(|s| format!("{:.3}", s / n.max(1) as f64))
                     .collect();
-                weight_rows.push(format!("| {family}, {label} | {n} | {} |", means.join(" | ")));
+                weight_rows.push(format!(
+                    "| {family}, {label} | {n} | {} |",
+                    means.join(" | ")
+                ));
             }
         }
     }

@@ -24,14 +24,13 @@ impl DwaController {
     /// A controller with checked settings; it follows the run's route when `lookahead_m` is
     /// given.
     fn new(config: DwaConfig, lookahead_m: Option<f32>) -> Result<Self, DwaConfigError> {
-        let follower = lookahead_m
-            .map(RouteFollower::new)
-            .transpose()
-            .map_err(|LookaheadError(lookahead)| DwaConfigError {
+        let follower = lookahead_m.map(RouteFollower::new).transpose().map_err(
+            |LookaheadError(lookahead)| DwaConfigError {
                 field: "lookahead_m",
                 value: lookahead.to_string(),
                 problem: "must be a finite number of metres above 0",
-            })?;
+            },
+        )?;
         Ok(Self {
             dwa: Dwa::new(config)?,
             follower,

@@ -102,7 +102,7 @@ impl<D: LearnedDriver> Controller<Observation> for LearnedController<D> {
                 let steered = self.steered.get_or_insert_with(|| observation.clone());
                 steered.clone_from(observation);
                 steered.goal = [distance, angle];
-                steered
+                &*steered
             }
         };
         // The policies' layouts were checked against their model cards when loaded, so an

@@ -15,6 +15,6 @@ pub mod protocol;
 pub mod route;
 pub mod runner;
 pub mod scenario;
-pub mod suite;
 pub mod stats;
+pub mod suite;
 pub mod table;

@@ -104,7 +104,10 @@ mod tests {
     fn without_a_route_the_goal_is_steered_for() {
         let mut follower = RouteFollower::new(1.5).expect("valid lookahead");
         follower.reset(None);
-        assert_eq!(follower.steer_for((3.0, -0.5), [1.0, 2.0, 0.3]), (3.0, -0.5));
+        assert_eq!(
+            follower.steer_for((3.0, -0.5), [1.0, 2.0, 0.3]),
+            (3.0, -0.5)
+        );
     }
 
     #[test]

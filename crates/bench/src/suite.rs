@@ -32,7 +32,9 @@ use serde::{Deserialize, Serialize};
 
 use crate::navsim::{ScenarioEnv, crash_protocol};
 use crate::protocol::Protocol;
-use crate::runner::{ControllerFactory, EvalConfig, EvalError, RunRecord, episode_seed, run_episode};
+use crate::runner::{
+    ControllerFactory, EvalConfig, EvalError, RunRecord, episode_seed, run_episode,
+};
 use crate::scenario::{ScenarioLayout, TestScenario};
 use crate::stats::{StatsError, Summary, spl, summarize};
 
@@ -196,7 +198,10 @@ impl Suite {
             }
         }
         if spec.min_steps == 0 {
-            return Err(err(None, "field `min_steps` is 0: it must be at least 1".into()));
+            return Err(err(
+                None,
+                "field `min_steps` is 0: it must be at least 1".into(),
+            ));
         }
         if spec.entry.is_empty() {
             return Err(err(None, "the suite has no [[entry]]".into()));
@@ -225,7 +230,9 @@ impl Suite {
                 distance_m: entry.distance_m,
                 detour: entry.detour,
             };
-            family.check(&difficulty).map_err(|e| err(n, e.to_string()))?;
+            family
+                .check(&difficulty)
+                .map_err(|e| err(n, e.to_string()))?;
             for (i, &index) in entry.seeds.iter().enumerate() {
                 if entry.seeds[..i].contains(&index) {
                     return Err(err(
@@ -252,7 +259,10 @@ impl Suite {
                 wanted.push((k, family, seed, difficulty));
             }
             if wanted.len() > MAX_LAYOUTS {
-                return Err(err(n, format!("the suite holds over {MAX_LAYOUTS} layouts")));
+                return Err(err(
+                    n,
+                    format!("the suite holds over {MAX_LAYOUTS} layouts"),
+                ));
             }
         }
         let layouts: Vec<_> = wanted
@@ -329,7 +339,8 @@ pub fn evaluate_suite(
             record
         })
         .collect::<Result<_, _>>()?;
-    let mut per_layout: Vec<Vec<RunRecord>> = vec![Vec::with_capacity(config.runs); suite.layouts.len()];
+    let mut per_layout: Vec<Vec<RunRecord>> =
+        vec![Vec::with_capacity(config.runs); suite.layouts.len()];
     for (&(j, _), record) in jobs.iter().zip(records) {
         per_layout[j].push(record);
     }

@@ -217,12 +217,14 @@ impl Method {
                     Navigator::load_hierarchy(&path, &low, &device).map_err(|e| model_error(&e))?
                 };
                 let factory = match lookahead {
-                    Some(m) => LearnedFactory::following_routes(navigator, m).map_err(|source| {
-                        MethodError::Lookahead {
-                            method: self.label(),
-                            source,
-                        }
-                    })?,
+                    Some(m) => {
+                        LearnedFactory::following_routes(navigator, m).map_err(|source| {
+                            MethodError::Lookahead {
+                                method: self.label(),
+                                source,
+                            }
+                        })?
+                    }
                     None => LearnedFactory::new(navigator),
                 };
                 Ok(Box::new(factory))
@@ -297,7 +299,9 @@ mod tests {
         let chosen: Vec<Method> = chosen.iter().map(|(method, _)| *method).collect();
         assert_eq!(chosen, [Method::Dwa, Method::DwaRoute]);
         assert_eq!(skipped.len(), 4);
-        let err = select(&[Method::Dwa, Method::EcHrl], models, None).err().unwrap();
+        let err = select(&[Method::Dwa, Method::EcHrl], models, None)
+            .err()
+            .unwrap();
         let text = err.to_string();
         assert!(
             text.contains("EC-HRL") && text.contains("ec_hrl.policy"),
@@ -350,7 +354,10 @@ mod tests {
             assert!(!m.by_default());
             assert!(m.load(&shipped, None).is_ok());
             let err = m.load(&shipped, Some(-1.0)).err().unwrap().to_string();
-            assert!(err.contains(m.label()) && err.contains("lookahead"), "{err}");
+            assert!(
+                err.contains(m.label()) && err.contains("lookahead"),
+                "{err}"
+            );
         }
         assert!(Method::EcHrl.load(&shipped, Some(-1.0)).is_ok());
     }

@@ -79,11 +79,20 @@ fn a_tiny_suite_writes_family_rows_an_all_row_and_figures() {
         report.starts_with("### suite tiny, strict protocol (2 layouts, 1 runs each, seed 0)"),
         "{report}"
     );
-    assert!(report.contains("| all | DWA + A* route | 2 x 1 |"), "{report}");
+    assert!(
+        report.contains("| all | DWA + A* route | 2 x 1 |"),
+        "{report}"
+    );
     let csv = std::fs::read_to_string(out.join("summary.csv")).unwrap();
     assert!(csv.lines().next().unwrap().ends_with(",spl,route_length_m"));
-    assert!(out.join("tiny-hall-validation-0-strict-dwa-route.png").is_file());
-    assert!(out.join("tiny-maze-validation-0-strict-dwa-route.svg").is_file());
+    assert!(
+        out.join("tiny-hall-validation-0-strict-dwa-route.png")
+            .is_file()
+    );
+    assert!(
+        out.join("tiny-maze-validation-0-strict-dwa-route.svg")
+            .is_file()
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

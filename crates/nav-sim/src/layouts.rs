@@ -224,7 +224,12 @@ pub struct LayoutWorld {
 
 impl LayoutWorld {
     /// Precomputes the world of `layout` with the pedestrians' `planner`.
-    pub fn new(layout: Layout, planner: &PlannerConfig, goal_radius: f32, max_steps: usize) -> Self {
+    pub fn new(
+        layout: Layout,
+        planner: &PlannerConfig,
+        goal_radius: f32,
+        max_steps: usize,
+    ) -> Self {
         let world = Arc::new(StaticWorld::new(layout.map.grid.clone(), planner));
         Self {
             layout,
@@ -300,8 +305,7 @@ impl LayoutFamily {
             ));
         }
         let [dlo, dhi] = difficulty.detour;
-        if !(dlo.is_finite() && dhi.is_finite() && 1.0 <= dlo && dlo <= dhi && dhi <= MAX_DETOUR)
-        {
+        if !(dlo.is_finite() && dhi.is_finite() && 1.0 <= dlo && dlo <= dhi && dhi <= MAX_DETOUR) {
             return problem(format!(
                 "detour [{dlo}, {dhi}] must be finite with 1 <= low <= high <= {MAX_DETOUR}"
             ));
@@ -318,12 +322,21 @@ impl LayoutFamily {
     /// Draws the layout of `seed` under `difficulty`: the same seed and difficulty give the
     /// same layout. Errors when the difficulty is impossible, or when no map of [`MAP_TRIES`]
     /// has a start and goal that meet it.
-    pub fn generate(self, seed: LayoutSeed, difficulty: &Difficulty) -> Result<Layout, LayoutError> {
+    pub fn generate(
+        self,
+        seed: LayoutSeed,
+        difficulty: &Difficulty,
+    ) -> Result<Layout, LayoutError> {
         self.check(difficulty)?;
         let mut rng = seed.rng(self);
-        place(self, seed, difficulty, MAP_TRIES, &mut rng, &mut |rng| {
-            self.draw(rng, difficulty)
-        })
+        place(
+            self,
+            seed,
+            difficulty,
+            MAP_TRIES,
+            &mut rng,
+            &mut |rng: &mut ChaCha8Rng| self.draw(rng, difficulty),
+        )
     }
 
     /// One map of the family, sized for the difficulty's longest distance.
@@ -507,10 +520,23 @@ fn office(rng: &mut ChaCha8Rng, far: f32) -> Canvas {
         carve(&mut canvas, [WALL, WALL + corridor], [first, last]);
     }
     if spine_right {
-        carve(&mut canvas, [width - WALL - corridor, width - WALL], [first, last]);
+        carve(
+            &mut canvas,
+            [width - WALL - corridor, width - WALL],
+            [first, last],
+        );
     }
-    let x_lo = if spine_left { 2.0 * WALL + corridor } else { WALL };
-    let x_hi = width - if spine_right { 2.0 * WALL + corridor } else { WALL };
+    let x_lo = if spine_left {
+        2.0 * WALL + corridor
+    } else {
+        WALL
+    };
+    let x_hi = width
+        - if spine_right {
+            2.0 * WALL + corridor
+        } else {
+            WALL
+        };
     for j in 0..=corridors {
         let y = if j == 0 {
             WALL
@@ -577,7 +603,11 @@ fn warehouse(rng: &mut ChaCha8Rng, far: f32) -> Canvas {
 /// A serpentine: lanes joined alternately at the right and the left end.
 fn dead_end(rng: &mut ChaCha8Rng, far: f32) -> Canvas {
     let lane = lattice(rng, 3.0, 4.0);
-    let length = lattice(rng, (far * 0.6).max(SIDE[0]), (far * 1.1 + 6.0).clamp(SIDE[0], 96.0));
+    let length = lattice(
+        rng,
+        (far * 0.6).max(SIDE[0]),
+        (far * 1.1 + 6.0).clamp(SIDE[0], 96.0),
+    );
     let lanes = rng.random_range(3..=6usize);
     let opening = lattice(rng, 2.5, 3.5);
     let width = length + 2.0 * WALL;
@@ -770,9 +800,15 @@ mod tests {
                 let name = layout.name();
                 assert_eq!(map.kind, MapKind::Building(family));
                 let [w, h] = map.grid.extent();
-                assert!(w.max(h) >= SIDE[0] && w.max(h) <= SIDE[1], "{name}: {w} x {h}");
+                assert!(
+                    w.max(h) >= SIDE[0] && w.max(h) <= SIDE[1],
+                    "{name}: {w} x {h}"
+                );
                 let straight = dist(map.start, map.goal);
-                assert!((d.distance_m[0]..=d.distance_m[1]).contains(&straight), "{name}");
+                assert!(
+                    (d.distance_m[0]..=d.distance_m[1]).contains(&straight),
+                    "{name}"
+                );
                 assert_eq!(straight, layout.straight_m);
                 let ratio = layout.route_m / straight;
                 assert!(
@@ -800,7 +836,10 @@ mod tests {
             let a = family.generate(seed(LayoutSet::Test, 4), &d).unwrap();
             assert_eq!(a, family.generate(seed(LayoutSet::Test, 4), &d).unwrap());
             let b = family.generate(seed(LayoutSet::Training, 4), &d).unwrap();
-            assert_ne!(a.map, b.map, "{family}: training index 4 drew the test layout");
+            assert_ne!(
+                a.map, b.map,
+                "{family}: training index 4 drew the test layout"
+            );
             let c = family.generate(seed(LayoutSet::Test, 5), &d).unwrap();
             assert_ne!(a.map, c.map, "{family}");
         }
@@ -837,13 +876,41 @@ mod tests {
     #[test]
     fn impossible_difficulties_are_rejected_naming_the_problem() {
         let cases = [
-            (LayoutFamily::Office, difficulty([10.0, 45.0], [1.0, 2.0]), "beyond 40"),
-            (LayoutFamily::Office, difficulty([20.0, 10.0], [1.0, 2.0]), "low <= high"),
-            (LayoutFamily::Maze, difficulty([2.0, 10.0], [1.0, 2.0]), "5 <= low"),
-            (LayoutFamily::Maze, difficulty([10.0, 20.0], [0.5, 2.0]), "1 <= low"),
-            (LayoutFamily::Maze, difficulty([10.0, f32::NAN], [1.0, 2.0]), "finite"),
-            (LayoutFamily::Hall, difficulty([10.0, 20.0], [2.0, 3.0]), "hall layouts"),
-            (LayoutFamily::DeadEnd, difficulty([10.0, 20.0], [1.0, 1.2]), "dead_end"),
+            (
+                LayoutFamily::Office,
+                difficulty([10.0, 45.0], [1.0, 2.0]),
+                "beyond 40",
+            ),
+            (
+                LayoutFamily::Office,
+                difficulty([20.0, 10.0], [1.0, 2.0]),
+                "low <= high",
+            ),
+            (
+                LayoutFamily::Maze,
+                difficulty([2.0, 10.0], [1.0, 2.0]),
+                "5 <= low",
+            ),
+            (
+                LayoutFamily::Maze,
+                difficulty([10.0, 20.0], [0.5, 2.0]),
+                "1 <= low",
+            ),
+            (
+                LayoutFamily::Maze,
+                difficulty([10.0, f32::NAN], [1.0, 2.0]),
+                "finite",
+            ),
+            (
+                LayoutFamily::Hall,
+                difficulty([10.0, 20.0], [2.0, 3.0]),
+                "hall layouts",
+            ),
+            (
+                LayoutFamily::DeadEnd,
+                difficulty([10.0, 20.0], [1.0, 1.2]),
+                "dead_end",
+            ),
         ];
         for (family, d, expected) in cases {
             let e = family
@@ -867,8 +934,15 @@ mod tests {
         };
         let d = difficulty([8.0, 9.0], [1.0, 3.0]);
         let s = seed(LayoutSet::Test, 3);
-        let e = place(LayoutFamily::Narrow, s, &d, 4, &mut s.rng(LayoutFamily::Narrow), &mut sealed)
-            .expect_err("unconnectable");
+        let e = place(
+            LayoutFamily::Narrow,
+            s,
+            &d,
+            4,
+            &mut s.rng(LayoutFamily::Narrow),
+            &mut sealed,
+        )
+        .expect_err("unconnectable");
         assert_eq!(draws, 4);
         let text = e.to_string();
         assert!(

@@ -564,7 +564,11 @@ mod tests {
             assert!(planner.connected(map.start, map.goal), "seed {seed}");
             assert!((5..=15).contains(&map.pedestrians));
             assert!((-std::f32::consts::PI..std::f32::consts::PI).contains(&map.start_heading));
-            let side = if map.kind == MapKind::Indoor { 50.0 } else { 20.0 };
+            let side = if map.kind == MapKind::Indoor {
+                50.0
+            } else {
+                20.0
+            };
             assert_eq!(map.grid.extent(), [side, side]);
         }
         assert!(kinds[0] > 0 && kinds[1] > 0, "kinds drawn: {kinds:?}");

@@ -37,7 +37,11 @@ fn a_tiny_suite_loads_its_layouts_in_file_order() {
     let names: Vec<String> = suite.layouts.iter().map(|l| l.generated().name()).collect();
     assert_eq!(
         names,
-        ["hall-validation-0", "hall-validation-1", "narrow-validation-0"]
+        [
+            "hall-validation-0",
+            "hall-validation-1",
+            "narrow-validation-0"
+        ]
     );
     assert_eq!(suite.families(), [LayoutFamily::Hall, LayoutFamily::Narrow]);
     for l in &suite.layouts {
@@ -65,13 +69,19 @@ fn bad_suites_are_rejected_with_the_entry_and_the_problem() {
         "{e}"
     );
     let e = problem(&entry("maze", "[]", "[6, 9]", "[1, 2]"));
-    assert!(e.contains("entry 1: family `maze`: `seeds` is empty"), "{e}");
+    assert!(
+        e.contains("entry 1: family `maze`: `seeds` is empty"),
+        "{e}"
+    );
     let e = problem(&entry("maze", "[3, 4, 3]", "[6, 9]", "[1, 2]"));
     assert!(e.contains("seed 3 is listed twice"), "{e}");
     let e = problem(&entry("maze", "[-3]", "[6, 9]", "[1, 2]"));
     assert!(e.contains("-3"), "{e}");
     let e = problem(&entry("maze", "[1]", "[6, 60]", "[1, 2]"));
-    assert!(e.contains("entry 1: maze layouts: impossible difficulty"), "{e}");
+    assert!(
+        e.contains("entry 1: maze layouts: impossible difficulty"),
+        "{e}"
+    );
     let e = problem(&entry("hall", "[1]", "[6, 9]", "[2.5, 3]"));
     assert!(e.contains("outside the [1, 1.6]"), "{e}");
     let twice = format!(
@@ -79,8 +89,14 @@ fn bad_suites_are_rejected_with_the_entry_and_the_problem() {
         entry("maze", "[1]", "[6, 9]", "[1, 2]")
     );
     let e = problem(&twice);
-    assert!(e.contains("entry 2: family `maze`: seed 1 is already drawn by entry 1"), "{e}");
-    let e = problem(&format!("{}colour = \"red\"\n", entry("maze", "[1]", "[6, 9]", "[1, 2]")));
+    assert!(
+        e.contains("entry 2: family `maze`: seed 1 is already drawn by entry 1"),
+        "{e}"
+    );
+    let e = problem(&format!(
+        "{}colour = \"red\"\n",
+        entry("maze", "[1]", "[6, 9]", "[1, 2]")
+    ));
     assert!(e.contains("colour"), "{e}");
     let e = problem(&entry("maze", "[1]", "[6, 9]", "[1, 2]").replace("\"test\"", "\"training\""));
     assert!(e.contains("held-out"), "{e}");
@@ -112,6 +128,9 @@ fn suite_runs_are_paired_and_summarised_per_family_and_overall() {
     let successes: usize = rows[..2].iter().map(|r| r.summary.success.count).sum();
     assert_eq!(successes, rows[2].summary.success.count);
     for r in &rows {
-        assert!((0.0..=r.summary.success_rate + 1e-12).contains(&r.spl), "{r:?}");
+        assert!(
+            (0.0..=r.summary.success_rate + 1e-12).contains(&r.spl),
+            "{r:?}"
+        );
     }
 }

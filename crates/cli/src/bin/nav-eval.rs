@@ -210,7 +210,10 @@ fn run_suite(file: &Path, methods: &Selected, plan: &EvalPlan<'_>, format: Forma
     }
     write_atomic(&plan.out.join("summary.md"), report.trim_start().as_bytes())?;
     write_atomic(&plan.out.join("summary.csv"), suite_csv(&rows).as_bytes())?;
-    write_atomic(&plan.out.join("summary.jsonl"), suite_json_lines(&rows).as_bytes())?;
+    write_atomic(
+        &plan.out.join("summary.jsonl"),
+        suite_json_lines(&rows).as_bytes(),
+    )?;
     Ok(())
 }
 
