@@ -59,7 +59,7 @@ pub const ROUTE_LOOKAHEAD_M: f32 = 1.5;
 
 /// How far ahead on its route [`Method::EcHrlRoute`] and [`Method::HrlRoute`] steer, in
 /// metres (chosen on the validation suite, docs/RESULTS.md).
-pub const LEARNED_ROUTE_LOOKAHEAD_M: f32 = 3.0;
+pub const LEARNED_ROUTE_LOOKAHEAD_M: f32 = 2.0;
 
 /// The skill weights of [`Method::LowLevel`].
 pub const FIXED_WEIGHTS: [f32; 5] = [0.1; 5];
@@ -83,6 +83,15 @@ pub enum MethodError {
         /// What is wrong.
         #[source]
         source: DwaConfigError,
+    },
+    /// Its route lookahead is unusable.
+    #[error("{method}: {source}")]
+    Lookahead {
+        /// Display name of the method.
+        method: &'static str,
+        /// What is wrong.
+        #[source]
+        source: LookaheadError,
     },
     /// The model files exist but cannot be used.
     #[error("{method}: {problem}")]
