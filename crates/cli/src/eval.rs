@@ -2,7 +2,6 @@
 //! with figures.
 
 use crate::methods::Selected;
-use crate::output::write_atomic;
 use crate::progress::RunProgress;
 use anyhow::{Context, Result};
 use bench::figure::{DrawnPath, TrajectoryFigure, svg_to_png, trajectory_svg};
@@ -11,6 +10,7 @@ use bench::runner::{EvalConfig, EvalEnv, RunRecord, evaluate, outcomes};
 use bench::scenario::TestScenario;
 use bench::stats::{Summary, summarize};
 use bench::suite::{Suite, SuiteRow, evaluate_suite, summarize_suite};
+use fileio::write_atomic;
 use nav_sim::env::Observation;
 use std::path::Path;
 

@@ -9,8 +9,9 @@ use bench::learned::LearnedFactory;
 use bench::route::LookaheadError;
 use bench::runner::ControllerFactory;
 use clap::ValueEnum;
-use hrl::baseline::{Baseline, BaselineController};
-use hrl::controller::{LowLevelController, Navigator};
+use hrl::config::Stage;
+use hrl::controller::{BaselineController, LowLevelController, Navigator};
+use hrl::model::ModelCard;
 use hrl::weights::SkillWeights;
 use nav_sim::env::Observation;
 use std::path::{Path, PathBuf};
@@ -76,22 +77,20 @@ pub enum MethodError {
         path: PathBuf,
     },
     /// The method's settings are unusable.
-    #[error("{method}: {source}")]
+    #[error("{method}: {cause}")]
     Settings {
         /// Display name of the method.
         method: &'static str,
         /// What is wrong.
-        #[source]
-        source: DwaConfigError,
+        cause: DwaConfigError,
     },
     /// Its route lookahead is unusable.
-    #[error("{method}: {source}")]
+    #[error("{method}: {cause}")]
     Lookahead {
         /// Display name of the method.
         method: &'static str,
         /// What is wrong.
-        #[source]
-        source: LookaheadError,
+        cause: LookaheadError,
     },
     /// The model files exist but cannot be used.
     #[error("{method}: {problem}")]
@@ -177,6 +176,18 @@ impl Method {
         }
     }
 
+    /// The stage whose policy its model file must hold, if it needs one.
+    pub fn stage(self) -> Option<Stage> {
+        match self {
+            Method::EcHrl | Method::EcHrlRoute => Some(Stage::EcHrl),
+            Method::Hrl | Method::HrlRoute => Some(Stage::Hrl),
+            Method::Long => Some(Stage::Long),
+            Method::Gring => Some(Stage::Gring),
+            Method::LowLevel => Some(Stage::LowLevel),
+            Method::Dwa | Method::DwaRoute => None,
+        }
+    }
+
     /// A factory of this method's controllers, reading its model from `models` if it has one;
     /// a method that follows routes steers `lookahead_m` ahead when given, its
     /// [`Method::route_lookahead_m`] otherwise.
@@ -191,9 +202,9 @@ impl Method {
                 Some(m) => DwaFactory::following_routes(DwaConfig::default(), m),
                 None => DwaFactory::new(DwaConfig::default()),
             };
-            let factory = factory.map_err(|source| MethodError::Settings {
+            let factory = factory.map_err(|cause| MethodError::Settings {
                 method: self.label(),
-                source,
+                cause,
             })?;
             return Ok(Box::new(factory));
         };
@@ -208,6 +219,15 @@ impl Method {
             method: self.label(),
             problem: e.to_string(),
         };
+        // A policy copied over another method's file must not run under that name.
+        let card = ModelCard::load_beside(&path).map_err(|e| model_error(&e))?;
+        if Some(card.stage) != self.stage() {
+            return Err(model_error(&format!(
+                "{} holds a {} policy",
+                path.display(),
+                card.stage
+            )));
+        }
         match self {
             Method::EcHrl
             | Method::Hrl
@@ -227,10 +247,10 @@ impl Method {
                 };
                 let factory = match lookahead {
                     Some(m) => {
-                        LearnedFactory::following_routes(navigator, m).map_err(|source| {
+                        LearnedFactory::following_routes(navigator, m).map_err(|cause| {
                             MethodError::Lookahead {
                                 method: self.label(),
-                                source,
+                                cause,
                             }
                         })?
                     }
@@ -244,21 +264,6 @@ impl Method {
                     .map_err(|e| model_error(&e))?;
                 let controller =
                     BaselineController::load(&path, &device).map_err(|e| model_error(&e))?;
-                let expected = if self == Method::Long {
-                    Baseline::Long
-                } else {
-                    Baseline::Gring
-                };
-                if controller.baseline() != expected {
-                    return Err(MethodError::Model {
-                        method: self.label(),
-                        problem: format!(
-                            "{} holds a {:?} policy",
-                            path.display(),
-                            controller.baseline()
-                        ),
-                    });
-                }
                 Ok(Box::new(LearnedFactory::new(controller)))
             }
             Method::Dwa | Method::DwaRoute => unreachable!("model-free methods returned above"),
@@ -336,23 +341,42 @@ mod tests {
     }
 
     #[test]
-    fn a_baseline_file_of_the_other_baseline_is_rejected() {
+    fn a_model_file_of_another_method_is_rejected() {
         let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models");
         let dir = std::env::temp_dir().join(format!("nav-eval-swap-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        for ext in ["policy", "card.json"] {
+        let swaps = [
+            (Method::Long, "gring", "gring"),
+            (Method::Gring, "long", "long"),
+            (Method::EcHrl, "hrl", "hrl"),
+            (Method::Hrl, "ec_hrl", "ec_hrl"),
+            (Method::LowLevel, "hrl", "hrl"),
+            (Method::EcHrlRoute, "hrl", "hrl"),
+            (Method::HrlRoute, "ec_hrl", "ec_hrl"),
+        ];
+        for (method, from, stage) in swaps {
+            let _ = std::fs::remove_dir_all(&dir);
+            std::fs::create_dir_all(&dir).unwrap();
+            std::fs::copy(shipped.join(LOW_LEVEL_FILE), dir.join(LOW_LEVEL_FILE)).unwrap();
             std::fs::copy(
-                shipped.join(format!("gring.{ext}")),
-                dir.join(format!("long.{ext}")),
+                shipped.join("low_level.card.json"),
+                dir.join("low_level.card.json"),
             )
             .unwrap();
+            let file = method.model_file().unwrap().trim_end_matches(".policy");
+            for ext in ["policy", "card.json"] {
+                std::fs::copy(
+                    shipped.join(format!("{from}.{ext}")),
+                    dir.join(format!("{file}.{ext}")),
+                )
+                .unwrap();
+            }
+            let err = method.load(&dir, None).err().unwrap().to_string();
+            assert!(
+                err.contains(&format!("{file}.policy")) && err.contains(stage),
+                "{method:?}: {err}"
+            );
+            assert!(method.load(&shipped, None).is_ok(), "{method:?}");
         }
-        let err = Method::Long.load(&dir, None).err().unwrap().to_string();
-        assert!(
-            err.contains("long.policy") && err.contains("Gring"),
-            "{err}"
-        );
-        assert!(Method::Gring.load(&shipped, None).is_ok());
         std::fs::remove_dir_all(&dir).unwrap();
     }
 

@@ -174,7 +174,7 @@ pub enum LayoutError {
         difficulty: Difficulty,
     },
     /// The grid could not be built.
-    #[error("layout grid: {0}")]
+    #[error(transparent)]
     Grid(#[from] GridError),
 }
 

@@ -8,9 +8,9 @@ use bench::stats::Summary;
 use bench::suite::{Suite, SuiteRow};
 use bench::table::{csv, json_lines, markdown, suite_csv, suite_json_lines, suite_markdown};
 use clap::{Parser, ValueEnum};
+use fileio::write_atomic;
 use nav_cli::eval::{EvalPlan, evaluate_scenario, evaluate_suite_methods};
 use nav_cli::methods::{Method, Selected, select};
-use nav_cli::output::write_atomic;
 use nav_sim::config::EnvConfig;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -115,6 +115,7 @@ fn run(args: Args) -> Result<()> {
     if methods.is_empty() {
         bail!("no method can be evaluated");
     }
+    check_writable(&args.out)?;
     let default_runs = if args.suite.is_some() {
         SUITE_RUNS
     } else {
@@ -215,6 +216,14 @@ fn run_suite(file: &Path, methods: &Selected, plan: &EvalPlan<'_>, format: Forma
         suite_json_lines(&rows).as_bytes(),
     )?;
     Ok(())
+}
+
+/// Fails now, not after the evaluation, when the output folder cannot be written.
+fn check_writable(out: &Path) -> Result<()> {
+    let probe = out.join(".nav-eval-write-test");
+    write_atomic(&probe, b"")
+        .and_then(|()| std::fs::remove_file(&probe).map_err(|e| fileio::FileError::io(&probe, e)))
+        .with_context(|| format!("--out {} cannot be written", out.display()))
 }
 
 /// The name and file of a scenario given by name (looked up in `dir`) or by path.
