@@ -228,45 +228,68 @@ impl Method {
                 card.stage
             )));
         }
+        self.learned_factory(&path, &models.join(LOW_LEVEL_FILE), lookahead)
+    }
+
+    /// The mapless method whose policy a training stage writes.
+    pub fn of_stage(stage: Stage) -> Self {
+        match stage {
+            Stage::EcHrl => Method::EcHrl,
+            Stage::Hrl => Method::Hrl,
+            Stage::LowLevel => Method::LowLevel,
+            Stage::Long => Method::Long,
+            Stage::Gring => Method::Gring,
+        }
+    }
+
+    /// A factory of this learned method's controllers from the policy at `path` (with the
+    /// low level at `low` under a high level), steering `lookahead` metres ahead on the route
+    /// when given.
+    pub fn learned_factory(
+        self,
+        path: &Path,
+        low: &Path,
+        lookahead: Option<f32>,
+    ) -> Result<Box<dyn ControllerFactory<Observation>>, MethodError> {
+        let model_error = |e: &dyn std::fmt::Display| MethodError::Model {
+            method: self.label(),
+            problem: e.to_string(),
+        };
+        let device = sac::DeviceChoice::Flex
+            .device()
+            .map_err(|e| model_error(&e))?;
         match self {
             Method::EcHrl
             | Method::Hrl
             | Method::LowLevel
             | Method::EcHrlRoute
             | Method::HrlRoute => {
-                let device = sac::DeviceChoice::Flex
-                    .device()
-                    .map_err(|e| model_error(&e))?;
                 let navigator = if self == Method::LowLevel {
                     let low =
-                        LowLevelController::load(&path, &device).map_err(|e| model_error(&e))?;
+                        LowLevelController::load(path, &device).map_err(|e| model_error(&e))?;
                     Navigator::with_fixed_weights(low, SkillWeights(FIXED_WEIGHTS))
                 } else {
-                    let low = models.join(LOW_LEVEL_FILE);
-                    Navigator::load_hierarchy(&path, &low, &device).map_err(|e| model_error(&e))?
+                    Navigator::load_hierarchy(path, low, &device).map_err(|e| model_error(&e))?
                 };
                 let factory = match lookahead {
-                    Some(m) => {
-                        LearnedFactory::following_routes(navigator, m).map_err(|cause| {
-                            MethodError::Lookahead {
-                                method: self.label(),
-                                cause,
-                            }
-                        })?
-                    }
+                    Some(m) => LearnedFactory::following_routes(navigator, m).map_err(|cause| {
+                        MethodError::Lookahead {
+                            method: self.label(),
+                            cause,
+                        }
+                    })?,
                     None => LearnedFactory::new(navigator),
                 };
                 Ok(Box::new(factory))
             }
             Method::Long | Method::Gring => {
-                let device = sac::DeviceChoice::Flex
-                    .device()
-                    .map_err(|e| model_error(&e))?;
                 let controller =
-                    BaselineController::load(&path, &device).map_err(|e| model_error(&e))?;
+                    BaselineController::load(path, &device).map_err(|e| model_error(&e))?;
                 Ok(Box::new(LearnedFactory::new(controller)))
             }
-            Method::Dwa | Method::DwaRoute => unreachable!("model-free methods returned above"),
+            Method::Dwa | Method::DwaRoute => {
+                Err(model_error(&"a model-free method has no policy"))
+            }
         }
     }
 }

@@ -1,15 +1,21 @@
 //! `nav-train`: options, the progress display, Ctrl-C, and the learning-curve plot.
 
 use std::io::IsTerminal;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::{Context, Result, bail};
+use bench::protocol::Protocol;
+use bench::runner::EvalConfig;
+use bench::suite::{Suite, evaluate_suite, summarize_suite};
 use clap::Parser;
 use hrl::config::{Stage, TrainConfig};
 use hrl::run::{MetricsRow, RunDir};
-use hrl::train::{Finish, train};
+use hrl::train::{Finish, ValidateFn, ValidationScore, train};
+use nav_sim::config::EnvConfig;
+
+use crate::methods::Method;
 use indicatif::{ProgressBar, ProgressStyle};
 use sac::DeviceChoice;
 
@@ -124,10 +130,35 @@ pub fn run(args: TrainArgs) -> Result<Finish> {
         config.threads,
         config.device
     );
+    let mut validator = SuiteValidator::for_config(&config)?;
     let threads = config.threads;
     let finish = sac::with_cpu_threads(threads, || {
         let mut on_row = |row: &MetricsRow, total: u64| display.show(row, total);
-        train(&config, &run_dir, resume, &commit, &stop, &mut on_row, None)
+        let mut validate = |policy: &Path| {
+            let validator = validator.as_mut().ok_or("no validation suite")?;
+            let score = validator.score(policy)?;
+            display.note(&format!(
+                "validation on {}: success {:.1} %, collision {:.1} %",
+                validator.suite.name,
+                100.0 * score.success,
+                100.0 * score.collision
+            ));
+            Ok(score)
+        };
+        let validate: Option<&mut ValidateFn<'_>> = if config.validation.every > 0 {
+            Some(&mut validate)
+        } else {
+            None
+        };
+        train(
+            &config,
+            &run_dir,
+            resume,
+            &commit,
+            &stop,
+            &mut on_row,
+            validate,
+        )
     })??;
     display.finish();
     plot_learning_curve(&run_dir)?;
@@ -142,6 +173,57 @@ pub fn run(args: TrainArgs) -> Result<Finish> {
         ),
     }
     Ok(finish)
+}
+
+/// Scores a policy of the run on the config's validation suite: the mapless method of its
+/// stage, the paper protocol, `validation.runs` runs per layout on fixed episode seeds (the
+/// same episodes at every validation and in every run, so that scores compare).
+struct SuiteValidator {
+    suite: Suite,
+    method: Method,
+    low_level: PathBuf,
+    eval: EvalConfig,
+}
+
+/// Base seed of the validation episodes.
+const VALIDATION_SEED: u64 = 0;
+
+impl SuiteValidator {
+    /// The validator of `config`, if it validates.
+    fn for_config(config: &TrainConfig) -> Result<Option<Self>> {
+        if config.validation.every == 0 {
+            return Ok(None);
+        }
+        let suite = Suite::load(&config.validation.suite, &EnvConfig::default())?;
+        Ok(Some(Self {
+            suite,
+            method: Method::of_stage(config.stage),
+            low_level: config.high_level.low_level_policy.clone(),
+            eval: EvalConfig {
+                runs: config.validation.runs,
+                seed: VALIDATION_SEED,
+                protocol: Protocol::Paper,
+                max_steps: 100_000,
+            },
+        }))
+    }
+
+    /// Success and collision rates of the policy at `policy` over the whole suite.
+    fn score(&mut self, policy: &Path) -> Result<ValidationScore, String> {
+        let factory = self
+            .method
+            .learned_factory(policy, &self.low_level, None)
+            .map_err(|e| e.to_string())?;
+        let records = evaluate_suite(&self.suite, factory.as_ref(), &self.eval, &|| {})
+            .map_err(|e| e.to_string())?;
+        let rows = summarize_suite(self.method.label(), &self.suite, Protocol::Paper, &records)
+            .map_err(|e| e.to_string())?;
+        let all = rows.last().ok_or("the suite has no layouts")?;
+        Ok(ValidationScore {
+            success: all.summary.success_rate,
+            collision: all.summary.collision_rate,
+        })
+    }
 }
 
 /// The commit this binary's source tree is at, or "unknown".
@@ -201,6 +283,14 @@ impl Display {
                 "{}/{} steps {:.0} steps/s {:.0} s | {msg}",
                 row.env_steps, total, row.steps_per_s, row.wall_seconds
             ),
+        }
+    }
+
+    /// A line of its own above the bar.
+    fn note(&self, line: &str) {
+        match &self.bar {
+            Some(bar) => bar.println(line),
+            None => eprintln!("{line}"),
         }
     }
 

@@ -268,3 +268,65 @@ fn a_run_killed_at_arbitrary_moments_resumes_to_its_budget() {
     assert_eq!(steps.last(), Some(&budget));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn validation_scores_the_policy_on_a_suite_and_keeps_the_best_one() {
+    let dir = scratch("validation");
+    std::fs::write(
+        dir.join("tiny.toml"),
+        "name = \"tiny\"\nset = \"validation\"\n\n[[entry]]\nfamily = \"hall\"\nseeds = [0]\n\
+         distance_m = [6.0, 8.0]\ndetour = [1.0, 1.3]\n",
+    )
+    .unwrap();
+    // The smoke config, half of its episodes in buildings, validated every 120 steps.
+    let smoke_text = std::fs::read_to_string(smoke()).unwrap();
+    let config = dir.join("validated.toml");
+    std::fs::write(
+        &config,
+        format!(
+            "{smoke_text}\n[env.training_buildings]\nratio = 0.5\n\n\
+             [validation]\nevery = 120\nsuite = \"tiny.toml\"\nruns = 1\n"
+        ),
+    )
+    .unwrap();
+    let out = dir.join("run");
+    let o = run(&[
+        "--config",
+        &config.display().to_string(),
+        "--out",
+        &out.display().to_string(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(
+        stderr(&o).matches("validation on tiny").count(),
+        2,
+        "{}",
+        stderr(&o)
+    );
+    let log = std::fs::read_to_string(out.join("validation.csv")).unwrap();
+    let steps: Vec<&str> = log
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap())
+        .collect();
+    assert_eq!(steps, ["120", "240"], "{log}");
+    assert!(out.join("low_level.best.policy").is_file());
+    assert!(out.join("low_level.best.card.json").is_file());
+    // A suite that is not there is named before any training.
+    std::fs::write(
+        &config,
+        format!("{smoke_text}\n[validation]\nevery = 120\nsuite = \"gone.toml\"\nruns = 1\n"),
+    )
+    .unwrap();
+    let other = dir.join("other");
+    let o = run(&[
+        "--config",
+        &config.display().to_string(),
+        "--out",
+        &other.display().to_string(),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("gone.toml"), "{}", stderr(&o));
+    assert!(!other.exists());
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -99,6 +99,9 @@ impl std::str::FromStr for Stage {
 /// Largest `high_level.hindsight_goals`.
 const MAX_HINDSIGHT_GOALS: usize = 16;
 
+/// Largest `high_level.crash_cost`.
+const MAX_CRASH_COST: f32 = 1000.0;
+
 /// Settings of the high-level stages.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -112,6 +115,10 @@ pub struct HighLevelConfig {
     /// is a position the robot reached later in the same episode ("future" strategy). 0
     /// turns it off; 4 relabels 80 % of the stored decisions, as the reference does.
     pub hindsight_goals: usize,
+    /// Reward taken off a high-level step on which the robot crashed (0 in the paper's Eq. 5,
+    /// under which a crash whose pose is restored costs the high level nothing but time: a
+    /// deviation when above 0).
+    pub crash_cost: f32,
 }
 
 impl Default for HighLevelConfig {
@@ -120,6 +127,7 @@ impl Default for HighLevelConfig {
             low_level_policy: PathBuf::from("../models/low_level.policy"),
             hold: 1,
             hindsight_goals: 0,
+            crash_cost: 0.0,
         }
     }
 }
@@ -317,6 +325,13 @@ impl TrainConfig {
             return bad(
                 "high_level.hindsight_goals",
                 "must be at most 16 (each one stores another copy of every decision)",
+            );
+        }
+        let cost = self.high_level.crash_cost;
+        if !(cost.is_finite() && (0.0..=MAX_CRASH_COST).contains(&cost)) {
+            return bad(
+                "high_level.crash_cost",
+                "must be a finite number in [0, 1000] (reward off a step with a crash)",
             );
         }
         if self.validation.every > 0 {

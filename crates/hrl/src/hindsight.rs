@@ -5,7 +5,8 @@
 //! decision can be replayed as if the goal had been a position the robot reached later in the
 //! same episode: its observations get that goal (distance and angle from the robot's pose),
 //! its reward counts -1 per low-level step except 0 for a final step that ends within the
-//! goal radius, and it is terminal when it does. For decisions held over several steps the
+//! goal radius, and it is terminal when it does; the crash cost of its crashes, if any, does
+//! not depend on the goal and carries over. For decisions held over several steps the
 //! relabelled goal is judged at the end of the decision only.
 
 use nav_sim::robot::goal_in_robot_frame;
@@ -25,6 +26,8 @@ pub struct ClosedDecision {
     pub next_obs: Vec<f32>,
     /// Low-level steps the decision lasted.
     pub steps: u32,
+    /// Steps of the decision with a crash.
+    pub crashes: u32,
     /// Robot pose `(x, y, heading)` when the decision was made.
     pub before: [f32; 3],
     /// Robot pose when it closed.
@@ -52,6 +55,7 @@ pub fn relabel_episode(
     episode: &[ClosedDecision],
     copies: usize,
     goal_radius: f32,
+    crash_cost: f32,
     encoder: &ObservationEncoder,
     rng: &mut impl Rng,
 ) -> Result<Vec<Relabelled>, HrlError> {
@@ -66,7 +70,8 @@ pub fn relabel_episode(
             encoder.rewrite_goal(&mut next_obs, goal_in_robot_frame(decision.after, goal))?;
             let [x, y, _] = decision.after;
             let terminated = (x - goal[0]).hypot(y - goal[1]) < goal_radius;
-            let reward = -(decision.steps as f32) + if terminated { 1.0 } else { 0.0 };
+            let reward = -(decision.steps as f32) + if terminated { 1.0 } else { 0.0 }
+                - crash_cost * decision.crashes as f32;
             out.push(Relabelled {
                 obs,
                 action: decision.action.clone(),
@@ -106,7 +111,7 @@ mod tests {
     }
 
     #[test]
-    fn relabelled_goals_are_later_positions_with_eq5_rewards() {
+    fn relabelled_goals_are_later_positions_with_eq5_rewards_and_crash_costs() {
         let config = ObservationConfig {
             scan_sectors: 8,
             ec_directions: 8,
@@ -121,12 +126,15 @@ mod tests {
                 action: vec![0.1; 5],
                 next_obs: encoded(&encoder, [30.0, 1.0]),
                 steps: 1,
+                // Every other decision crashed once: its crash cost carries over.
+                crashes: k % 2,
                 before: [0.1 * k as f32, 0.0, 0.0],
                 after: [0.1 * (k + 1) as f32, 0.0, 0.0],
             })
             .collect();
         let mut rng = ChaCha8Rng::seed_from_u64(3);
-        let out = relabel_episode(&episode, 4, 0.05, &encoder, &mut rng).unwrap();
+        let cost = 3.0;
+        let out = relabel_episode(&episode, 4, 0.05, cost, &encoder, &mut rng).unwrap();
         assert_eq!(out.len(), 20);
         for (i, r) in out.iter().enumerate() {
             let t = i / 4;
@@ -143,7 +151,8 @@ mod tests {
                 assert!((r.next_obs[goal_index + 2] - 1.0).abs() < 1e-6);
             }
             assert_eq!(r.terminated, steps_ahead == 0);
-            assert_eq!(r.reward, if r.terminated { 0.0 } else { -1.0 });
+            let eq5 = if r.terminated { 0.0 } else { -1.0 };
+            assert_eq!(r.reward, eq5 - cost * (t % 2) as f32);
             assert_eq!(r.action, vec![0.1; 5]);
         }
         assert!(out.iter().any(|r| r.terminated) && out.iter().any(|r| !r.terminated));
@@ -152,6 +161,7 @@ mod tests {
             &episode,
             4,
             0.05,
+            cost,
             &encoder,
             &mut ChaCha8Rng::seed_from_u64(3),
         )

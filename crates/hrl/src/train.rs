@@ -138,6 +138,8 @@ enum TrainedLevel {
         /// Closed decisions of each world's open episode, kept for hindsight relabelling
         /// (empty and unused when `hindsight_goals` is 0).
         episodes: Vec<Vec<ClosedDecision>>,
+        /// Reward off a step with a crash (`high_level.crash_cost`).
+        crash_cost: f32,
     },
     /// A flat baseline: commands straight from its policy, its own reward, and a scan
     /// history per world.
@@ -180,6 +182,7 @@ impl TrainedLevel {
                 weights: vec![SkillWeights([0.0; WEIGHT_COUNT]); n],
                 scratch: Vec::new(),
                 episodes: vec![Vec::new(); n],
+                crash_cost: config.high_level.crash_cost,
             },
         })
     }
@@ -284,12 +287,13 @@ impl TrainedLevel {
                 reward_scale,
                 ..
             } => encoder.baseline().reward(step, *reward_scale),
-            // Eq. 5: 0 on reaching the goal, -1 otherwise.
-            Self::High { .. } => {
-                if step.info.reached_goal {
-                    0.0
+            // Eq. 5: 0 on reaching the goal, -1 otherwise; less the crash cost on a crash.
+            Self::High { crash_cost, .. } => {
+                let eq5 = if step.info.reached_goal { 0.0 } else { -1.0 };
+                if step.info.crashed {
+                    eq5 - crash_cost
                 } else {
-                    -1.0
+                    eq5
                 }
             }
         }
@@ -305,6 +309,8 @@ struct Decision {
     steps_left: usize,
     /// Low-level steps taken so far.
     steps: u32,
+    /// Steps with a crash so far.
+    crashes: u32,
     /// Robot pose when the decision was made.
     pose: [f32; 3],
 }
@@ -519,6 +525,7 @@ impl<'a> TrainingLoop<'a> {
                 reward: 0.0,
                 steps_left: self.hold,
                 steps: 0,
+                crashes: 0,
                 pose: self.envs.robot_pose(w).unwrap_or_default(),
             });
         }
@@ -558,6 +565,7 @@ impl<'a> TrainingLoop<'a> {
         decision.reward += r;
         decision.steps_left -= 1;
         decision.steps += 1;
+        decision.crashes += u32::from(step.info.crashed);
         if decision.steps_left == 0 || done {
             self.close_decision(w, &result)?;
         }
@@ -588,6 +596,7 @@ impl<'a> TrainingLoop<'a> {
                 action: d.action,
                 next_obs: self.next_obs.clone(),
                 steps: d.steps,
+                crashes: d.crashes,
                 before: d.pose,
                 after: result.pose,
             });
@@ -599,7 +608,10 @@ impl<'a> TrainingLoop<'a> {
     fn end_episode(&mut self, w: usize, result: VecStep) -> Result<(), HrlError> {
         let config = self.config;
         if let TrainedLevel::High {
-            encoder, episodes, ..
+            encoder,
+            episodes,
+            crash_cost,
+            ..
         } = &mut self.level
         {
             let episode = std::mem::take(&mut episodes[w]);
@@ -612,6 +624,7 @@ impl<'a> TrainingLoop<'a> {
                 &episode,
                 config.high_level.hindsight_goals,
                 config.env.goal_radius,
+                *crash_cost,
                 encoder,
                 &mut rng,
             )?;
@@ -934,9 +947,14 @@ mod tests {
 
     /// A high level over a smoke low level, stepped `steps` times with decisions held for
     /// `hold` steps.
-    fn high_level_rewards(low_policy: &Path, hold: usize, hindsight: usize) -> Vec<f32> {
+    fn high_level_rewards(
+        low_policy: &Path,
+        hold: usize,
+        hindsight: usize,
+        crash_cost: f32,
+    ) -> Vec<f32> {
         let dir = std::env::temp_dir().join(format!(
-            "hrl-hold-{hold}-{hindsight}-{}",
+            "hrl-hold-{hold}-{hindsight}-{crash_cost}-{}",
             std::process::id()
         ));
         let _ = std::fs::remove_dir_all(&dir);
@@ -945,9 +963,11 @@ mod tests {
         config.high_level.low_level_policy = low_policy.to_path_buf();
         config.high_level.hold = hold;
         config.high_level.hindsight_goals = hindsight;
+        config.high_level.crash_cost = crash_cost;
         let run = RunDir::new(&dir);
         let mut training = TrainingLoop::start(&config, &run, false, "test").unwrap();
-        for _ in 0..60 {
+        // Long enough for a crash at every setting (the smoke low level barely drives).
+        for _ in 0..if crash_cost > 0.0 { 600 } else { 60 } {
             training.decide().unwrap();
             let results = training.step_worlds().unwrap();
             training.record(results).unwrap();
@@ -977,15 +997,21 @@ mod tests {
 
         // Eq. 5 pays -1 per step (0 on reaching the goal): a decision held for 3 steps
         // collects -3, fewer only when its episode ends first.
-        let held = high_level_rewards(&low, 3, 0);
+        let held = high_level_rewards(&low, 3, 0, 0.0);
         assert!(held.iter().all(|&r| (-3.0..=0.0).contains(&r)), "{held:?}");
         assert!(held.contains(&-3.0), "no decision spanned three steps");
-        let single = high_level_rewards(&low, 1, 0);
+        let single = high_level_rewards(&low, 1, 0, 0.0);
         assert!(single.iter().all(|&r| (-1.0..=0.0).contains(&r)));
         // Hindsight copies of held decisions are judged on the same spans.
-        let relabelled = high_level_rewards(&low, 3, 2);
+        let relabelled = high_level_rewards(&low, 3, 2, 0.0);
         assert!(relabelled.iter().all(|&r| (-3.0..=0.0).contains(&r)));
         assert!(relabelled.len() > held.len(), "hindsight stored no copies");
+        // A crash cost of 5 takes 5 off every crashed step, in the hindsight copies too: an
+        // undrivable smoke low level crashes often.
+        let costly = high_level_rewards(&low, 1, 2, 5.0);
+        let allowed = [0.0, -1.0, -5.0, -6.0];
+        assert!(costly.iter().all(|r| allowed.contains(r)), "{costly:?}");
+        assert!(costly.contains(&-6.0), "no crash was charged");
         std::fs::remove_dir_all(&dir).unwrap();
     }
 

@@ -4,6 +4,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::crowd::{CrowdConfig, RouteEnd};
 use crate::footprint::Footprint;
+use crate::layouts::TrainingBuildings;
 use crate::lidar::LidarConfig;
 use crate::mapgen::TrainingMapConfig;
 use crate::planner::PlannerConfig;
@@ -89,6 +90,8 @@ pub struct EnvConfig {
     pub pedestrian_keep_clear: f32,
     /// The randomised training maps.
     pub training_maps: TrainingMapConfig,
+    /// Buildings of the layout families among the training maps (off by default).
+    pub training_buildings: TrainingBuildings,
 }
 
 impl Default for EnvConfig {
@@ -107,6 +110,7 @@ impl Default for EnvConfig {
             route_end: RouteEnd::default(),
             pedestrian_keep_clear: 1.5,
             training_maps: TrainingMapConfig::default(),
+            training_buildings: TrainingBuildings::default(),
         }
     }
 }
@@ -170,6 +174,9 @@ impl EnvConfig {
         self.training_maps
             .validate()
             .map_err(|e| bad("training_maps", e.to_string()))?;
+        self.training_buildings
+            .validate()
+            .map_err(|e| bad("training_buildings", e))?;
         Ok(())
     }
 }

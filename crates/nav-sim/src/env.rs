@@ -14,7 +14,7 @@ use rand_chacha::ChaCha8Rng;
 use crate::collision::MovingBodies;
 use crate::config::{ConfigError, CrashProtocol, EnvConfig};
 use crate::crowd::{Crowd, CrowdError, Pedestrian};
-use crate::layouts::LayoutWorld;
+use crate::layouts::{LayoutError, LayoutWorld};
 use crate::lidar::{Disc, LaserScan, add_discs, add_noise, beam_directions};
 use crate::mapgen::{MapGenError, TrainingMap, generate};
 use crate::reward::{RewardTerms, StepOutcome, reward_terms};
@@ -86,6 +86,9 @@ pub enum EnvError {
     /// No training map could be generated.
     #[error(transparent)]
     MapGen(#[from] MapGenError),
+    /// No training building could be generated.
+    #[error(transparent)]
+    Layout(#[from] LayoutError),
     /// The pedestrians could not be set up.
     #[error(transparent)]
     Crowd(#[from] CrowdError),
@@ -222,7 +225,13 @@ impl NavEnv {
                 )
             }
             EnvSource::TrainingMaps => {
-                let map = generate(&cfg.training_maps, &mut setup)?;
+                // No draw at all with buildings off: the paper's maps stay as they were.
+                let buildings = &cfg.training_buildings;
+                let map = if buildings.ratio > 0.0 && setup.random::<f32>() < buildings.ratio {
+                    buildings.draw(&mut setup)?.map
+                } else {
+                    generate(&cfg.training_maps, &mut setup)?
+                };
                 let world = Arc::new(StaticWorld::new(map.grid.clone(), &cfg.planner));
                 let (start, crowd) = wandering_episode(cfg, &world, &map, &mut setup)?;
                 (

@@ -1,5 +1,6 @@
 //! Layout families: seeded building floors unlike the training maps, each with a robot start,
-//! a goal and a pedestrian count, for held-out evaluation (and, later, as training maps).
+//! a goal and a pedestrian count, for held-out evaluation and, through [`TrainingBuildings`],
+//! as training maps.
 //!
 //! Six families, each drawn from a [`LayoutSeed`] under a [`Difficulty`]:
 //! - [`LayoutFamily::Office`]: rooms on both sides of parallel corridors joined by a spine,
@@ -350,6 +351,85 @@ impl LayoutFamily {
             Self::Maze => maze(rng, far),
             Self::Narrow => narrow(rng, far),
         }
+    }
+}
+
+/// Buildings of the layout families as training maps: a share of the training episodes runs
+/// on a fresh layout of the `training` set (never a validation or test layout).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TrainingBuildings {
+    /// Probability that a training episode runs in a building (0, the paper's setup, turns
+    /// buildings off and leaves the training maps' random streams as they were).
+    pub ratio: f32,
+    /// The families drawn from, uniformly.
+    pub families: Vec<LayoutFamily>,
+    /// Straight start-goal distance range in metres.
+    pub distance_m: [f32; 2],
+    /// Detour range; each family uses its overlap with [`LayoutFamily::detour_limits`].
+    pub detour: [f32; 2],
+}
+
+impl Default for TrainingBuildings {
+    fn default() -> Self {
+        Self {
+            ratio: 0.0,
+            families: LayoutFamily::ALL.to_vec(),
+            distance_m: [10.0, 25.0],
+            detour: [1.0, 2.5],
+        }
+    }
+}
+
+/// Layouts of the training set drawn before [`TrainingBuildings::draw`] gives up.
+const TRAINING_LAYOUT_TRIES: usize = 4;
+
+impl TrainingBuildings {
+    /// Checks the settings; the message names the field.
+    pub fn validate(&self) -> Result<(), String> {
+        if !(0.0..=1.0).contains(&self.ratio) {
+            return Err(format!("ratio = {}: must lie in [0, 1]", self.ratio));
+        }
+        if self.ratio > 0.0 && self.families.is_empty() {
+            return Err("families: empty, but ratio is above 0".into());
+        }
+        for &family in &self.families {
+            family
+                .check(&self.difficulty(family))
+                .map_err(|e| format!("distance_m / detour: {e}"))?;
+        }
+        Ok(())
+    }
+
+    /// The difficulty `family` is drawn under: the distance, and the detour clipped to what
+    /// the family gives.
+    fn difficulty(&self, family: LayoutFamily) -> Difficulty {
+        let [flo, fhi] = family.detour_limits();
+        let [lo, hi] = self.detour;
+        Difficulty {
+            distance_m: self.distance_m,
+            detour: [lo.max(flo).min(fhi), hi.min(fhi).max(flo)],
+        }
+    }
+
+    /// Draws a training building from `rng`: a family, then layouts of the training set
+    /// until one meets the difficulty (at most [`TRAINING_LAYOUT_TRIES`]).
+    pub fn draw(&self, rng: &mut ChaCha8Rng) -> Result<Layout, LayoutError> {
+        let family = self.families[rng.random_range(0..self.families.len())];
+        let difficulty = self.difficulty(family);
+        let mut last = None;
+        for _ in 0..TRAINING_LAYOUT_TRIES {
+            let seed = LayoutSeed {
+                set: LayoutSet::Training,
+                index: rng.random(),
+            };
+            match family.generate(seed, &difficulty) {
+                Ok(layout) => return Ok(layout),
+                Err(e @ LayoutError::Unconnectable { .. }) => last = Some(e),
+                Err(e) => return Err(e),
+            }
+        }
+        Err(last.expect("at least one layout was tried"))
     }
 }
 

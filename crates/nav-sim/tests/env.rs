@@ -299,3 +299,40 @@ fn vec_env_rejects_a_wrong_number_of_actions() {
     }
     assert_eq!(venv.step(&[[0.1, 0.0]; 3]).unwrap().len(), 3);
 }
+
+#[test]
+fn training_buildings_mix_layouts_into_the_training_maps() {
+    use nav_sim::layouts::LayoutFamily;
+    let mut cfg = EnvConfig::default();
+    cfg.training_buildings.ratio = 1.0;
+    cfg.training_buildings.families = vec![LayoutFamily::Warehouse, LayoutFamily::Hall];
+    let mut env = NavEnv::new(cfg.clone(), EnvSource::TrainingMaps).unwrap();
+    let mut other = NavEnv::new(cfg.clone(), EnvSource::TrainingMaps).unwrap();
+    let mut paper = NavEnv::new(EnvConfig::default(), EnvSource::TrainingMaps).unwrap();
+    for seed in 0..3 {
+        env.reset(seed).unwrap();
+        let grid = &env.world().unwrap().grid;
+        let side = [grid.width(), grid.height()].map(|c| c as f32 * grid.resolution());
+        assert!(side.iter().all(|&s| s >= 20.0), "{side:?}");
+        // Same seed, same building; not the paper's map of that seed.
+        let fingerprint = run(&mut env, seed, 30);
+        assert_eq!(fingerprint, run(&mut other, seed, 30));
+        assert_ne!(fingerprint, run(&mut paper, seed, 30));
+    }
+    // Off (the default), the paper's maps are drawn exactly as before.
+    cfg.training_buildings.ratio = 0.0;
+    let mut off = NavEnv::new(cfg.clone(), EnvSource::TrainingMaps).unwrap();
+    assert_eq!(run(&mut paper, 5, 30), run(&mut off, 5, 30));
+    // Bad settings name the field.
+    for spoil in [
+        |c: &mut EnvConfig| c.training_buildings.ratio = 1.5,
+        |c: &mut EnvConfig| c.training_buildings.families.clear(),
+        |c: &mut EnvConfig| c.training_buildings.distance_m = [2.0, 80.0],
+    ] {
+        let mut bad = EnvConfig::default();
+        bad.training_buildings.ratio = 0.5;
+        spoil(&mut bad);
+        let err = NavEnv::new(bad, EnvSource::TrainingMaps).err().unwrap();
+        assert!(err.to_string().contains("training_buildings"), "{err}");
+    }
+}
