@@ -1,21 +1,35 @@
 //! `nav-train`: options, the progress display, Ctrl-C, and the learning-curve plot.
 
 use std::io::IsTerminal;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::{Context, Result, bail};
+use bench::protocol::Protocol;
+use bench::runner::EvalConfig;
+use bench::suite::{Suite, evaluate_suite, summarize_suite};
 use clap::Parser;
 use hrl::config::{Stage, TrainConfig};
 use hrl::run::{MetricsRow, RunDir};
-use hrl::train::{Finish, train};
+use hrl::train::{Finish, ValidateFn, ValidationScore, train};
+use nav_sim::config::EnvConfig;
+
+use crate::methods::Method;
 use indicatif::{ProgressBar, ProgressStyle};
 use sac::DeviceChoice;
 
-/// Train the low level, or an EC-HRL / HRL high level over a trained low level.
+/// nav-train: train one stage of the navigation stack from a TOML config, with checkpoints,
+/// resume and Ctrl-C.
+///
+/// Stages: `low_level` (the reward-conditioned low level, Eq. 4), `ec_hrl` (the EC-HRL high
+/// level, Eq. 5, over a trained low level), `hrl` (the same high level without EC features),
+/// `long` and `gring` (the flat LONG and GRING baselines). A run folder gets the resolved
+/// config, metrics.csv, curve.svg, checkpoint/ and at the end STAGE.policy with its model card.
+/// Exit status: 0 when the step budget is reached, 130 when Ctrl-C stopped the run after
+/// saving a checkpoint, 1 on an error.
 #[derive(Debug, Parser)]
-#[command(name = "nav-train", version, about)]
+#[command(name = "nav-train", version, verbatim_doc_comment)]
 pub struct TrainArgs {
     /// The run's TOML config (see configs/).
     #[arg(long, required_unless_present = "resume")]
@@ -30,7 +44,7 @@ pub struct TrainArgs {
     #[arg(long)]
     pub steps: Option<u64>,
     /// Override the stage: low_level, ec_hrl, hrl, long or gring.
-    #[arg(long, value_parser = parse_stage)]
+    #[arg(long)]
     pub stage: Option<Stage>,
     /// Override the low-level policy file the high levels drive.
     #[arg(long, value_name = "FILE")]
@@ -46,14 +60,8 @@ pub struct TrainArgs {
     pub out: Option<PathBuf>,
 }
 
-fn parse_stage(s: &str) -> Result<Stage, String> {
-    TrainConfig::from_toml_str(&format!("stage = \"{s}\"\nsteps = 1\n"))
-        .map(|c| c.stage)
-        .map_err(|_| format!("unknown stage `{s}`: expected low_level, ec_hrl, hrl, long or gring"))
-}
-
-/// Runs `nav-train` with parsed options.
-pub fn run(args: TrainArgs) -> Result<()> {
+/// Runs `nav-train` with parsed options; says whether the run finished or was interrupted.
+pub fn run(args: TrainArgs) -> Result<Finish> {
     let (mut config, run_dir, resume) = match (&args.config, &args.resume) {
         (_, Some(dir)) => {
             let path = RunDir::new(dir).config_path();
@@ -98,12 +106,6 @@ pub fn run(args: TrainArgs) -> Result<()> {
         config.threads = threads;
     }
     config.validate()?;
-    if !resume && run_dir.checkpoint_path().exists() {
-        bail!(
-            "{} already holds a run: resume it with --resume, or pick another --out",
-            run_dir.root().display()
-        );
-    }
 
     let stop = Arc::new(AtomicBool::new(false));
     {
@@ -128,10 +130,35 @@ pub fn run(args: TrainArgs) -> Result<()> {
         config.threads,
         config.device
     );
+    let mut validator = SuiteValidator::for_config(&config)?;
     let threads = config.threads;
     let finish = sac::with_cpu_threads(threads, || {
         let mut on_row = |row: &MetricsRow, total: u64| display.show(row, total);
-        train(&config, &run_dir, resume, &commit, &stop, &mut on_row)
+        let mut validate = |policy: &Path| {
+            let validator = validator.as_mut().ok_or("no validation suite")?;
+            let score = validator.score(policy)?;
+            display.note(&format!(
+                "validation on {}: success {:.1} %, collision {:.1} %",
+                validator.suite.name,
+                100.0 * score.success,
+                100.0 * score.collision
+            ));
+            Ok(score)
+        };
+        let validate: Option<&mut ValidateFn<'_>> = if config.validation.every > 0 {
+            Some(&mut validate)
+        } else {
+            None
+        };
+        train(
+            &config,
+            &run_dir,
+            resume,
+            &commit,
+            &stop,
+            &mut on_row,
+            validate,
+        )
     })??;
     display.finish();
     plot_learning_curve(&run_dir)?;
@@ -145,7 +172,58 @@ pub fn run(args: TrainArgs) -> Result<()> {
             run_dir.root().display()
         ),
     }
-    Ok(())
+    Ok(finish)
+}
+
+/// Scores a policy of the run on the config's validation suite: the mapless method of its
+/// stage, the paper protocol, `validation.runs` runs per layout on fixed episode seeds (the
+/// same episodes at every validation and in every run, so that scores compare).
+struct SuiteValidator {
+    suite: Suite,
+    method: Method,
+    low_level: PathBuf,
+    eval: EvalConfig,
+}
+
+/// Base seed of the validation episodes.
+const VALIDATION_SEED: u64 = 0;
+
+impl SuiteValidator {
+    /// The validator of `config`, if it validates.
+    fn for_config(config: &TrainConfig) -> Result<Option<Self>> {
+        if config.validation.every == 0 {
+            return Ok(None);
+        }
+        let suite = Suite::load(&config.validation.suite, &EnvConfig::default())?;
+        Ok(Some(Self {
+            suite,
+            method: Method::of_stage(config.stage),
+            low_level: config.high_level.low_level_policy.clone(),
+            eval: EvalConfig {
+                runs: config.validation.runs,
+                seed: VALIDATION_SEED,
+                protocol: Protocol::Paper,
+                max_steps: 100_000,
+            },
+        }))
+    }
+
+    /// Success and collision rates of the policy at `policy` over the whole suite.
+    fn score(&mut self, policy: &Path) -> Result<ValidationScore, String> {
+        let factory = self
+            .method
+            .learned_factory(policy, &self.low_level, None)
+            .map_err(|e| e.to_string())?;
+        let records = evaluate_suite(&self.suite, factory.as_ref(), &self.eval, &|| {})
+            .map_err(|e| e.to_string())?;
+        let rows = summarize_suite(self.method.label(), &self.suite, Protocol::Paper, &records)
+            .map_err(|e| e.to_string())?;
+        let all = rows.last().ok_or("the suite has no layouts")?;
+        Ok(ValidationScore {
+            success: all.summary.success_rate,
+            collision: all.summary.collision_rate,
+        })
+    }
 }
 
 /// The commit this binary's source tree is at, or "unknown".
@@ -208,6 +286,14 @@ impl Display {
         }
     }
 
+    /// A line of its own above the bar.
+    fn note(&self, line: &str) {
+        match &self.bar {
+            Some(bar) => bar.println(line),
+            None => eprintln!("{line}"),
+        }
+    }
+
     fn finish(&self) {
         if let Some(bar) = &self.bar {
             bar.finish();
@@ -239,10 +325,9 @@ fn plot_learning_curve(run: &RunDir) -> Result<()> {
     } else {
         (r_min - 1.0, r_min + 1.0)
     };
-    let out = run.root().join("curve.svg");
-    let tmp = run.root().join(".curve.svg.tmp");
+    let mut svg = String::new();
     {
-        let root = SVGBackend::new(&tmp, (900, 600)).into_drawing_area();
+        let root = SVGBackend::with_string(&mut svg, (900, 600)).into_drawing_area();
         root.fill(&WHITE)?;
         let (top, bottom) = root.split_vertically(300);
         let mut rates = ChartBuilder::on(&top)
@@ -276,6 +361,6 @@ fn plot_learning_curve(run: &RunDir) -> Result<()> {
         ret.draw_series(LineSeries::new(returns, &BLUE))?;
         root.present()?;
     }
-    std::fs::rename(&tmp, &out).with_context(|| out.display().to_string())?;
+    fileio::write_atomic(&run.root().join("curve.svg"), svg.as_bytes())?;
     Ok(())
 }

@@ -26,24 +26,42 @@ pub enum Stage {
     Gring,
 }
 
+/// What kind of agent a stage trains.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StageKind {
+    /// A level of the hierarchy (the low level, or a high level with or without EC features).
+    Level(Level),
+    /// A flat baseline.
+    Baseline(Baseline),
+}
+
 impl Stage {
-    /// The level of the hierarchy this stage trains; `None` for a flat baseline.
-    pub fn level(self) -> Option<Level> {
+    /// Every stage, in training order.
+    pub const ALL: [Stage; 5] = [
+        Stage::LowLevel,
+        Stage::EcHrl,
+        Stage::Hrl,
+        Stage::Long,
+        Stage::Gring,
+    ];
+
+    /// What kind of agent this stage trains.
+    pub fn kind(self) -> StageKind {
         match self {
-            Self::LowLevel => Some(Level::Low),
-            Self::EcHrl => Some(Level::HighEc),
-            Self::Hrl => Some(Level::HighPlain),
-            Self::Long | Self::Gring => None,
+            Self::LowLevel => StageKind::Level(Level::Low),
+            Self::EcHrl => StageKind::Level(Level::HighEc),
+            Self::Hrl => StageKind::Level(Level::HighPlain),
+            Self::Long => StageKind::Baseline(Baseline::Long),
+            Self::Gring => StageKind::Baseline(Baseline::Gring),
         }
     }
 
-    /// The flat baseline this stage trains, if it is one.
-    pub fn baseline(self) -> Option<Baseline> {
-        match self {
-            Self::Long => Some(Baseline::Long),
-            Self::Gring => Some(Baseline::Gring),
-            Self::LowLevel | Self::EcHrl | Self::Hrl => None,
-        }
+    /// Whether this stage trains a high level (EC-HRL or HRL).
+    pub fn is_high_level(self) -> bool {
+        matches!(
+            self.kind(),
+            StageKind::Level(Level::HighEc | Level::HighPlain)
+        )
     }
 
     /// The name used in configs and file names.
@@ -58,8 +76,31 @@ impl Stage {
     }
 }
 
+impl std::fmt::Display for Stage {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for Stage {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Self::ALL
+            .into_iter()
+            .find(|stage| stage.name() == s)
+            .ok_or_else(|| {
+                let names: Vec<&str> = Self::ALL.iter().map(|stage| stage.name()).collect();
+                format!("unknown stage `{s}`: expected one of {}", names.join(", "))
+            })
+    }
+}
+
 /// Largest `high_level.hindsight_goals`.
 const MAX_HINDSIGHT_GOALS: usize = 16;
+
+/// Largest `high_level.crash_cost`.
+const MAX_CRASH_COST: f32 = 1000.0;
 
 /// Settings of the high-level stages.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -74,6 +115,10 @@ pub struct HighLevelConfig {
     /// is a position the robot reached later in the same episode ("future" strategy). 0
     /// turns it off; 4 relabels 80 % of the stored decisions, as the reference does.
     pub hindsight_goals: usize,
+    /// Reward taken off a high-level step on which the robot crashed (0 in the paper's Eq. 5,
+    /// under which a crash whose pose is restored costs the high level nothing but time: a
+    /// deviation when above 0).
+    pub crash_cost: f32,
 }
 
 impl Default for HighLevelConfig {
@@ -82,6 +127,7 @@ impl Default for HighLevelConfig {
             low_level_policy: PathBuf::from("../models/low_level.policy"),
             hold: 1,
             hindsight_goals: 0,
+            crash_cost: 0.0,
         }
     }
 }
@@ -153,6 +199,32 @@ pub struct TrainConfig {
     /// High-level settings (used by `ec_hrl` and `hrl`).
     #[serde(default)]
     pub high_level: HighLevelConfig,
+    /// Periodic validation of the policy being trained (off by default).
+    #[serde(default)]
+    pub validation: ValidationConfig,
+}
+
+/// Periodic evaluation of the policy being trained on a benchmark suite of layouts it is
+/// not trained on; the policy with the best validation success is kept beside the final one.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ValidationConfig {
+    /// Environment steps between two validations; 0 switches validation off.
+    pub every: u64,
+    /// The suite file (relative paths are taken from the config file's folder).
+    pub suite: PathBuf,
+    /// Runs per layout of the suite.
+    pub runs: usize,
+}
+
+impl Default for ValidationConfig {
+    fn default() -> Self {
+        Self {
+            every: 0,
+            suite: PathBuf::new(),
+            runs: 1,
+        }
+    }
 }
 
 fn default_envs() -> usize {
@@ -187,6 +259,9 @@ impl TrainConfig {
         if config.high_level.low_level_policy.is_relative() {
             config.high_level.low_level_policy = base.join(&config.high_level.low_level_policy);
         }
+        if config.validation.every > 0 && config.validation.suite.is_relative() {
+            config.validation.suite = base.join(&config.validation.suite);
+        }
         config.validate().map_err(|e| HrlError::ConfigFile {
             file: path.to_path_buf(),
             problem: e.to_string(),
@@ -194,15 +269,21 @@ impl TrainConfig {
         Ok(config)
     }
 
-    /// Parses TOML text (no validation); the message names the offending key.
+    /// Parses TOML text (no validation); the message gives the line and column and names the
+    /// offending key.
     pub fn from_toml_str(text: &str) -> Result<Self, String> {
         toml::from_str(text).map_err(|e| {
-            let key = e
-                .span()
-                .and_then(|s| text.get(s))
+            let Some(span) = e.span() else {
+                return e.message().trim().to_string();
+            };
+            let before = text.get(..span.start).unwrap_or_default();
+            let line = before.matches('\n').count() + 1;
+            let column = before.len() - before.rfind('\n').map_or(0, |i| i + 1) + 1;
+            let key = text
+                .get(span)
                 .map(|k| format!(" (at `{}`)", k.trim()))
                 .unwrap_or_default();
-            format!("{}{key}", e.message().trim())
+            format!("line {line}, column {column}: {}{key}", e.message().trim())
         })
     }
 
@@ -246,7 +327,25 @@ impl TrainConfig {
                 "must be at most 16 (each one stores another copy of every decision)",
             );
         }
-        let high = matches!(self.stage.level(), Some(Level::HighEc | Level::HighPlain));
+        let cost = self.high_level.crash_cost;
+        if !(cost.is_finite() && (0.0..=MAX_CRASH_COST).contains(&cost)) {
+            return bad(
+                "high_level.crash_cost",
+                "must be a finite number in [0, 1000] (reward off a step with a crash)",
+            );
+        }
+        if self.validation.every > 0 {
+            if self.validation.suite.as_os_str().is_empty() {
+                return bad(
+                    "validation.suite",
+                    "is needed when validation.every is above 0",
+                );
+            }
+            if self.validation.runs == 0 {
+                return bad("validation.runs", "must be at least 1");
+            }
+        }
+        let high = self.stage.is_high_level();
         if self.high_level.hindsight_goals > 0 && !high {
             return bad(
                 "high_level.hindsight_goals",
@@ -282,13 +381,27 @@ mod tests {
     fn unknown_keys_are_rejected_with_their_name() {
         let err =
             TrainConfig::from_toml_str("stage = \"hrl\"\nsteps = 1\nstepz = 3\n").unwrap_err();
-        assert!(err.contains("stepz"), "{err}");
+        assert!(
+            err.contains("stepz") && err.contains("line 3, column 1"),
+            "{err}"
+        );
         let err =
             TrainConfig::from_toml_str("stage = \"hrl\"\nsteps = 1\n[sac]\nlearning_rat = 1e-3\n")
                 .unwrap_err();
         assert!(err.contains("learning_rat"), "{err}");
         let err = TrainConfig::from_toml_str("stage = \"mid_level\"\nsteps = 1\n").unwrap_err();
         assert!(err.contains("mid_level"), "{err}");
+    }
+
+    #[test]
+    fn stages_parse_from_their_names() {
+        for stage in Stage::ALL {
+            assert_eq!(stage.name().parse::<Stage>(), Ok(stage));
+            assert_eq!(stage.to_string(), stage.name());
+        }
+        let err = "mid_level".parse::<Stage>().unwrap_err();
+        assert!(err.contains("mid_level") && err.contains("gring"), "{err}");
+        assert!(Stage::EcHrl.is_high_level() && !Stage::Long.is_high_level());
     }
 
     #[test]
