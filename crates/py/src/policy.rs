@@ -6,9 +6,8 @@
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use hrl::baseline::BaselineController;
 use hrl::config::TrainConfig;
-use hrl::controller::{LowLevelController, Navigator};
+use hrl::controller::{BaselineController, LowLevelController, Navigator};
 use hrl::model::ModelCard;
 use hrl::weights::{SkillWeights, WEIGHT_COUNT};
 use nav_sim::env::Observation;
@@ -63,9 +62,8 @@ impl NativePolicy {
     /// Loads `path` with the model card beside it (`x.policy` -> `x.card.json`).
     #[new]
     fn new(path: PathBuf) -> PyResult<Self> {
-        let card = ModelCard::load_beside(&path).map_err(value_error)?;
-        let policy = sac::Policy::load(&path, &device()?)
-            .map_err(|e| value_error(format!("{}: {e}", path.display())))?;
+        // The card is checked against the policy's inputs and actions.
+        let (card, policy) = ModelCard::load_policy(&path, &device()?).map_err(value_error)?;
         Ok(Self {
             path,
             card,
@@ -140,13 +138,13 @@ impl NativePolicy {
         goal: [f32; 2],
         weights: Option<[f32; WEIGHT_COUNT]>,
     ) -> PyResult<Bound<'py, PyArray1<f32>>> {
-        let level = self.card.level().ok_or_else(|| {
-            value_error(format!(
+        let hrl::config::StageKind::Level(level) = self.card.stage.kind() else {
+            return Err(value_error(format!(
                 "{} is a flat {} policy: it encodes a scan history, use a Navigator",
                 self.path.display(),
                 self.card.stage.name()
-            ))
-        })?;
+            )));
+        };
         let encoder = self.card.encoder(level).map_err(value_error)?;
         let range_max = trained_range_max(&self.card, &self.path)?;
         let obs = observation(

@@ -156,6 +156,7 @@ impl EnvSpec {
         match &self.source {
             EnvSource::TrainingMaps => "training_maps".into(),
             EnvSource::Scenario(s) => s.name.clone(),
+            EnvSource::Layout(l) => l.layout.name(),
         }
     }
 }
