@@ -107,7 +107,12 @@ mod tests {
             },
             poses,
             crash_points: Vec::new(),
+            pedestrian_crashes: 0,
+            pedestrian_gaps_m: vec![f32::INFINITY; clearances.len()],
+            velocities: vec![[0.0; 2]; clearances.len()],
             clearances_m: clearances,
+            route_length_m: None,
+            dt_s: 0.2,
         }
     }
 

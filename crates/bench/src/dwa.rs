@@ -194,8 +194,12 @@ pub struct Dwa {
     xs: Vec<f32>,
     /// The y coordinates of `returns`, in the same order.
     ys: Vec<f32>,
-    /// Poses `(x, y, heading)` along the arc being scored.
-    arc: Vec<[f32; 3]>,
+    /// Poses `(x, y, heading)` along every sampled arc of the window `arcs_window`, arc
+    /// `i * w_samples + j` at `[(i * w_samples + j) * arc_poses ..]`: the arcs depend only on
+    /// the window, which with the default accelerations is the same at every call.
+    arcs: Vec<[f32; 3]>,
+    /// The window `(v_lo, v_hi, w_lo, w_hi)` that `arcs` were simulated for.
+    arcs_window: Option<[f32; 4]>,
 }
 
 /// The pair of speeds DWA chose, with how it judged them.
@@ -221,7 +225,8 @@ impl Dwa {
             returns: Vec::with_capacity(1024),
             xs: Vec::with_capacity(1024),
             ys: Vec::with_capacity(1024),
-            arc: Vec::with_capacity(config.arc_poses()),
+            arcs: Vec::new(),
+            arcs_window: None,
         })
     }
 
@@ -252,15 +257,21 @@ impl Dwa {
         let (v_lo, v_hi) = window(v_now, c.accel_v * c.dt, 0.0, c.v_max);
         let (w_lo, w_hi) = window(w_now, c.accel_w * c.dt, -c.w_max, c.w_max);
 
+        let window = [v_lo, v_hi, w_lo, w_hi];
+        if self.arcs_window.map(|a| a.map(f32::to_bits)) != Some(window.map(f32::to_bits)) {
+            self.simulate_arcs(window);
+        }
+        let poses = c.arc_poses();
         let mut best: Option<(f32, DwaChoice)> = None;
         let mut least_bad: Option<(f32, f32, DwaChoice)> = None;
         for i in 0..c.v_samples {
             let v = sample(v_lo, v_hi, i, c.v_samples);
             for j in 0..c.w_samples {
                 let w = sample(w_lo, w_hi, j, c.w_samples);
-                self.simulate_arc(v, w);
-                let (gap, collides) = self.arc_gap(v);
-                let end = self.arc[self.arc.len() - 1];
+                let first = (i * c.w_samples + j) * poses;
+                let arc = &self.arcs[first..first + poses];
+                let (gap, collides) = self.arc_gap(arc, v);
+                let end = arc[arc.len() - 1];
                 let score = c.heading_weight * heading_score(end, goal)
                     + c.clearance_weight * gap.clamp(0.0, c.clearance_cap_m) / c.clearance_cap_m
                     + c.speed_weight * v / c.v_max;
@@ -313,10 +324,24 @@ impl Dwa {
         self.ys.extend(self.returns.iter().map(|p| p[2]));
     }
 
-    /// Fills `self.arc` with the poses of the unicycle arc `(v, w)` started at the origin.
+    /// Fills `self.arcs` with the arcs of every sampled pair of speeds in `window`.
+    fn simulate_arcs(&mut self, window: [f32; 4]) {
+        let c = self.config;
+        let [v_lo, v_hi, w_lo, w_hi] = window;
+        self.arcs.clear();
+        for i in 0..c.v_samples {
+            let v = sample(v_lo, v_hi, i, c.v_samples);
+            for j in 0..c.w_samples {
+                let w = sample(w_lo, w_hi, j, c.w_samples);
+                self.simulate_arc(v, w);
+            }
+        }
+        self.arcs_window = Some(window);
+    }
+
+    /// Appends to `self.arcs` the poses of the unicycle arc `(v, w)` started at the origin.
     fn simulate_arc(&mut self, v: f32, w: f32) {
         let c = &self.config;
-        self.arc.clear();
         for k in 1..=c.arc_poses() {
             let t = k as f32 * c.sim_step_s;
             let theta = w * t;
@@ -326,21 +351,21 @@ impl Dwa {
                 let r = v / w;
                 (r * theta.sin(), r * (1.0 - theta.cos()))
             };
-            self.arc.push([x, y, theta]);
+            self.arcs.push([x, y, theta]);
         }
     }
 
-    /// Smallest gap between the disc and a point along `self.arc` (the arc of speed `v`), and
+    /// Smallest gap between the disc and a point along `arc` (the arc of speed `v`), and
     /// whether it is negative. Only points that some pose can come within the cap of are read;
     /// stops at the first collision, the gap then being the one found so far.
-    fn arc_gap(&self, v: f32) -> (f32, bool) {
+    fn arc_gap(&self, arc: &[[f32; 3]], v: f32) -> (f32, bool) {
         let c = &self.config;
         let radius_sq = c.radius_m * c.radius_m;
         let reach = v * c.horizon_s + c.radius_m + c.clearance_cap_m;
         let n = self.returns.partition_point(|p| p[0] <= reach);
         let (xs, ys) = (&self.xs[..n], &self.ys[..n]);
         let mut min_sq = f32::INFINITY;
-        for pose in &self.arc {
+        for pose in arc {
             min_sq = min_sq.min(min_squared_distance(xs, ys, pose[0], pose[1]));
             if min_sq < radius_sq {
                 return (min_sq.sqrt() - c.radius_m, true);

@@ -2,7 +2,7 @@
 //! speeds: on its own, or steering along the route a global planner found on the map.
 
 use crate::dwa::{Dwa, DwaConfig, DwaConfigError, DwaInput};
-use crate::runner::{Action, Controller, ControllerFactory};
+use crate::runner::{Action, Controller, ControllerError, ControllerFactory};
 
 /// An observation DWA can read.
 pub trait ScanObservation {
@@ -73,14 +73,14 @@ impl<O: ScanObservation + ?Sized> Controller<O> for DwaController {
         self.next = 0;
     }
 
-    fn act(&mut self, observation: &O, pose: [f32; 3]) -> Action {
+    fn act(&mut self, observation: &O, pose: [f32; 3]) -> Result<Action, ControllerError> {
         let mut input = observation.dwa_input();
         (input.goal_distance, input.goal_angle) = self.steer_for(&input, pose);
         let choice = self.dwa.choose(&input);
-        Action {
+        Ok(Action {
             v: choice.v,
             w: choice.w,
-        }
+        })
     }
 }
 

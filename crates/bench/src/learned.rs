@@ -5,7 +5,7 @@ use hrl::controller::Navigator;
 use hrl::error::HrlError;
 use nav_sim::env::Observation;
 
-use crate::runner::{Action, Controller, ControllerFactory};
+use crate::runner::{Action, Controller, ControllerError, ControllerFactory};
 
 /// A loaded policy that drives the robot from observations alone: [`Navigator`] (the
 /// hierarchy, or the low level under fixed weights) or [`BaselineController`] (LONG, GRING).
@@ -14,6 +14,8 @@ pub trait LearnedDriver: Clone + Sync + 'static {
     fn reset(&mut self);
     /// The command `(v, w)` for the run's newest observation.
     fn act(&mut self, observation: &Observation) -> Result<[f32; 2], HrlError>;
+    /// The skill weights behind the last command, for a hierarchy.
+    fn skill_weights(&self) -> Option<[f32; 5]>;
 }
 
 impl LearnedDriver for Navigator {
@@ -24,6 +26,10 @@ impl LearnedDriver for Navigator {
     fn act(&mut self, observation: &Observation) -> Result<[f32; 2], HrlError> {
         Navigator::act(self, observation)
     }
+
+    fn skill_weights(&self) -> Option<[f32; 5]> {
+        Some(self.weights().0)
+    }
 }
 
 impl LearnedDriver for BaselineController {
@@ -33,6 +39,10 @@ impl LearnedDriver for BaselineController {
 
     fn act(&mut self, observation: &Observation) -> Result<[f32; 2], HrlError> {
         BaselineController::act(self, observation)
+    }
+
+    fn skill_weights(&self) -> Option<[f32; 5]> {
+        None
     }
 }
 
@@ -65,12 +75,16 @@ impl<D: LearnedDriver> Controller<Observation> for LearnedController<D> {
         self.0.reset();
     }
 
-    fn act(&mut self, observation: &Observation, _pose: [f32; 3]) -> Action {
-        // The policies' layouts were checked against their model cards when loaded, so an
-        // error here can only come from a malformed observation; the robot then stands still.
-        match self.0.act(observation) {
-            Ok([v, w]) => Action { v, w },
-            Err(_) => Action { v: 0.0, w: 0.0 },
-        }
+    fn act(
+        &mut self,
+        observation: &Observation,
+        _pose: [f32; 3],
+    ) -> Result<Action, ControllerError> {
+        let [v, w] = self.0.act(observation)?;
+        Ok(Action { v, w })
+    }
+
+    fn skill_weights(&self) -> Option<[f32; 5]> {
+        self.0.skill_weights()
     }
 }

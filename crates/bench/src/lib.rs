@@ -5,14 +5,19 @@
 //! their Markdown, CSV and JSON-lines tables, and trajectory figures (SVG text). What it is not for: learning, terminals
 //! or files; the CLI reads and writes files and draws progress bars.
 
+pub mod animate;
+pub mod bars;
 pub mod behaviour;
 pub mod dwa;
 pub mod dwa_controller;
+pub mod ec_figure;
 pub mod figure;
 pub mod learned;
+pub mod mcnemar;
 pub mod navsim;
 pub mod protocol;
 pub mod runner;
 pub mod scenario;
+pub mod social;
 pub mod stats;
 pub mod table;

@@ -130,6 +130,24 @@ impl ScenarioEnv {
             .fold(f32::INFINITY, f32::min)
     }
 
+    /// The gap in metres between the robot's footprint and the nearest pedestrian's disc
+    /// (0 where they overlap); `None` without pedestrians or before the first reset.
+    pub fn pedestrian_gap_m(&self) -> Option<f32> {
+        let [x, y, heading] = self.env.robot_pose()?;
+        let (sin, cos) = heading.sin_cos();
+        let footprint = &self.env.config().footprint;
+        self.env
+            .pedestrians()
+            .iter()
+            .map(|p| {
+                // The pedestrian's centre in the robot frame.
+                let (dx, dy) = (p.position[0] - x, p.position[1] - y);
+                let local = [cos * dx + sin * dy, -sin * dx + cos * dy];
+                (footprint.distance(local) - p.radius).max(0.0)
+            })
+            .reduce(f32::min)
+    }
+
     /// The wrapped environment (pedestrians, noise level, ...).
     pub fn env(&self) -> &NavEnv {
         &self.env
@@ -152,11 +170,19 @@ impl EvalEnv for ScenarioEnv {
     fn step(&mut self, action: Action) -> Result<StepReport, EnvError> {
         let step = self.env.step([action.v, action.w])?;
         self.observation = step.observation;
+        let pedestrian_crash = step.info.crashed && step.info.pedestrian_crash;
         Ok(StepReport {
             crashed: step.info.crashed,
             reached_goal: step.info.reached_goal,
             done: step.terminated || step.truncated,
             clearance_m: self.clearance_m(),
+            pedestrian_crash,
+            pedestrian_gap_m: if pedestrian_crash {
+                Some(0.0)
+            } else {
+                self.pedestrian_gap_m()
+            },
+            velocity: self.observation.velocity,
         })
     }
 

@@ -18,6 +18,9 @@ pub struct Action {
     pub w: f32,
 }
 
+/// Why a controller could not produce a command (a policy that failed on its input).
+pub type ControllerError = Box<dyn std::error::Error + Send + Sync>;
+
 /// A navigation method that turns observations into velocity commands.
 ///
 /// Besides its observation a controller is handed what a robot with a map and a
@@ -30,8 +33,14 @@ pub trait Controller<O: ?Sized> {
     /// the map, where the simulator has a map planner.
     fn reset(&mut self, run_seed: u64, route: Option<&[[f32; 2]]>);
     /// The command for the current observation, with the robot's pose `(x, y, heading)` in
-    /// the map frame.
-    fn act(&mut self, observation: &O, pose: [f32; 3]) -> Action;
+    /// the map frame; an error ends the evaluation (a broken policy must not read as a
+    /// robot that stood still).
+    fn act(&mut self, observation: &O, pose: [f32; 3]) -> Result<Action, ControllerError>;
+    /// The skill weights the controller's high level chose for its last command, for
+    /// methods that have them (`None` by default).
+    fn skill_weights(&self) -> Option<[f32; 5]> {
+        None
+    }
 }
 
 /// Makes fresh controllers of one method, one per run (shared by the worker threads).
@@ -52,6 +61,15 @@ pub struct StepReport {
     /// Gap in metres between the robot's footprint and the nearest obstacle after the step
     /// (negative inside an obstacle), as the robot's sensor sees it.
     pub clearance_m: f32,
+    /// The crash of this step touched a pedestrian (false without a crash and for a crash
+    /// into walls alone).
+    pub pedestrian_crash: bool,
+    /// Gap in metres between the robot's footprint and the nearest pedestrian's disc after
+    /// the step (0 at a crash into a pedestrian); `None` where there is no pedestrian.
+    pub pedestrian_gap_m: Option<f32>,
+    /// The velocity `(v, w)` the robot drove with during the step: the command after the
+    /// simulator clipped it to the robot's limits.
+    pub velocity: [f32; 2],
 }
 
 /// What the runner needs from a simulator.
@@ -108,6 +126,19 @@ pub struct RunRecord {
     pub crash_points: Vec<[f32; 2]>,
     /// The clearance after each step ([`StepReport::clearance_m`]), one per step.
     pub clearances_m: Vec<f32>,
+    /// Crashes that touched a pedestrian ([`StepReport::pedestrian_crash`]); the others
+    /// were into walls alone.
+    pub pedestrian_crashes: u32,
+    /// The gap to the nearest pedestrian after each step ([`StepReport::pedestrian_gap_m`]),
+    /// one per step; infinite where there was no pedestrian.
+    pub pedestrian_gaps_m: Vec<f32>,
+    /// The velocity `(v, w)` of each step ([`StepReport::velocity`]), one per step.
+    pub velocities: Vec<[f32; 2]>,
+    /// Length in metres of the route the map planner found from the start to the goal
+    /// ([`EvalEnv::route`]), `None` where the simulator has no planner or found no route.
+    pub route_length_m: Option<f64>,
+    /// Control period of the run in seconds.
+    pub dt_s: f64,
 }
 
 /// An evaluation that could not run.
@@ -139,6 +170,19 @@ pub enum EvalError {
         /// What went wrong.
         #[source]
         source: Box<dyn std::error::Error + Send + Sync>,
+    },
+    /// The controller failed to produce a command.
+    #[error("run {run} (seed {seed}): the controller failed at step {step}")]
+    Controller {
+        /// Index of the run.
+        run: usize,
+        /// Its episode seed.
+        seed: u64,
+        /// The step whose command failed (1 for the first).
+        step: u32,
+        /// What went wrong.
+        #[source]
+        source: ControllerError,
     },
     /// The settings are unusable.
     #[error("evaluation settings: {0}")]
@@ -187,7 +231,7 @@ where
                     Err(e) => return Err(EvalError::Build(e.to_string().into())),
                 };
                 let mut controller = factory.make();
-                let record = run_one(env, controller.as_mut(), config, run);
+                let record = run_observed(env, controller.as_mut(), config, run, &mut |_, _, _| {});
                 on_run_done();
                 record
             },
@@ -195,12 +239,15 @@ where
         .collect()
 }
 
-/// One run from reset to the end of its episode.
-fn run_one<E: EvalEnv>(
+/// Run `run` of an evaluation under `config`, from reset to the end of its episode, exactly
+/// as [`evaluate`] runs it; `on_step` sees the simulator, the controller and the step's
+/// report after every step (to draw the run, say).
+pub fn run_observed<E: EvalEnv>(
     env: &mut E,
     controller: &mut dyn Controller<E::Observation>,
     config: &EvalConfig,
     run: usize,
+    on_step: &mut dyn FnMut(&E, &dyn Controller<E::Observation>, &StepReport),
 ) -> Result<RunRecord, EvalError> {
     let seed = episode_seed(config.seed, run);
     env.reset(seed).map_err(|e| EvalError::Reset {
@@ -208,30 +255,49 @@ fn run_one<E: EvalEnv>(
         seed,
         source: Box::new(e),
     })?;
-    controller.reset(seed, env.route().as_deref());
+    let start = env.robot_pose();
+    let route = env.route();
+    let route_length_m = route
+        .as_deref()
+        .map(|r| route_length([start[0], start[1]], r));
+    controller.reset(seed, route.as_deref());
     let dt = f64::from(env.dt());
-    let mut poses = vec![env.robot_pose()];
+    let mut poses = vec![start];
     let mut crash_points = Vec::new();
     let mut clearances_m = Vec::new();
+    let mut pedestrian_gaps_m = Vec::new();
+    let mut velocities = Vec::new();
+    let mut pedestrian_crashes = 0u32;
     let mut path_length_m = 0.0f64;
     let (mut success, mut crashes, mut steps) = (false, 0u32, 0u32);
     let mut done = false;
     while !done && steps < config.max_steps {
-        let action = controller.act(env.observation(), env.robot_pose());
         steps += 1;
+        let action = controller
+            .act(env.observation(), env.robot_pose())
+            .map_err(|source| EvalError::Controller {
+                run,
+                seed,
+                step: steps,
+                source,
+            })?;
         let report = env.step(action).map_err(|e| EvalError::Step {
             run,
             seed,
             step: steps,
             source: Box::new(e),
         })?;
+        on_step(&*env, &*controller, &report);
         let pose = env.robot_pose();
         let last = poses[poses.len() - 1];
         path_length_m += f64::from((pose[0] - last[0]).hypot(pose[1] - last[1]));
         poses.push(pose);
         clearances_m.push(report.clearance_m);
+        pedestrian_gaps_m.push(report.pedestrian_gap_m.unwrap_or(f32::INFINITY));
+        velocities.push(report.velocity);
         if report.crashed {
             crashes += 1;
+            pedestrian_crashes += u32::from(report.pedestrian_crash);
             crash_points.push([pose[0], pose[1]]);
         }
         let crash_ends_run = report.crashed && config.protocol.ends_at_first_crash();
@@ -253,7 +319,23 @@ fn run_one<E: EvalEnv>(
         poses,
         crash_points,
         clearances_m,
+        pedestrian_crashes,
+        pedestrian_gaps_m,
+        velocities,
+        route_length_m,
+        dt_s: dt,
     })
+}
+
+/// Length in metres of the polyline from `start` through the `route`'s waypoints.
+pub fn route_length(start: [f32; 2], route: &[[f32; 2]]) -> f64 {
+    let mut last = start;
+    let mut length = 0.0f64;
+    for &p in route {
+        length += f64::from((p[0] - last[0]).hypot(p[1] - last[1]));
+        last = p;
+    }
+    length
 }
 
 /// The outcomes of the records, in order.

@@ -4,11 +4,17 @@ use crate::methods::Selected;
 use crate::output::write_atomic;
 use crate::progress::RunProgress;
 use anyhow::{Context, Result};
+use bench::animate::{Animated, AnimationStyle, animation_gif};
+use bench::bars::bar_chart_svg;
 use bench::figure::{DrawnPath, TrajectoryFigure, svg_to_png, trajectory_svg};
+use bench::mcnemar::{PairedTest, paired_tests};
 use bench::protocol::Protocol;
-use bench::runner::{EvalConfig, EvalEnv, RunRecord, evaluate, outcomes};
+use bench::runner::{
+    ControllerFactory, EvalConfig, EvalEnv, RunRecord, evaluate, outcomes, run_observed,
+};
 use bench::scenario::TestScenario;
-use bench::stats::{Summary, summarize};
+use bench::social::{MethodMetrics, RunMetrics, method_metrics};
+use bench::stats::{RunOutcome, Summary, summarize};
 use nav_sim::env::Observation;
 use std::path::Path;
 
@@ -23,25 +29,53 @@ pub struct EvalPlan<'a> {
     pub protocols: &'a [Protocol],
     /// How many runs per method to draw on the map.
     pub figure_runs: usize,
+    /// How many runs per method to write as animated GIFs.
+    pub animate: usize,
     /// Folder for figures.
     pub out: &'a Path,
 }
 
+/// The social and motion metrics of one method's runs under one protocol.
+#[derive(Debug, Clone)]
+pub struct MethodRuns {
+    /// Method name.
+    pub method: String,
+    /// Crash protocol.
+    pub protocol: Protocol,
+    /// Per run, in run order.
+    pub runs: Vec<RunMetrics>,
+}
+
+/// What the evaluation of one scenario gives; each list has protocols outermost, then
+/// methods in table order.
+#[derive(Debug, Clone, Default)]
+pub struct ScenarioResults {
+    /// Success, collision, path length, ... per method and protocol (the paper's columns).
+    pub summaries: Vec<Summary>,
+    /// Social and motion metrics per method and protocol.
+    pub metrics: Vec<MethodMetrics>,
+    /// The same per run.
+    pub runs: Vec<MethodRuns>,
+    /// Exact McNemar tests of every pair of methods per protocol.
+    pub paired: Vec<PairedTest>,
+}
+
 /// Evaluates every method of `methods` on `scenario` (named `name`) under every protocol of
-/// the plan, draws the first runs of each on the map, and returns one summary per method and
-/// protocol, protocols outermost.
+/// the plan, draws the first runs of each on the map and the bar charts of each protocol,
+/// and returns the summaries, metrics and paired tests.
 pub fn evaluate_scenario<S>(
     name: &str,
     scenario: &S,
     methods: &Selected,
     plan: &EvalPlan<'_>,
-) -> Result<Vec<Summary>>
+) -> Result<ScenarioResults>
 where
     S: TestScenario,
-    S::Env: EvalEnv<Observation = Observation>,
+    S::Env: EvalEnv<Observation = Observation> + Animated,
 {
-    let mut summaries = Vec::new();
+    let mut results = ScenarioResults::default();
     for &protocol in plan.protocols {
+        let mut protocol_outcomes: Vec<(&str, Vec<RunOutcome>)> = Vec::new();
         let config = EvalConfig {
             runs: plan.runs,
             seed: plan.seed,
@@ -53,8 +87,24 @@ where
             let progress = RunProgress::start(&label, plan.runs);
             let make_env = || scenario.make_env(protocol);
             let records = evaluate(&make_env, factory.as_ref(), &config, &|| progress.tick())
-                .with_context(|| format!("evaluating {label}"))?;
-            let summary = summarize(method.label(), name, protocol, &outcomes(&records))?;
+                .with_context(|| {
+                    format!(
+                        "evaluating {} on {name} ({protocol} protocol)",
+                        method.label()
+                    )
+                })?;
+            let run_outcomes = outcomes(&records);
+            let summary = summarize(method.label(), name, protocol, &run_outcomes)?;
+            let runs: Vec<RunMetrics> = records.iter().map(RunMetrics::of).collect();
+            results
+                .metrics
+                .extend(method_metrics(method.label(), name, protocol, &runs));
+            results.runs.push(MethodRuns {
+                method: method.label().to_string(),
+                protocol,
+                runs,
+            });
+            protocol_outcomes.push((method.label(), run_outcomes));
             progress.finish(&format!(
                 "success {:.0} %, collision {:.0} %, timeout {:.0} %",
                 100.0 * summary.success_rate,
@@ -72,10 +122,76 @@ where
                 write_atomic(&plan.out.join(format!("{file}.svg")), svg.as_bytes())?;
                 write_atomic(&plan.out.join(format!("{file}.png")), &png)?;
             }
-            summaries.push(summary);
+            if plan.animate > 0 {
+                let file = format!("{name}-{protocol}-{}", method.slug());
+                animate(scenario, factory.as_ref(), &config, plan, &file)?;
+            }
+            results.summaries.push(summary);
         }
+        let named: Vec<(&str, &[RunOutcome])> = protocol_outcomes
+            .iter()
+            .map(|(m, o)| (*m, o.as_slice()))
+            .collect();
+        results.paired.extend(paired_tests(name, protocol, &named)?);
+        let file = format!("{name}-{protocol}-bars");
+        let group: Vec<Summary> = results
+            .summaries
+            .iter()
+            .filter(|s| s.protocol == protocol)
+            .cloned()
+            .collect();
+        let svg = bar_chart_svg(
+            &format!("{name}, {protocol} protocol ({} runs)", plan.runs),
+            &group,
+        );
+        let png = svg_to_png(&svg).with_context(|| format!("drawing {file}.png"))?;
+        write_atomic(&plan.out.join(format!("{file}.svg")), svg.as_bytes())?;
+        write_atomic(&plan.out.join(format!("{file}.png")), &png)?;
     }
-    Ok(summaries)
+    Ok(results)
+}
+
+/// Runs the first `plan.animate` runs of `factory` again, exactly as the evaluation ran them,
+/// and writes each as `{file}-run{k}.gif`.
+fn animate<S>(
+    scenario: &S,
+    factory: &dyn ControllerFactory<Observation>,
+    config: &EvalConfig,
+    plan: &EvalPlan<'_>,
+    file: &str,
+) -> Result<()>
+where
+    S: TestScenario,
+    S::Env: EvalEnv<Observation = Observation> + Animated,
+{
+    use rayon::prelude::*;
+    (0..plan.animate.min(plan.runs))
+        .into_par_iter()
+        .try_for_each(|run| -> Result<()> {
+            let mut env = scenario
+                .make_env(config.protocol)
+                .with_context(|| format!("animating {file}"))?;
+            let mut controller = factory.make();
+            let mut frames = Vec::new();
+            run_observed(
+                &mut env,
+                controller.as_mut(),
+                config,
+                run,
+                &mut |env, controller, report| {
+                    frames.push(env.frame(controller.skill_weights(), report.crashed));
+                },
+            )
+            .with_context(|| format!("animating run {run} of {file}"))?;
+            let gif = animation_gif(
+                &scenario.layout(),
+                &env.footprint(),
+                &frames,
+                &AnimationStyle::default(),
+            )
+            .with_context(|| format!("animating run {run} of {file}"))?;
+            write_atomic(&plan.out.join(format!("{file}-run{run}.gif")), &gif)
+        })
 }
 
 /// The first runs drawn on the scenario's map.
@@ -102,4 +218,55 @@ fn figure<S: TestScenario>(title: &str, scenario: &S, records: &[RunRecord]) -> 
         goal: (layout.goal, layout.goal_radius),
         paths: &paths,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::methods::Method;
+    use bench::navsim::NavScenario;
+    use bench::runner::{Action, Controller, ControllerError, ControllerFactory};
+    use nav_sim::config::EnvConfig;
+
+    /// A policy that breaks at its first command.
+    struct Broken;
+
+    impl Controller<Observation> for Broken {
+        fn reset(&mut self, _run_seed: u64, _route: Option<&[[f32; 2]]>) {}
+        fn act(&mut self, _o: &Observation, _pose: [f32; 3]) -> Result<Action, ControllerError> {
+            Err("policy input has 584 entries, the network expects 656".into())
+        }
+    }
+
+    struct BrokenFactory;
+
+    impl ControllerFactory<Observation> for BrokenFactory {
+        fn make(&self) -> Box<dyn Controller<Observation>> {
+            Box::new(Broken)
+        }
+    }
+
+    #[test]
+    fn a_failing_policy_is_an_error_naming_method_scenario_and_run() {
+        let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../configs/scenarios/corridor.toml");
+        let scenario = NavScenario::load(&file, EnvConfig::default()).unwrap();
+        let broken: Box<dyn ControllerFactory<Observation>> = Box::new(BrokenFactory);
+        let methods: Selected = vec![(Method::EcHrl, broken)];
+        let out = std::env::temp_dir().join(format!("nav-eval-broken-{}", std::process::id()));
+        let plan = EvalPlan {
+            runs: 1,
+            seed: 0,
+            protocols: &[Protocol::Paper],
+            figure_runs: 0,
+            animate: 0,
+            out: &out,
+        };
+        let err = evaluate_scenario("corridor", &scenario, &methods, &plan).unwrap_err();
+        let text = format!("{err:#}");
+        for part in ["EC-HRL", "corridor", "run 0", "step 1", "expects 656"] {
+            assert!(text.contains(part), "`{part}` missing from: {text}");
+        }
+        assert!(!out.exists(), "nothing is written for a failed evaluation");
+    }
 }

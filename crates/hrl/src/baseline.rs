@@ -351,6 +351,7 @@ mod tests {
             truncated: false,
             info: StepInfo {
                 crashed: crash,
+                pedestrian_crash: false,
                 reached_goal: goal,
                 crashes: usize::from(crash),
                 path_length: 1.0,

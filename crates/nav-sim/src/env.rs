@@ -48,6 +48,9 @@ pub struct Observation {
 pub struct StepInfo {
     /// The robot crashed in this step.
     pub crashed: bool,
+    /// The crash of this step touched a pedestrian (false without a crash, and for a crash
+    /// into walls alone).
+    pub pedestrian_crash: bool,
     /// The robot reached the goal in this step.
     pub reached_goal: bool,
     /// Crashes so far in this episode.
@@ -203,7 +206,7 @@ impl NavEnv {
                 let crowd = Crowd::on_routes(
                     &s.world.planner,
                     &s.routes,
-                    &cfg.crowd,
+                    &s.crowd.applied_to(&cfg.crowd),
                     cfg.route_end,
                     &mut setup,
                 )?;
@@ -296,7 +299,9 @@ impl NavEnv {
         ep.bodies.set_robot(moved);
         ep.bodies
             .set_pedestrians(ep.crowd.pedestrians().iter().map(|p| p.position));
-        let crashed = ep.bodies.robot_hits_walls(&world.walls) || ep.bodies.robot_hits_pedestrian();
+        let hits_walls = ep.bodies.robot_hits_walls(&world.walls);
+        let pedestrian_crash = ep.bodies.robot_hits_pedestrian();
+        let crashed = hits_walls || pedestrian_crash;
         if crashed {
             ep.crashes += 1;
         }
@@ -337,6 +342,7 @@ impl NavEnv {
             truncated,
             info: StepInfo {
                 crashed,
+                pedestrian_crash,
                 reached_goal,
                 crashes: ep.crashes,
                 path_length: ep.path_length,

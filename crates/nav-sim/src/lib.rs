@@ -8,6 +8,7 @@
 pub mod collision;
 pub mod config;
 pub mod crowd;
+pub mod crowd_behaviour;
 pub mod env;
 pub mod footprint;
 pub mod grid;

@@ -12,6 +12,7 @@ use serde::Deserialize;
 
 use crate::collision::MovingBodies;
 use crate::config::EnvConfig;
+use crate::crowd_behaviour::CrowdBehaviour;
 use crate::ros_map::{MapFrame, load_ros_map};
 use crate::world::StaticWorld;
 
@@ -54,6 +55,8 @@ struct ScenarioFile {
     robot: RobotSpec,
     #[serde(default)]
     pedestrians: Vec<RouteSpec>,
+    #[serde(default)]
+    crowd: CrowdBehaviour,
 }
 
 /// A loaded, validated scenario with its map ready for episodes.
@@ -77,8 +80,10 @@ pub struct Scenario {
     pub goal_radius: f32,
     /// Step limit.
     pub max_steps: usize,
-    /// Pedestrian routes, start to goal.
+    /// Pedestrian routes, start to goal (as many as the crowd's density asks for).
     pub routes: Vec<([f32; 2], [f32; 2])>,
+    /// How the crowd behaves (the file's `[crowd]` table).
+    pub crowd: CrowdBehaviour,
     /// The map and its precomputed structures.
     pub world: Arc<StaticWorld>,
 }
@@ -143,10 +148,15 @@ impl Scenario {
             goal_radius: spec.goal_radius,
             max_steps: spec.max_steps,
             routes,
+            crowd: spec.crowd,
             world: Arc::new(world),
         };
         scenario.validate(config)?;
-        Ok(scenario)
+        let routes = spec
+            .crowd
+            .expand_routes(&scenario.routes, &scenario.world.planner)
+            .map_err(|(field, problem)| err(field, problem))?;
+        Ok(Self { routes, ..scenario })
     }
 
     fn validate(&self, config: &EnvConfig) -> Result<(), ScenarioError> {

@@ -40,7 +40,11 @@ impl Controller<Observation> for Recorder {
         self.seed = run_seed;
         self.recorded = false;
     }
-    fn act(&mut self, observation: &Observation, _pose: [f32; 3]) -> Action {
+    fn act(
+        &mut self,
+        observation: &Observation,
+        _pose: [f32; 3],
+    ) -> Result<Action, crate::runner::ControllerError> {
         if !self.recorded {
             self.seen
                 .lock()
@@ -48,7 +52,7 @@ impl Controller<Observation> for Recorder {
                 .push((self.seed, observation.clone()));
             self.recorded = true;
         }
-        self.command
+        Ok(self.command)
     }
 }
 

@@ -69,6 +69,8 @@ impl EvalEnv for ToyEnv {
             reached_goal,
             done: reached_goal || self.steps >= self.limit,
             clearance_m: 1.0 - self.obs.x,
+            velocity: [action.v, action.w],
+            ..StepReport::default()
         })
     }
 
@@ -94,12 +96,12 @@ impl Controller<ToyObservation> for Constant {
         self.seed = run_seed;
         self.first = None;
     }
-    fn act(&mut self, o: &ToyObservation, _pose: [f32; 3]) -> Action {
+    fn act(&mut self, o: &ToyObservation, _pose: [f32; 3]) -> Result<Action, ControllerError> {
         if self.first.is_none() {
             self.first = Some(*o);
             self.seen.lock().unwrap().push((self.seed, *o));
         }
-        Action { v: self.v, w: 0.0 }
+        Ok(Action { v: self.v, w: 0.0 })
     }
 }
 
@@ -263,4 +265,52 @@ fn episode_seeds_differ_between_runs_and_base_seeds() {
     assert_eq!(a.len(), 1000);
     assert_ne!(episode_seed(1, 0), episode_seed(2, 0));
     assert_eq!(episode_seed(5, 3), episode_seed(5, 3));
+}
+
+/// Fails at its third command of run 2, drives at 0.1 m/s otherwise.
+struct FailsInRunTwo {
+    seed: u64,
+    steps: u32,
+}
+
+impl Controller<ToyObservation> for FailsInRunTwo {
+    fn reset(&mut self, run_seed: u64, _route: Option<&[[f32; 2]]>) {
+        self.seed = run_seed;
+        self.steps = 0;
+    }
+    fn act(&mut self, _o: &ToyObservation, _pose: [f32; 3]) -> Result<Action, ControllerError> {
+        self.steps += 1;
+        if self.seed == episode_seed(42, 2) && self.steps == 3 {
+            return Err("the policy's input has 3 entries, expected 4".into());
+        }
+        Ok(Action { v: 0.1, w: 0.0 })
+    }
+}
+
+struct FailsInRunTwoFactory;
+
+impl ControllerFactory<ToyObservation> for FailsInRunTwoFactory {
+    fn make(&self) -> Box<dyn Controller<ToyObservation>> {
+        Box::new(FailsInRunTwo { seed: 0, steps: 0 })
+    }
+}
+
+#[test]
+fn a_failing_controller_ends_the_evaluation_naming_the_run_and_step() {
+    let make = || Ok::<_, ToyError>(ToyEnv::new(50, None));
+    let err = evaluate(
+        &make,
+        &FailsInRunTwoFactory,
+        &config(5, Protocol::Paper),
+        &|| (),
+    )
+    .unwrap_err();
+    match &err {
+        EvalError::Controller { run, step, .. } => assert_eq!((*run, *step), (2, 3)),
+        other => panic!("wrong error: {other}"),
+    }
+    let text = err.to_string();
+    assert!(text.contains("run 2") && text.contains("step 3"), "{text}");
+    let cause = std::error::Error::source(&err).unwrap().to_string();
+    assert!(cause.contains("expected 4"), "{cause}");
 }

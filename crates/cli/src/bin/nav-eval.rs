@@ -1,8 +1,10 @@
 //! nav-eval: evaluates navigation methods on the test scenarios and writes tables and figures.
 
 use anyhow::{Context, Result, bail};
+use bench::mcnemar::{self, PairedTest};
 use bench::navsim::NavScenario;
 use bench::protocol::Protocol;
+use bench::social::{self, MethodMetrics};
 use bench::stats::Summary;
 use bench::table::{csv, json_lines, markdown};
 use clap::{Parser, ValueEnum};
@@ -52,6 +54,9 @@ struct Args {
     /// Runs per method drawn on the map.
     #[arg(long, default_value_t = 10)]
     figure_runs: usize,
+    /// Runs per method (the first K) written as animated GIFs.
+    #[arg(long, default_value_t = 0, value_name = "K")]
+    animate: usize,
 }
 
 /// Which crash protocols to evaluate.
@@ -109,32 +114,62 @@ fn run(args: Args) -> Result<()> {
         seed: args.seed,
         protocols,
         figure_runs: args.figure_runs,
+        animate: args.animate,
         out: &args.out,
     };
     let mut all: Vec<Summary> = Vec::new();
+    let mut all_metrics: Vec<MethodMetrics> = Vec::new();
+    let mut all_paired: Vec<PairedTest> = Vec::new();
+    let mut runs_csv = format!("{}\n", social::RUNS_CSV_HEADER);
+    let mut runs_json = String::new();
     // The Markdown report: one headed table per scenario and protocol.
     let mut report = String::new();
     for (name, file) in &files {
         let scenario = NavScenario::load(file, EnvConfig::default())?;
-        let summaries = evaluate_scenario(name, &scenario, &methods, &plan)?;
+        let results = evaluate_scenario(name, &scenario, &methods, &plan)?;
         for &protocol in protocols {
-            let group: Vec<Summary> = summaries
+            let group: Vec<Summary> = results
+                .summaries
                 .iter()
                 .filter(|s| s.protocol == protocol)
                 .cloned()
                 .collect();
+            let metrics: Vec<MethodMetrics> = results
+                .metrics
+                .iter()
+                .filter(|m| m.protocol == protocol)
+                .cloned()
+                .collect();
+            let paired: Vec<PairedTest> = results
+                .paired
+                .iter()
+                .filter(|t| t.protocol == protocol)
+                .cloned()
+                .collect();
             let section = format!(
-                "\n### {name}, {protocol} protocol ({} runs, seed {})\n\n{}",
+                "\n### {name}, {protocol} protocol ({} runs, seed {})\n\n{}\n\
+                 Social and motion metrics (means per run):\n\n{}\n\
+                 Paired tests (exact McNemar, two-sided):\n\n{}",
                 plan.runs,
                 plan.seed,
-                markdown(&group)
+                markdown(&group),
+                social::markdown(&metrics),
+                mcnemar::markdown(&paired),
             );
             if args.format == Format::Markdown {
                 print!("{section}");
             }
             report.push_str(&section);
         }
-        all.extend(summaries);
+        for m in &results.runs {
+            runs_csv.push_str(&social::runs_csv(&m.method, name, m.protocol, &m.runs));
+            runs_json.push_str(&social::runs_json_lines(
+                &m.method, name, m.protocol, &m.runs,
+            ));
+        }
+        all.extend(results.summaries);
+        all_metrics.extend(results.metrics);
+        all_paired.extend(results.paired);
     }
     match args.format {
         Format::Markdown => {}
@@ -144,6 +179,20 @@ fn run(args: Args) -> Result<()> {
     write_atomic(&args.out.join("summary.md"), report.trim_start().as_bytes())?;
     write_atomic(&args.out.join("summary.csv"), csv(&all).as_bytes())?;
     write_atomic(&args.out.join("summary.jsonl"), json_lines(&all).as_bytes())?;
+    write_atomic(
+        &args.out.join("metrics.csv"),
+        social::csv(&all_metrics).as_bytes(),
+    )?;
+    write_atomic(
+        &args.out.join("metrics.jsonl"),
+        social::json_lines(&all_metrics).as_bytes(),
+    )?;
+    write_atomic(&args.out.join("runs.csv"), runs_csv.as_bytes())?;
+    write_atomic(&args.out.join("runs.jsonl"), runs_json.as_bytes())?;
+    write_atomic(
+        &args.out.join("paired.jsonl"),
+        mcnemar::json_lines(&all_paired).as_bytes(),
+    )?;
     Ok(())
 }
 

@@ -1,0 +1,269 @@
+//! The paper's Fig. 6 for any scene: the EC metrics of chosen directions, drawn beside the
+//! scene.
+//!
+//! ```sh
+//! # a scenario after N steps of DWA along the A* route (seeded episode)
+//! cargo run --release -p bench --example ec_figure -- --scenario configs/scenarios/corridor.toml \
+//!     --step 40 --seed 0 --directions 9,14,18,22,27 --out out/ec/corridor.svg
+//! # a scenario at a pose, with pedestrians placed by hand (noise-free scan)
+//! cargo run --release -p bench --example ec_figure -- --scenario configs/scenarios/corridor.toml \
+//!     --pose 14,23.4,0 --pedestrians 16,24.2 --directions 9,14,18,22,27 --out out/ec/a.svg
+//! # a scan from a file: one full-turn scan per line, comma or space separated, from -pi
+//! cargo run --release -p bench --example ec_figure -- --scan scans.txt --line 3 \
+//!     --range-max 25 --directions 9,14,18,22,27 --out out/ec/scan.svg
+//! ```
+//!
+//! Writes the SVG, a PNG beside it (text is left out of PNGs) and prints the 36 variation
+//! rates and entropies.
+
+use bench::dwa::DwaConfig;
+use bench::dwa_controller::DwaFactory;
+use bench::ec_figure::{EcScene, ec_scene_svg};
+use bench::figure::svg_to_png;
+use bench::navsim::NavScenario;
+use bench::protocol::Protocol;
+use bench::runner::{ControllerFactory, EvalEnv};
+use bench::scenario::TestScenario;
+use ec_metrics::{EcConfig, ScanView};
+use nav_sim::config::EnvConfig;
+use nav_sim::footprint::Footprint;
+use nav_sim::lidar::{Disc, LaserScan, add_discs, beam_directions};
+use std::error::Error;
+use std::path::{Path, PathBuf};
+
+type Result<T> = std::result::Result<T, Box<dyn Error>>;
+
+#[derive(Debug, Default)]
+struct Args {
+    scenario: Option<PathBuf>,
+    step: Option<u32>,
+    seed: u64,
+    pose: Option<[f32; 3]>,
+    pedestrians: Vec<[f32; 2]>,
+    scan: Option<PathBuf>,
+    line: usize,
+    range_max: f32,
+    directions: Vec<usize>,
+    view_m: f32,
+    out: PathBuf,
+    title: Option<String>,
+}
+
+fn numbers<const N: usize>(flag: &str, text: &str) -> Result<[f32; N]> {
+    let values: Vec<f32> = text
+        .split(',')
+        .map(|v| v.trim().parse::<f32>())
+        .collect::<std::result::Result<_, _>>()
+        .map_err(|e| format!("{flag} {text}: {e}"))?;
+    values
+        .try_into()
+        .map_err(|_| format!("{flag} {text}: expected {N} numbers separated by commas").into())
+}
+
+fn parse() -> Result<Args> {
+    let mut args = Args {
+        range_max: 25.0,
+        view_m: 6.0,
+        out: PathBuf::from("out/ec/figure.svg"),
+        directions: vec![9, 14, 18, 22, 27],
+        ..Args::default()
+    };
+    let mut it = std::env::args().skip(1);
+    while let Some(flag) = it.next() {
+        let mut value = || it.next().ok_or_else(|| format!("{flag} needs a value"));
+        match flag.as_str() {
+            "--scenario" => args.scenario = Some(PathBuf::from(value()?)),
+            "--step" => args.step = Some(value()?.parse().map_err(|e| format!("--step: {e}"))?),
+            "--seed" => args.seed = value()?.parse().map_err(|e| format!("--seed: {e}"))?,
+            "--pose" => args.pose = Some(numbers::<3>("--pose", &value()?)?),
+            "--pedestrians" => {
+                for p in value()?.split(';').filter(|p| !p.trim().is_empty()) {
+                    args.pedestrians.push(numbers::<2>("--pedestrians", p)?);
+                }
+            }
+            "--scan" => args.scan = Some(PathBuf::from(value()?)),
+            "--line" => args.line = value()?.parse().map_err(|e| format!("--line: {e}"))?,
+            "--range-max" => {
+                args.range_max = value()?.parse().map_err(|e| format!("--range-max: {e}"))?
+            }
+            "--directions" => {
+                args.directions = value()?
+                    .split(',')
+                    .map(|d| d.trim().parse::<usize>())
+                    .collect::<std::result::Result<_, _>>()
+                    .map_err(|e| format!("--directions: {e}"))?
+            }
+            "--view" => args.view_m = value()?.parse().map_err(|e| format!("--view: {e}"))?,
+            "--out" => args.out = PathBuf::from(value()?),
+            "--title" => args.title = Some(value()?),
+            other => return Err(format!("unknown option {other}").into()),
+        }
+    }
+    Ok(args)
+}
+
+/// What the figure draws, owned.
+struct Scene {
+    walls: Vec<nav_sim::walls::WallBox>,
+    pose: [f32; 3],
+    footprint: Footprint,
+    pedestrians: Vec<([f32; 2], f32)>,
+    scan: LaserScan,
+    title: String,
+}
+
+fn scenario_scene(args: &Args, file: &Path) -> Result<Scene> {
+    let mut config = EnvConfig::default();
+    if args.pose.is_some() {
+        // A pose given by hand is drawn with a noise-free scan.
+        config.lidar.noise_sigma_max = 0.0;
+    }
+    let scenario = NavScenario::load(file, config.clone())?;
+    let walls = scenario.layout().walls.to_vec();
+    let footprint = config.footprint;
+    let radius = config.crowd.radius;
+    if let Some(pose) = args.pose {
+        let world = &scenario.scenario().world;
+        let beams = config.lidar.beams;
+        let mut scan = LaserScan::empty(beams, config.lidar.range_max);
+        world.caster.scan_into(
+            pose,
+            &beam_directions(beams),
+            scan.range_max,
+            &mut scan.ranges,
+        );
+        let discs: Vec<Disc> = args
+            .pedestrians
+            .iter()
+            .map(|&center| Disc { center, radius })
+            .collect();
+        add_discs(pose, scan.angle_min, &discs, &mut scan.ranges);
+        return Ok(Scene {
+            walls,
+            pose,
+            footprint,
+            pedestrians: args.pedestrians.iter().map(|&c| (c, radius)).collect(),
+            scan,
+            title: format!(
+                "{} at ({}, {}, {})",
+                file.display(),
+                pose[0],
+                pose[1],
+                pose[2]
+            ),
+        });
+    }
+    let steps = args
+        .step
+        .ok_or("give --step N or --pose x,y,heading with --scenario")?;
+    let mut env = scenario.make_env(Protocol::Paper)?;
+    env.reset(args.seed)?;
+    let factory = DwaFactory::following_routes(DwaConfig::default(), 1.5)?;
+    let mut controller = ControllerFactory::<nav_sim::env::Observation>::make(&factory);
+    controller.reset(args.seed, env.route().as_deref());
+    for _ in 0..steps {
+        let action = controller.act(env.observation(), env.robot_pose())?;
+        if env.step(action)?.done {
+            break;
+        }
+    }
+    Ok(Scene {
+        walls,
+        pose: env.robot_pose(),
+        footprint,
+        pedestrians: env
+            .env()
+            .pedestrians()
+            .iter()
+            .map(|p| (p.position, p.radius))
+            .collect(),
+        scan: env.observation().scan.clone(),
+        title: format!(
+            "{} after {steps} steps of DWA along the route (seed {})",
+            file.display(),
+            args.seed
+        ),
+    })
+}
+
+fn file_scene(args: &Args, file: &Path) -> Result<Scene> {
+    let text = std::fs::read_to_string(file).map_err(|e| format!("{}: {e}", file.display()))?;
+    let line = text
+        .lines()
+        .filter(|l| !l.trim().is_empty())
+        .nth(args.line)
+        .ok_or_else(|| format!("{}: no scan on line {}", file.display(), args.line))?;
+    let ranges: Vec<f32> = line
+        .split(|c: char| c == ',' || c.is_whitespace())
+        .filter(|v| !v.is_empty())
+        .map(|v| v.parse::<f32>())
+        .collect::<std::result::Result<_, _>>()
+        .map_err(|e| format!("{}: line {}: {e}", file.display(), args.line))?;
+    let mut scan = LaserScan::empty(ranges.len(), args.range_max);
+    scan.ranges = ranges;
+    Ok(Scene {
+        walls: Vec::new(),
+        pose: [0.0; 3],
+        footprint: Footprint::default(),
+        pedestrians: Vec::new(),
+        scan,
+        title: format!("{}, scan {}", file.display(), args.line),
+    })
+}
+
+/// Writes `bytes` to a temporary file beside `path`, then renames it over `path`.
+fn write_atomic(path: &std::path::Path, bytes: &[u8]) -> Result<()> {
+    let tmp = path.with_extension(format!("tmp{}", std::process::id()));
+    std::fs::write(&tmp, bytes).map_err(|e| format!("{}: {e}", tmp.display()))?;
+    std::fs::rename(&tmp, path).map_err(|e| format!("{}: {e}", path.display()))?;
+    Ok(())
+}
+
+fn main() -> Result<()> {
+    let args = parse()?;
+    let scene = match (&args.scenario, &args.scan) {
+        (Some(file), None) => scenario_scene(&args, file)?,
+        (None, Some(file)) => file_scene(&args, file)?,
+        _ => return Err("give either --scenario FILE or --scan FILE".into()),
+    };
+    let title = args.title.clone().unwrap_or_else(|| scene.title.clone());
+    let svg_scene = EcScene {
+        title: &title,
+        walls: &scene.walls,
+        pose: scene.pose,
+        footprint: scene.footprint,
+        pedestrians: &scene.pedestrians,
+        scan: ScanView {
+            ranges: &scene.scan.ranges,
+            angle_min: scene.scan.angle_min,
+            angle_increment: scene.scan.angle_increment,
+            range_max: scene.scan.range_max,
+        },
+        chosen: &args.directions,
+        view_m: args.view_m,
+    };
+    let (svg, numbers) = ec_scene_svg(&svg_scene, &EcConfig::paper())?;
+    if let Some(dir) = args.out.parent() {
+        std::fs::create_dir_all(dir)?;
+    }
+    write_atomic(&args.out, svg.as_bytes())?;
+    let png = args.out.with_extension("png");
+    write_atomic(&png, &svg_to_png(&svg)?)?;
+    println!("pose {:?}", scene.pose);
+    println!("direction,angle_deg,variation_rate,entropy,number");
+    for d in 0..numbers.variation.len() {
+        let number = args
+            .directions
+            .iter()
+            .position(|&c| c == d)
+            .map_or(String::new(), |k| (k + 1).to_string());
+        println!(
+            "{d},{:.1},{:.4},{:.4},{number}",
+            numbers.angles[d].to_degrees(),
+            numbers.variation[d],
+            numbers.entropy[d]
+        );
+    }
+    eprintln!("wrote {} and {}", args.out.display(), png.display());
+    Ok(())
+}
