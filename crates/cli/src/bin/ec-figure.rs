@@ -1,15 +1,15 @@
-//! The paper's Fig. 6 for any scene: the EC metrics of chosen directions, drawn beside the
-//! scene.
+//! ec-figure: the paper's Fig. 6 for any scene, the EC metrics of chosen directions drawn
+//! beside the scene.
 //!
 //! ```sh
 //! # a scenario after N steps of DWA along the A* route (seeded episode)
-//! cargo run --release -p bench --example ec_figure -- --scenario configs/scenarios/corridor.toml \
+//! cargo run --release --bin ec-figure -- --scenario configs/scenarios/corridor.toml \
 //!     --step 40 --seed 0 --directions 9,14,18,22,27 --out out/ec/corridor.svg
 //! # a scenario at a pose, with pedestrians placed by hand (noise-free scan)
-//! cargo run --release -p bench --example ec_figure -- --scenario configs/scenarios/corridor.toml \
+//! cargo run --release --bin ec-figure -- --scenario configs/scenarios/corridor.toml \
 //!     --pose 14,23.4,0 --pedestrians 16,24.2 --directions 9,14,18,22,27 --out out/ec/a.svg
 //! # a scan from a file: one full-turn scan per line, comma or space separated, from -pi
-//! cargo run --release -p bench --example ec_figure -- --scan scans.txt --line 3 \
+//! cargo run --release --bin ec-figure -- --scan scans.txt --line 3 \
 //!     --range-max 25 --directions 9,14,18,22,27 --out out/ec/scan.svg
 //! ```
 //!
