@@ -1,7 +1,6 @@
 //! One scenario evaluated for every chosen method and protocol, with its figures.
 
 use crate::methods::Selected;
-use crate::output::write_atomic;
 use crate::progress::RunProgress;
 use anyhow::{Context, Result};
 use bench::animate::{Animated, AnimationStyle, animation_gif};
@@ -15,6 +14,7 @@ use bench::runner::{
 use bench::scenario::TestScenario;
 use bench::social::{MethodMetrics, RunMetrics, method_metrics};
 use bench::stats::{RunOutcome, Summary, summarize};
+use fileio::write_atomic;
 use nav_sim::env::Observation;
 use std::path::Path;
 

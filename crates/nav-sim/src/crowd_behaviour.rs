@@ -22,9 +22,7 @@ use serde::Deserialize;
 
 use crate::crowd::CrowdConfig;
 use crate::planner::CoarsePlanner;
-
-/// Most pedestrians a density factor may ask for.
-pub const MAX_PEDESTRIANS: usize = 1000;
+use crate::scenario::MAX_SCENARIO_PEDESTRIANS;
 
 /// The `[crowd]` table of a scenario file.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
@@ -70,11 +68,11 @@ impl CrowdBehaviour {
             ));
         }
         let total = (f64::from(d) * routes.len() as f64).round() as usize;
-        if total > MAX_PEDESTRIANS {
+        if total > MAX_SCENARIO_PEDESTRIANS {
             return Err((
                 "crowd.density",
                 format!(
-                    "{d} times {} routes is {total} pedestrians, more than {MAX_PEDESTRIANS}",
+                    "{d} times {} routes is {total} pedestrians, more than {MAX_SCENARIO_PEDESTRIANS}",
                     routes.len()
                 ),
             ));

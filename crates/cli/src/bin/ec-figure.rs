@@ -25,6 +25,7 @@ use bench::protocol::Protocol;
 use bench::runner::{ControllerFactory, EvalEnv};
 use bench::scenario::TestScenario;
 use ec_metrics::{EcConfig, ScanView};
+use fileio::write_atomic;
 use nav_sim::config::EnvConfig;
 use nav_sim::footprint::Footprint;
 use nav_sim::lidar::{Disc, LaserScan, add_discs, beam_directions};
@@ -211,14 +212,6 @@ fn file_scene(args: &Args, file: &Path) -> Result<Scene> {
     })
 }
 
-/// Writes `bytes` to a temporary file beside `path`, then renames it over `path`.
-fn write_atomic(path: &std::path::Path, bytes: &[u8]) -> Result<()> {
-    let tmp = path.with_extension(format!("tmp{}", std::process::id()));
-    std::fs::write(&tmp, bytes).map_err(|e| format!("{}: {e}", tmp.display()))?;
-    std::fs::rename(&tmp, path).map_err(|e| format!("{}: {e}", path.display()))?;
-    Ok(())
-}
-
 fn main() -> Result<()> {
     let args = parse()?;
     let scene = match (&args.scenario, &args.scan) {
@@ -243,9 +236,6 @@ fn main() -> Result<()> {
         view_m: args.view_m,
     };
     let (svg, numbers) = ec_scene_svg(&svg_scene, &EcConfig::paper())?;
-    if let Some(dir) = args.out.parent() {
-        std::fs::create_dir_all(dir)?;
-    }
     write_atomic(&args.out, svg.as_bytes())?;
     let png = args.out.with_extension("png");
     write_atomic(&png, &svg_to_png(&svg)?)?;

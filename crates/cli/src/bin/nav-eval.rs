@@ -8,9 +8,9 @@ use bench::social::{self, MethodMetrics};
 use bench::stats::Summary;
 use bench::table::{csv, json_lines, markdown};
 use clap::{Parser, ValueEnum};
+use fileio::write_atomic;
 use nav_cli::eval::{EvalPlan, evaluate_scenario};
 use nav_cli::methods::{Method, select};
-use nav_cli::output::write_atomic;
 use nav_sim::config::EnvConfig;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -109,6 +109,7 @@ fn run(args: Args) -> Result<()> {
     if methods.is_empty() {
         bail!("no method can be evaluated");
     }
+    check_writable(&args.out)?;
     let plan = EvalPlan {
         runs: args.runs as usize,
         seed: args.seed,
@@ -194,6 +195,14 @@ fn run(args: Args) -> Result<()> {
         mcnemar::json_lines(&all_paired).as_bytes(),
     )?;
     Ok(())
+}
+
+/// Fails now, not after the evaluation, when the output folder cannot be written.
+fn check_writable(out: &Path) -> Result<()> {
+    let probe = out.join(".nav-eval-write-test");
+    write_atomic(&probe, b"")
+        .and_then(|()| std::fs::remove_file(&probe).map_err(|e| fileio::FileError::io(&probe, e)))
+        .with_context(|| format!("--out {} cannot be written", out.display()))
 }
 
 /// The name and file of a scenario given by name (looked up in `dir`) or by path.
