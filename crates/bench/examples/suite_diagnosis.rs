@@ -4,7 +4,7 @@
 //! near walls, how far the EC features leave the range seen on the training maps, and the
 //! task lengths of the training maps against the suite's. Markdown on stdout.
 //!
-//! `cargo run --release -p bench --example suite_diagnosis -- [MODELS_DIR] [SUITE] [RUNS] [TRAINING_EPISODES]`
+//! `cargo run --release --example suite_diagnosis -- [MODELS_DIR] [SUITE] [RUNS] [TRAINING_EPISODES]`
 //!
 //! Defaults: `models`, `configs/suites/test.toml`, 2 runs per layout (paired with
 //! `nav-eval --suite SUITE --seed 0`: run k on layout j uses the same episode seed), 40
