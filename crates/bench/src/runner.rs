@@ -232,9 +232,10 @@ where
         .collect()
 }
 
-/// Run `run` of an evaluation under `config`, from reset to the end of its episode, exactly
-/// as [`evaluate`] runs it; `on_step` sees the simulator, the controller and the step's
-/// report after every step (to draw the run, say).
+/// Run `run` of an evaluation under `config`, from reset (with
+/// [`episode_seed`]`(config.seed, run)`) to the end of its episode, exactly as [`evaluate`]
+/// runs it; `on_step` sees the simulator, the controller and the step's report after every
+/// step (to draw the run, say).
 pub fn run_observed<E: EvalEnv>(
     env: &mut E,
     controller: &mut dyn Controller<E::Observation>,

@@ -6,6 +6,7 @@
 use bench::dwa::{DwaConfig, DwaConfigError};
 use bench::dwa_controller::DwaFactory;
 use bench::learned::LearnedFactory;
+use bench::route::LookaheadError;
 use bench::runner::ControllerFactory;
 use clap::ValueEnum;
 use hrl::config::Stage;
@@ -44,10 +45,22 @@ pub enum Method {
     /// the hierarchy would do without a high level (evaluated only when named).
     #[value(name = "low-level")]
     LowLevel,
+    /// HRL as the local controller under the A* route: its goal input is the point
+    /// [`LEARNED_ROUTE_LOOKAHEAD_M`] ahead on the route, as `dwa-route` (evaluated only when
+    /// named).
+    #[value(name = "hrl-route")]
+    HrlRoute,
+    /// EC-HRL as the local controller under the A* route (evaluated only when named).
+    #[value(name = "ec-hrl-route")]
+    EcHrlRoute,
 }
 
 /// How far ahead on its route [`Method::DwaRoute`] steers, in metres.
 pub const ROUTE_LOOKAHEAD_M: f32 = 1.5;
+
+/// How far ahead on its route [`Method::EcHrlRoute`] and [`Method::HrlRoute`] steer, in
+/// metres (chosen on the validation suite, docs/RESULTS.md).
+pub const LEARNED_ROUTE_LOOKAHEAD_M: f32 = 2.0;
 
 /// The skill weights of [`Method::LowLevel`].
 pub const FIXED_WEIGHTS: [f32; 5] = [0.1; 5];
@@ -71,6 +84,14 @@ pub enum MethodError {
         /// What is wrong.
         cause: DwaConfigError,
     },
+    /// Its route lookahead is unusable.
+    #[error("{method}: {cause}")]
+    Lookahead {
+        /// Display name of the method.
+        method: &'static str,
+        /// What is wrong.
+        cause: LookaheadError,
+    },
     /// The model files exist but cannot be used.
     #[error("{method}: {problem}")]
     Model {
@@ -83,7 +104,7 @@ pub enum MethodError {
 
 impl Method {
     /// Every method, in the order of the tables (the paper's, then the ablation).
-    pub const ALL: [Method; 7] = [
+    pub const ALL: [Method; 9] = [
         Method::Gring,
         Method::Long,
         Method::Dwa,
@@ -91,11 +112,26 @@ impl Method {
         Method::Hrl,
         Method::EcHrl,
         Method::LowLevel,
+        Method::HrlRoute,
+        Method::EcHrlRoute,
     ];
 
     /// Whether `nav-eval` evaluates the method when no method is named (the paper's).
     pub fn by_default(self) -> bool {
-        self != Method::LowLevel
+        !matches!(
+            self,
+            Method::LowLevel | Method::HrlRoute | Method::EcHrlRoute
+        )
+    }
+
+    /// How far ahead on the run's route the method steers by default, for the methods that
+    /// follow routes.
+    pub fn route_lookahead_m(self) -> Option<f32> {
+        match self {
+            Method::DwaRoute => Some(ROUTE_LOOKAHEAD_M),
+            Method::HrlRoute | Method::EcHrlRoute => Some(LEARNED_ROUTE_LOOKAHEAD_M),
+            _ => None,
+        }
     }
 
     /// The name used in tables.
@@ -108,6 +144,8 @@ impl Method {
             Method::Long => "LONG",
             Method::Gring => "GRING",
             Method::LowLevel => "Low level (w = 0.1)",
+            Method::HrlRoute => "HRL + A* route",
+            Method::EcHrlRoute => "EC-HRL + A* route",
         }
     }
 
@@ -121,14 +159,16 @@ impl Method {
             Method::Long => "long",
             Method::Gring => "gring",
             Method::LowLevel => "low-level",
+            Method::HrlRoute => "hrl-route",
+            Method::EcHrlRoute => "ec-hrl-route",
         }
     }
 
     /// The file name of its trained model inside the models folder, if it needs one.
     pub fn model_file(self) -> Option<&'static str> {
         match self {
-            Method::EcHrl => Some("ec_hrl.policy"),
-            Method::Hrl => Some("hrl.policy"),
+            Method::EcHrl | Method::EcHrlRoute => Some("ec_hrl.policy"),
+            Method::Hrl | Method::HrlRoute => Some("hrl.policy"),
             Method::Long => Some("long.policy"),
             Method::Gring => Some("gring.policy"),
             Method::LowLevel => Some(LOW_LEVEL_FILE),
@@ -139,8 +179,8 @@ impl Method {
     /// The stage whose policy its model file must hold, if it needs one.
     pub fn stage(self) -> Option<Stage> {
         match self {
-            Method::EcHrl => Some(Stage::EcHrl),
-            Method::Hrl => Some(Stage::Hrl),
+            Method::EcHrl | Method::EcHrlRoute => Some(Stage::EcHrl),
+            Method::Hrl | Method::HrlRoute => Some(Stage::Hrl),
             Method::Long => Some(Stage::Long),
             Method::Gring => Some(Stage::Gring),
             Method::LowLevel => Some(Stage::LowLevel),
@@ -148,16 +188,19 @@ impl Method {
         }
     }
 
-    /// A factory of this method's controllers, reading its model from `models` if it has one.
+    /// A factory of this method's controllers, reading its model from `models` if it has one;
+    /// a method that follows routes steers `lookahead_m` ahead when given, its
+    /// [`Method::route_lookahead_m`] otherwise.
     pub fn load(
         self,
         models: &Path,
+        lookahead_m: Option<f32>,
     ) -> Result<Box<dyn ControllerFactory<Observation>>, MethodError> {
+        let lookahead = self.route_lookahead_m().map(|m| lookahead_m.unwrap_or(m));
         let Some(file) = self.model_file() else {
-            let factory = if self == Method::DwaRoute {
-                DwaFactory::following_routes(DwaConfig::default(), ROUTE_LOOKAHEAD_M)
-            } else {
-                DwaFactory::new(DwaConfig::default())
+            let factory = match lookahead {
+                Some(m) => DwaFactory::following_routes(DwaConfig::default(), m),
+                None => DwaFactory::new(DwaConfig::default()),
             };
             let factory = factory.map_err(|cause| MethodError::Settings {
                 method: self.label(),
@@ -185,30 +228,68 @@ impl Method {
                 card.stage
             )));
         }
+        self.learned_factory(&path, &models.join(LOW_LEVEL_FILE), lookahead)
+    }
+
+    /// The mapless method whose policy a training stage writes.
+    pub fn of_stage(stage: Stage) -> Self {
+        match stage {
+            Stage::EcHrl => Method::EcHrl,
+            Stage::Hrl => Method::Hrl,
+            Stage::LowLevel => Method::LowLevel,
+            Stage::Long => Method::Long,
+            Stage::Gring => Method::Gring,
+        }
+    }
+
+    /// A factory of this learned method's controllers from the policy at `path` (with the
+    /// low level at `low` under a high level), steering `lookahead` metres ahead on the route
+    /// when given.
+    pub fn learned_factory(
+        self,
+        path: &Path,
+        low: &Path,
+        lookahead: Option<f32>,
+    ) -> Result<Box<dyn ControllerFactory<Observation>>, MethodError> {
+        let model_error = |e: &dyn std::fmt::Display| MethodError::Model {
+            method: self.label(),
+            problem: e.to_string(),
+        };
+        let device = sac::DeviceChoice::Flex
+            .device()
+            .map_err(|e| model_error(&e))?;
         match self {
-            Method::EcHrl | Method::Hrl | Method::LowLevel => {
-                let device = sac::DeviceChoice::Flex
-                    .device()
-                    .map_err(|e| model_error(&e))?;
+            Method::EcHrl
+            | Method::Hrl
+            | Method::LowLevel
+            | Method::EcHrlRoute
+            | Method::HrlRoute => {
                 let navigator = if self == Method::LowLevel {
                     let low =
-                        LowLevelController::load(&path, &device).map_err(|e| model_error(&e))?;
+                        LowLevelController::load(path, &device).map_err(|e| model_error(&e))?;
                     Navigator::with_fixed_weights(low, SkillWeights(FIXED_WEIGHTS))
                 } else {
-                    let low = models.join(LOW_LEVEL_FILE);
-                    Navigator::load_hierarchy(&path, &low, &device).map_err(|e| model_error(&e))?
+                    Navigator::load_hierarchy(path, low, &device).map_err(|e| model_error(&e))?
                 };
-                Ok(Box::new(LearnedFactory::new(navigator)))
+                let factory = match lookahead {
+                    Some(m) => LearnedFactory::following_routes(navigator, m).map_err(|cause| {
+                        MethodError::Lookahead {
+                            method: self.label(),
+                            cause,
+                        }
+                    })?,
+                    None => LearnedFactory::new(navigator),
+                };
+                Ok(Box::new(factory))
             }
             Method::Long | Method::Gring => {
-                let device = sac::DeviceChoice::Flex
-                    .device()
-                    .map_err(|e| model_error(&e))?;
                 let controller =
-                    BaselineController::load(&path, &device).map_err(|e| model_error(&e))?;
+                    BaselineController::load(path, &device).map_err(|e| model_error(&e))?;
                 Ok(Box::new(LearnedFactory::new(controller)))
             }
-            Method::Dwa | Method::DwaRoute => unreachable!("model-free methods returned above"),
+            Method::Dwa | Method::DwaRoute => {
+                Err(model_error(&"a model-free method has no policy"))
+            }
         }
     }
 }
@@ -217,16 +298,18 @@ impl Method {
 pub type Selected = Vec<(Method, Box<dyn ControllerFactory<Observation>>)>;
 
 /// The methods to evaluate: those named, each of which must load, or, when none is named,
-/// every method that loads; the others are returned as warnings.
+/// every method that loads; the others are returned as warnings. `lookahead_m`, when given,
+/// replaces the route lookahead of every method that follows routes.
 pub fn select(
     named: &[Method],
     models: &Path,
+    lookahead_m: Option<f32>,
 ) -> Result<(Selected, Vec<MethodError>), MethodError> {
     let mut chosen = Vec::new();
     let mut skipped = Vec::new();
     if named.is_empty() {
         for m in Method::ALL.into_iter().filter(|m| m.by_default()) {
-            match m.load(models) {
+            match m.load(models, lookahead_m) {
                 Ok(f) => chosen.push((m, f)),
                 Err(e) => skipped.push(e),
             }
@@ -236,7 +319,7 @@ pub fn select(
         unique.sort_by_key(|m| Method::ALL.iter().position(|a| a == m));
         unique.dedup();
         for m in unique {
-            chosen.push((m, m.load(models)?));
+            chosen.push((m, m.load(models, lookahead_m)?));
         }
     }
     Ok((chosen, skipped))
@@ -249,11 +332,13 @@ mod tests {
     #[test]
     fn unnamed_methods_without_models_are_skipped_named_ones_fail() {
         let models = Path::new("no-such-models-folder");
-        let (chosen, skipped) = select(&[], models).unwrap();
+        let (chosen, skipped) = select(&[], models, None).unwrap();
         let chosen: Vec<Method> = chosen.iter().map(|(method, _)| *method).collect();
         assert_eq!(chosen, [Method::Dwa, Method::DwaRoute]);
         assert_eq!(skipped.len(), 4);
-        let err = select(&[Method::Dwa, Method::EcHrl], models).err().unwrap();
+        let err = select(&[Method::Dwa, Method::EcHrl], models, None)
+            .err()
+            .unwrap();
         let text = err.to_string();
         assert!(
             text.contains("EC-HRL") && text.contains("ec_hrl.policy"),
@@ -272,9 +357,9 @@ mod tests {
     #[test]
     fn the_low_level_ablation_runs_only_when_named() {
         let models = Path::new("no-such-models-folder");
-        let (_, skipped) = select(&[], models).unwrap();
+        let (_, skipped) = select(&[], models, None).unwrap();
         assert!(skipped.iter().all(|e| !e.to_string().contains("Low level")));
-        let err = select(&[Method::LowLevel], models).err().unwrap();
+        let err = select(&[Method::LowLevel], models, None).err().unwrap();
         assert!(err.to_string().contains("low_level.policy"), "{err}");
     }
 
@@ -288,6 +373,8 @@ mod tests {
             (Method::EcHrl, "hrl", "hrl"),
             (Method::Hrl, "ec_hrl", "ec_hrl"),
             (Method::LowLevel, "hrl", "hrl"),
+            (Method::EcHrlRoute, "hrl", "hrl"),
+            (Method::HrlRoute, "ec_hrl", "ec_hrl"),
         ];
         for (method, from, stage) in swaps {
             let _ = std::fs::remove_dir_all(&dir);
@@ -306,19 +393,34 @@ mod tests {
                 )
                 .unwrap();
             }
-            let err = method.load(&dir).err().unwrap().to_string();
+            let err = method.load(&dir, None).err().unwrap().to_string();
             assert!(
                 err.contains(&format!("{file}.policy")) && err.contains(stage),
                 "{method:?}: {err}"
             );
-            assert!(method.load(&shipped).is_ok(), "{method:?}");
+            assert!(method.load(&shipped, None).is_ok(), "{method:?}");
         }
         std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]
+    fn route_methods_load_the_hierarchy_and_check_their_lookahead() {
+        let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models");
+        for m in [Method::EcHrlRoute, Method::HrlRoute] {
+            assert!(!m.by_default());
+            assert!(m.load(&shipped, None).is_ok());
+            let err = m.load(&shipped, Some(-1.0)).err().unwrap().to_string();
+            assert!(
+                err.contains(m.label()) && err.contains("lookahead"),
+                "{err}"
+            );
+        }
+        assert!(Method::EcHrl.load(&shipped, Some(-1.0)).is_ok());
+    }
+
+    #[test]
     fn named_methods_come_in_table_order_once() {
-        let (chosen, _) = select(&[Method::Dwa, Method::Dwa], Path::new(".")).unwrap();
+        let (chosen, _) = select(&[Method::Dwa, Method::Dwa], Path::new("."), None).unwrap();
         assert_eq!(chosen.len(), 1);
     }
 }

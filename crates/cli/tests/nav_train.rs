@@ -161,7 +161,7 @@ fn wait_for(path: &Path, limit: Duration) {
 fn ctrl_c_saves_a_checkpoint_and_exits_130_and_the_run_resumes() {
     let dir = scratch("ctrlc");
     let out = dir.join("run");
-    let mut child = spawn(&out, false, 1_000_000);
+    let child = spawn(&out, false, 1_000_000);
     wait_for(
         &out.join("checkpoint").join("manifest.json"),
         Duration::from_secs(120),
@@ -175,10 +175,9 @@ fn ctrl_c_saves_a_checkpoint_and_exits_130_and_the_run_resumes() {
     assert_eq!(o.status.code(), Some(130), "{}", stderr(&o));
     assert!(stderr(&o).contains("resume"), "{}", stderr(&o));
     assert!(!out.join("low_level.policy").exists());
-    let meta: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(out.join("meta.json")).unwrap()).unwrap();
-    let done = meta["env_steps"].as_u64().unwrap();
-    assert!(done > 0 && meta["finished"] == false, "{meta}");
+    let meta = hrl::run::RunDir::new(&out).load_meta().unwrap();
+    let done = meta.env_steps;
+    assert!(done > 0 && !meta.finished, "{meta:?}");
 
     let budget = (done + 240).to_string();
     let o = run(&["--resume", &out.display().to_string(), "--steps", &budget]);
@@ -205,7 +204,17 @@ fn a_run_killed_at_arbitrary_moments_resumes_to_its_budget() {
     ];
     let mut finished = false;
     let mut kills = 0;
-    for (attempt, fraction) in fractions.iter().cycle().take(40).enumerate() {
+    // A run that ends before three kills landed (the machine got faster than during the
+    // reference run) starts again from nothing, with the time scale halved.
+    let mut scale = full;
+    for (attempt, fraction) in fractions.iter().cycle().take(60).enumerate() {
+        if finished {
+            if kills >= 3 {
+                break;
+            }
+            std::fs::remove_dir_all(&out).unwrap();
+            (finished, kills, scale) = (false, 0, scale / 2.0);
+        }
         // What a script around nav-train does: resume when a checkpoint was committed (a
         // kill between the two renames of a commit leaves it retired beside its folder).
         let committed = out.join("checkpoint").exists()
@@ -214,20 +223,19 @@ fn a_run_killed_at_arbitrary_moments_resumes_to_its_budget() {
                     .iter()
                     .any(|n| n.starts_with(".checkpoint.old-")));
         let mut child = spawn(&out, committed, budget);
-        std::thread::sleep(Duration::from_secs_f64(full * fraction));
+        std::thread::sleep(Duration::from_secs_f64(scale * fraction));
         match child.try_wait().unwrap() {
             Some(status) => {
                 let o = child.wait_with_output().unwrap();
                 assert!(status.success(), "attempt {attempt}: {}", stderr(&o));
                 finished = true;
-                break;
             }
             None => {
                 child.kill().unwrap();
                 let o = child.wait_with_output().unwrap();
                 if o.status.success() {
                     finished = true;
-                    break;
+                    continue;
                 }
                 // Killed (no exit code), never an error of its own.
                 assert_eq!(o.status.code(), None, "attempt {attempt}: {}", stderr(&o));
@@ -258,5 +266,67 @@ fn a_run_killed_at_arbitrary_moments_resumes_to_its_budget() {
         .collect();
     assert!(steps.windows(2).all(|w| w[0] < w[1]), "{steps:?}");
     assert_eq!(steps.last(), Some(&budget));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn validation_scores_the_policy_on_a_suite_and_keeps_the_best_one() {
+    let dir = scratch("validation");
+    std::fs::write(
+        dir.join("tiny.toml"),
+        "name = \"tiny\"\nset = \"validation\"\n\n[[entry]]\nfamily = \"hall\"\nseeds = [0]\n\
+         distance_m = [6.0, 8.0]\ndetour = [1.0, 1.3]\n",
+    )
+    .unwrap();
+    // The smoke config, half of its episodes in buildings, validated every 120 steps.
+    let smoke_text = std::fs::read_to_string(smoke()).unwrap();
+    let config = dir.join("validated.toml");
+    std::fs::write(
+        &config,
+        format!(
+            "{smoke_text}\n[env.training_buildings]\nratio = 0.5\n\n\
+             [validation]\nevery = 120\nsuite = \"tiny.toml\"\nruns = 1\n"
+        ),
+    )
+    .unwrap();
+    let out = dir.join("run");
+    let o = run(&[
+        "--config",
+        &config.display().to_string(),
+        "--out",
+        &out.display().to_string(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(
+        stderr(&o).matches("validation on tiny").count(),
+        2,
+        "{}",
+        stderr(&o)
+    );
+    let log = std::fs::read_to_string(out.join("validation.csv")).unwrap();
+    let steps: Vec<&str> = log
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap())
+        .collect();
+    assert_eq!(steps, ["120", "240"], "{log}");
+    assert!(out.join("low_level.best.policy").is_file());
+    assert!(out.join("low_level.best.card.json").is_file());
+    // A suite that is not there is named before any training.
+    std::fs::write(
+        &config,
+        format!("{smoke_text}\n[validation]\nevery = 120\nsuite = \"gone.toml\"\nruns = 1\n"),
+    )
+    .unwrap();
+    let other = dir.join("other");
+    let o = run(&[
+        "--config",
+        &config.display().to_string(),
+        "--out",
+        &other.display().to_string(),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("gone.toml"), "{}", stderr(&o));
+    assert!(!other.exists());
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -12,6 +12,7 @@ pub mod crowd_behaviour;
 pub mod env;
 pub mod footprint;
 pub mod grid;
+pub mod layouts;
 pub mod lidar;
 pub mod mapgen;
 pub mod planner;
