@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::baseline::Baseline;
 use crate::error::HrlError;
-use crate::observation::{Level, ObservationConfig};
+use crate::observation::{Level, ObservationConfig, ObservationEncoder};
 
 /// Which agent a run trains.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -360,6 +360,14 @@ impl TrainConfig {
             field: format!("env.{}", e.field),
             problem: e.problem.clone(),
         })?;
+        if let StageKind::Level(level) = self.stage.kind() {
+            ObservationEncoder::new(
+                &self.observation,
+                level,
+                self.env.robot,
+                self.env.lidar.beams,
+            )?;
+        }
         Ok(())
     }
 }

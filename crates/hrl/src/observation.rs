@@ -17,7 +17,7 @@
 use ec_metrics::{EcConfig, ScanView, features_from_scan};
 use nav_sim::config::RobotLimits;
 use nav_sim::env::Observation;
-use sac::{EncoderConfig, ObsLayout, Pool, Segment};
+use sac::{ConvLayer, EncoderConfig, ObsLayout, Pool, Segment};
 use serde::{Deserialize, Serialize};
 
 use crate::error::HrlError;
@@ -35,8 +35,13 @@ pub struct ObservationConfig {
     /// Sectors the scan is min-pooled into before the networks (default 64, 5.6 degrees each).
     pub scan_sectors: usize,
     /// Hidden widths of the MLP on the pooled scan (default none: the sectors go straight to
-    /// the trunk).
+    /// the trunk), or after the convolutions.
     pub scan_hidden: Vec<usize>,
+    /// The paper's scan encoder (Fig. 3; the reference's layers are
+    /// `[{ channels = 32, kernel = 5, stride = 2 }, { channels = 32, kernel = 3, stride = 2 }]`
+    /// with `scan_hidden = [256]`): 1-D convolutions over all the clipped ranges in place of
+    /// the pooled sectors. Empty (the default): the pooled sectors. Costly on a CPU.
+    pub scan_conv: Vec<ConvLayer>,
     /// Hidden widths of the EC branch (default [64]).
     pub ec_hidden: Vec<usize>,
     /// EC directions (Table I: 36, so 72 features).
@@ -53,6 +58,7 @@ impl Default for ObservationConfig {
             scan_clip: 6.0,
             scan_sectors: 64,
             scan_hidden: Vec::new(),
+            scan_conv: Vec::new(),
             ec_hidden: vec![64],
             ec_directions: 36,
             ec_neighbourhood: 7,
@@ -110,6 +116,23 @@ impl ObservationEncoder {
                 "must be a finite number > 0".into(),
             ));
         }
+        let conv_len = config.scan_conv.iter().try_fold(beams, |len, layer| {
+            let out = if layer.channels == 0 || layer.kernel == 0 {
+                0
+            } else {
+                layer.output_len(len)
+            };
+            (out > 0).then_some(out)
+        });
+        if !config.scan_conv.is_empty() && conv_len.is_none() {
+            return Err(bad(
+                "scan_conv",
+                format!(
+                    "every layer needs channels, kernel and stride of at least 1, and the \
+                     kernels must fit the {beams} ranges after the strides"
+                ),
+            ));
+        }
         let ec = EcConfig::new(config.ec_directions, config.ec_neighbourhood)
             .map_err(|e| bad("ec_directions / ec_neighbourhood", e.to_string()))?;
         if config.ec_directions > beams {
@@ -144,14 +167,22 @@ impl ObservationEncoder {
 
     /// The layout `sac` needs to build its networks for this level.
     pub fn layout(&self) -> ObsLayout {
-        let mut segments = vec![Segment {
-            name: "scan".into(),
-            len: self.beams,
-            encoder: EncoderConfig::Sectors {
+        let scan = if self.config.scan_conv.is_empty() {
+            EncoderConfig::Sectors {
                 sectors: self.config.scan_sectors,
                 pool: Pool::Min,
                 hidden: self.config.scan_hidden.clone(),
-            },
+            }
+        } else {
+            EncoderConfig::Conv1d {
+                layers: self.config.scan_conv.clone(),
+                hidden: self.config.scan_hidden.clone(),
+            }
+        };
+        let mut segments = vec![Segment {
+            name: "scan".into(),
+            len: self.beams,
+            encoder: scan,
         }];
         if self.level == Level::HighEc {
             segments.push(Segment {

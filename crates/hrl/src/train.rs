@@ -1055,4 +1055,42 @@ mod tests {
         assert_eq!(best.provenance.env_steps, 160);
         std::fs::remove_dir_all(&dir).unwrap();
     }
+
+    #[test]
+    fn the_papers_convolutional_scan_encoder_trains_and_its_policy_loads() {
+        let dir = std::env::temp_dir().join(format!("hrl-conv-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let mut config = smoke_config();
+        config.steps = 120;
+        // The reference's two layers, narrower.
+        config.observation.scan_conv = vec![
+            sac::ConvLayer {
+                channels: 4,
+                kernel: 5,
+                stride: 2,
+            },
+            sac::ConvLayer {
+                channels: 4,
+                kernel: 3,
+                stride: 2,
+            },
+        ];
+        config.observation.scan_hidden = vec![16];
+        let run = RunDir::new(&dir);
+        let stop = AtomicBool::new(false);
+        train(&config, &run, false, "test", &stop, &mut |_, _| {}, None).unwrap();
+        let device = sac::DeviceChoice::Flex.device().unwrap();
+        let (card, policy) =
+            ModelCard::load_policy(&run.policy_path("low_level"), &device).unwrap();
+        assert_eq!(card.observation.scan_conv, config.observation.scan_conv);
+        assert!(matches!(
+            policy.layout().segments[0].encoder,
+            sac::EncoderConfig::Conv1d { .. }
+        ));
+        // A kernel wider than the scan is refused with the field named.
+        config.observation.scan_conv[0].kernel = 10_000;
+        let err = config.validate().unwrap_err().to_string();
+        assert!(err.contains("observation.scan_conv"), "{err}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }
