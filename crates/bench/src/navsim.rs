@@ -38,6 +38,19 @@ pub fn crash_protocol(protocol: Protocol) -> CrashProtocol {
     }
 }
 
+/// A simulator of `source` under `config`, crashes handled as `protocol` says.
+pub fn protocol_env(
+    config: &EnvConfig,
+    protocol: Protocol,
+    source: EnvSource,
+) -> Result<ScenarioEnv, EnvError> {
+    let config = EnvConfig {
+        crash: crash_protocol(protocol),
+        ..config.clone()
+    };
+    Ok(ScenarioEnv::new(NavEnv::new(config, source)?))
+}
+
 /// A loaded nav-sim scenario with the environment settings its runs use.
 #[derive(Debug, Clone)]
 pub struct NavScenario {
@@ -70,14 +83,11 @@ impl TestScenario for NavScenario {
     type Error = EnvError;
 
     fn make_env(&self, protocol: Protocol) -> Result<ScenarioEnv, EnvError> {
-        let config = EnvConfig {
-            crash: crash_protocol(protocol),
-            ..self.config.clone()
-        };
-        Ok(ScenarioEnv::new(NavEnv::new(
-            config,
+        protocol_env(
+            &self.config,
+            protocol,
             EnvSource::Scenario(self.scenario.clone()),
-        )?))
+        )
     }
 
     fn layout(&self) -> ScenarioLayout<'_> {

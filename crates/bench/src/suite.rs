@@ -24,13 +24,13 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use nav_sim::config::EnvConfig;
-use nav_sim::env::{EnvError, EnvSource, NavEnv, Observation};
+use nav_sim::env::{EnvError, EnvSource, Observation};
 use nav_sim::layouts::{Difficulty, Layout, LayoutFamily, LayoutSeed, LayoutSet, LayoutWorld};
 use nav_sim::walls::{WallBox, merge_wall_boxes};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::navsim::{ScenarioEnv, crash_protocol};
+use crate::navsim::{ScenarioEnv, protocol_env};
 use crate::protocol::Protocol;
 use crate::runner::{
     ControllerFactory, EvalConfig, EvalError, RunRecord, episode_seed, run_episode,
@@ -118,14 +118,11 @@ impl TestScenario for SuiteLayout {
     type Error = EnvError;
 
     fn make_env(&self, protocol: Protocol) -> Result<ScenarioEnv, EnvError> {
-        let config = EnvConfig {
-            crash: crash_protocol(protocol),
-            ..self.config.clone()
-        };
-        Ok(ScenarioEnv::new(NavEnv::new(
-            config,
+        protocol_env(
+            &self.config,
+            protocol,
             EnvSource::Layout(self.world.clone()),
-        )?))
+        )
     }
 
     fn layout(&self) -> ScenarioLayout<'_> {

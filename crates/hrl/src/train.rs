@@ -132,7 +132,7 @@ enum TrainedLevel {
     },
     High {
         encoder: ObservationEncoder,
-        low: LowLevelController,
+        low: Box<LowLevelController>,
         weights: Vec<SkillWeights>,
         scratch: Vec<f32>,
         /// Closed decisions of each world's open episode, kept for hindsight relabelling
@@ -178,7 +178,10 @@ impl TrainedLevel {
             },
             Level::HighEc | Level::HighPlain => Self::High {
                 encoder,
-                low: LowLevelController::load(&config.high_level.low_level_policy, device)?,
+                low: Box::new(LowLevelController::load(
+                    &config.high_level.low_level_policy,
+                    device,
+                )?),
                 weights: vec![SkillWeights([0.0; WEIGHT_COUNT]); n],
                 scratch: Vec::new(),
                 episodes: vec![Vec::new(); n],
