@@ -29,6 +29,20 @@ pub struct EvalPlan<'a> {
     pub out: &'a Path,
 }
 
+/// Safety cap on a run's steps on top of the scenario's or layout's own limit (never reached
+/// by the shipped scenarios and suites, whose limits are far lower).
+pub const RUN_STEP_CAP: u32 = 100_000;
+
+/// The runner's settings for `runs` paired runs from `seed` under `protocol`.
+pub fn eval_config(runs: usize, seed: u64, protocol: Protocol) -> EvalConfig {
+    EvalConfig {
+        runs,
+        seed,
+        protocol,
+        max_steps: RUN_STEP_CAP,
+    }
+}
+
 /// Evaluates every method of `methods` on `scenario` (named `name`) under every protocol of
 /// the plan, draws the first runs of each on the map, and returns one summary per method and
 /// protocol, protocols outermost.
@@ -44,12 +58,7 @@ where
 {
     let mut summaries = Vec::new();
     for &protocol in plan.protocols {
-        let config = EvalConfig {
-            runs: plan.runs,
-            seed: plan.seed,
-            protocol,
-            max_steps: 100_000,
-        };
+        let config = eval_config(plan.runs, plan.seed, protocol);
         for (method, factory) in methods {
             let label = format!("{} {name} {protocol}", method.label());
             let progress = RunProgress::start(&label, plan.runs);
@@ -92,12 +101,7 @@ pub fn evaluate_suite_methods(
     let mut rows = Vec::new();
     let runs = plan.runs * suite.layouts.len();
     for &protocol in plan.protocols {
-        let config = EvalConfig {
-            runs: plan.runs,
-            seed: plan.seed,
-            protocol,
-            max_steps: 100_000,
-        };
+        let config = eval_config(plan.runs, plan.seed, protocol);
         for (method, factory) in methods {
             let label = format!("{} {} {protocol}", method.label(), suite.name);
             let progress = RunProgress::start(&label, runs);

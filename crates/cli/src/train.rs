@@ -15,6 +15,7 @@ use hrl::run::{MetricsRow, RunDir};
 use hrl::train::{Finish, ValidateFn, ValidationScore, train};
 use nav_sim::config::EnvConfig;
 
+use crate::eval::eval_config;
 use crate::methods::Method;
 use indicatif::{ProgressBar, ProgressStyle};
 use sac::DeviceChoice;
@@ -199,12 +200,7 @@ impl SuiteValidator {
             suite,
             method: Method::of_stage(config.stage),
             low_level: config.high_level.low_level_policy.clone(),
-            eval: EvalConfig {
-                runs: config.validation.runs,
-                seed: VALIDATION_SEED,
-                protocol: Protocol::Paper,
-                max_steps: 100_000,
-            },
+            eval: eval_config(config.validation.runs, VALIDATION_SEED, Protocol::Paper),
         }))
     }
 

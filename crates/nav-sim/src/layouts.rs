@@ -417,19 +417,19 @@ impl TrainingBuildings {
     pub fn draw(&self, rng: &mut ChaCha8Rng) -> Result<Layout, LayoutError> {
         let family = self.families[rng.random_range(0..self.families.len())];
         let difficulty = self.difficulty(family);
-        let mut last = None;
-        for _ in 0..TRAINING_LAYOUT_TRIES {
+        let mut tries = 1;
+        loop {
             let seed = LayoutSeed {
                 set: LayoutSet::Training,
                 index: rng.random(),
             };
             match family.generate(seed, &difficulty) {
-                Ok(layout) => return Ok(layout),
-                Err(e @ LayoutError::Unconnectable { .. }) => last = Some(e),
-                Err(e) => return Err(e),
+                Err(LayoutError::Unconnectable { .. }) if tries < TRAINING_LAYOUT_TRIES => {
+                    tries += 1;
+                }
+                result => return result,
             }
         }
-        Err(last.expect("at least one layout was tried"))
     }
 }
 
