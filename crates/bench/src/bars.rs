@@ -24,17 +24,20 @@ const LEFT: f32 = 48.0;
 const TOP: f32 = 56.0;
 const BOTTOM: f32 = 110.0;
 
+/// One method's bar: height, whisker `(low, high)`, extra marker.
+type Bar = (f64, Option<(f64, f64)>, Option<f64>);
+
 /// One panel: a value (and optional interval or marker) per method.
 struct Panel<'a> {
     title: &'a str,
     unit: &'a str,
-    /// Per method: bar height, whisker `(low, high)`, extra marker.
-    values: Vec<(f64, Option<(f64, f64)>, Option<f64>)>,
+    /// One bar per method.
+    values: Vec<Bar>,
     /// Top of the axis.
     top: f64,
 }
 
-fn rate_bar(r: &Rate) -> (f64, Option<(f64, f64)>, Option<f64>) {
+fn rate_bar(r: &Rate) -> Bar {
     (100.0 * r.rate, Some((100.0 * r.low, 100.0 * r.high)), None)
 }
 

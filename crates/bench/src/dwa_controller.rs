@@ -131,11 +131,15 @@ mod tests {
         let mut follower =
             DwaController::new(DwaConfig::default(), Some(1.5)).expect("valid settings");
         Controller::<OpenSpace>::reset(&mut follower, 0, Some(&route));
-        let along = follower.act(&observation, [0.0, 0.0, 0.0]);
+        let along = follower
+            .act(&observation, [0.0, 0.0, 0.0])
+            .expect("DWA always acts");
         let mut plain = DwaController::new(DwaConfig::default(), None).expect("valid settings");
         Controller::<OpenSpace>::reset(&mut plain, 0, Some(&route));
         assert!(plain.follower.is_none());
-        let straight = plain.act(&observation, [0.0, 0.0, 0.0]);
+        let straight = plain
+            .act(&observation, [0.0, 0.0, 0.0])
+            .expect("DWA always acts");
         assert!(along.w > straight.w + 0.1, "{along:?} {straight:?}");
     }
 

@@ -232,6 +232,10 @@ where
         .collect()
 }
 
+/// What [`run_observed`] calls after every step: the simulator, the controller, the report.
+pub type StepObserver<'a, E> =
+    dyn FnMut(&E, &dyn Controller<<E as EvalEnv>::Observation>, &StepReport) + 'a;
+
 /// Run `run` of an evaluation under `config`, from reset (with
 /// [`episode_seed`]`(config.seed, run)`) to the end of its episode, exactly as [`evaluate`]
 /// runs it; `on_step` sees the simulator, the controller and the step's report after every
@@ -241,7 +245,7 @@ pub fn run_observed<E: EvalEnv>(
     controller: &mut dyn Controller<E::Observation>,
     config: &EvalConfig,
     run: usize,
-    on_step: &mut dyn FnMut(&E, &dyn Controller<E::Observation>, &StepReport),
+    on_step: &mut StepObserver<'_, E>,
 ) -> Result<RunRecord, EvalError> {
     let seed = episode_seed(config.seed, run);
     env.reset(seed).map_err(|e| EvalError::Reset {

@@ -331,7 +331,13 @@ pub fn evaluate_suite(
                 seed: episode_seed(config.seed, j),
                 ..*config
             };
-            let record = run_observed(&mut env, controller.as_mut(), &layout_config, k, &mut |_, _, _| {});
+            let record = run_observed(
+                &mut env,
+                controller.as_mut(),
+                &layout_config,
+                k,
+                &mut |_, _, _| {},
+            );
             on_run_done();
             record
         })

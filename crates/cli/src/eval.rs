@@ -201,7 +201,8 @@ where
                 &AnimationStyle::default(),
             )
             .with_context(|| format!("animating run {run} of {file}"))?;
-            write_atomic(&plan.out.join(format!("{file}-run{run}.gif")), &gif)
+            write_atomic(&plan.out.join(format!("{file}-run{run}.gif")), &gif)?;
+            Ok(())
         })
 }
 

@@ -24,6 +24,9 @@ use crate::crowd::CrowdConfig;
 use crate::planner::CoarsePlanner;
 use crate::scenario::MAX_SCENARIO_PEDESTRIANS;
 
+/// A pedestrian's route: start and goal, in metres.
+pub type Route = ([f32; 2], [f32; 2]);
+
 /// The `[crowd]` table of a scenario file.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -57,9 +60,9 @@ impl CrowdBehaviour {
     /// when the density is unusable. Routes must be connected on `planner` (checked before).
     pub fn expand_routes(
         &self,
-        routes: &[([f32; 2], [f32; 2])],
+        routes: &[Route],
         planner: &CoarsePlanner,
-    ) -> Result<Vec<([f32; 2], [f32; 2])>, (&'static str, String)> {
+    ) -> Result<Vec<Route>, (&'static str, String)> {
         let d = self.density;
         if !(d.is_finite() && d >= 0.0) {
             return Err((

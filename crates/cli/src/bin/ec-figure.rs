@@ -32,7 +32,7 @@ use nav_sim::lidar::{Disc, LaserScan, add_discs, beam_directions};
 use std::error::Error;
 use std::path::{Path, PathBuf};
 
-type Result<T> = std::result::Result<T, Box<dyn Error>>;
+type Result<T> = std::result::Result<T, Box<dyn Error + Send + Sync>>;
 
 #[derive(Debug, Default)]
 struct Args {
