@@ -57,7 +57,10 @@ impl McNemar {
 /// documentation). Summed in logarithms, so it stays accurate for any number of pairs.
 pub fn exact_p_value(b: usize, c: usize) -> f64 {
     let n = b + c;
-    if n == 0 {
+    // With b and c at most 1 apart the smaller tail holds at least half of the binomial
+    // mass (exactly half for b + c odd), so the doubled tail is 1; said exactly here, as the
+    // sum of logarithms below can fall a rounding error short of it.
+    if b.abs_diff(c) <= 1 {
         return 1.0;
     }
     let k = b.min(c);

@@ -24,6 +24,7 @@ use bench::navsim::NavScenario;
 use bench::protocol::Protocol;
 use bench::runner::{ControllerFactory, EvalEnv};
 use bench::scenario::TestScenario;
+use clap::Parser;
 use ec_metrics::{EcConfig, ScanView};
 use fileio::write_atomic;
 use nav_sim::config::EnvConfig;
@@ -34,73 +35,59 @@ use std::path::{Path, PathBuf};
 
 type Result<T> = std::result::Result<T, Box<dyn Error + Send + Sync>>;
 
-#[derive(Debug, Default)]
+/// Draw the paper's Fig. 6 for a scene: the scene with chosen directions numbered, their
+/// variation rate and entropy as bars, and all 36 of each around the robot.
+#[derive(Debug, Parser)]
+#[command(version)]
 struct Args {
+    /// A scenario file: the scene after --step steps of DWA along the route, or at --pose.
+    #[arg(long, conflicts_with = "scan", required_unless_present = "scan")]
     scenario: Option<PathBuf>,
+    /// Steps of DWA along the A* route from the scenario's start (seeded episode).
+    #[arg(long, conflicts_with = "pose")]
     step: Option<u32>,
+    /// Episode seed for --step.
+    #[arg(long, default_value_t = 0)]
     seed: u64,
+    /// The robot's pose `x,y,heading` (metres, radians) for a noise-free scan.
+    #[arg(long, value_parser = numbers::<3>, allow_hyphen_values = true)]
     pose: Option<[f32; 3]>,
+    /// Pedestrians placed by hand with --pose: `x,y;x,y;...`.
+    #[arg(long, value_delimiter = ';', value_parser = numbers::<2>, allow_hyphen_values = true)]
     pedestrians: Vec<[f32; 2]>,
+    /// A file of scans: one full-turn scan per line from -pi, comma or space separated.
+    #[arg(long)]
     scan: Option<PathBuf>,
+    /// Which scan of --scan to draw (0-based, blank lines skipped).
+    #[arg(long, default_value_t = 0)]
     line: usize,
+    /// The sensor's maximum range for --scan, metres.
+    #[arg(long, default_value_t = 25.0)]
     range_max: f32,
+    /// The directions (of 36, 0 at -pi) to number and draw as bars.
+    #[arg(long, value_delimiter = ',', default_values_t = [9, 14, 18, 22, 27])]
     directions: Vec<usize>,
+    /// Half-width of the drawn scene around the robot, metres.
+    #[arg(long = "view", default_value_t = 6.0)]
     view_m: f32,
+    /// The SVG to write (a PNG is written beside it).
+    #[arg(long, default_value = "out/ec/figure.svg")]
     out: PathBuf,
+    /// The figure's title (default: what the scene is).
+    #[arg(long)]
     title: Option<String>,
 }
 
-fn numbers<const N: usize>(flag: &str, text: &str) -> Result<[f32; N]> {
+/// `N` numbers separated by commas.
+fn numbers<const N: usize>(text: &str) -> std::result::Result<[f32; N], String> {
     let values: Vec<f32> = text
         .split(',')
         .map(|v| v.trim().parse::<f32>())
         .collect::<std::result::Result<_, _>>()
-        .map_err(|e| format!("{flag} {text}: {e}"))?;
+        .map_err(|e| format!("{text}: {e}"))?;
     values
         .try_into()
-        .map_err(|_| format!("{flag} {text}: expected {N} numbers separated by commas").into())
-}
-
-fn parse() -> Result<Args> {
-    let mut args = Args {
-        range_max: 25.0,
-        view_m: 6.0,
-        out: PathBuf::from("out/ec/figure.svg"),
-        directions: vec![9, 14, 18, 22, 27],
-        ..Args::default()
-    };
-    let mut it = std::env::args().skip(1);
-    while let Some(flag) = it.next() {
-        let mut value = || it.next().ok_or_else(|| format!("{flag} needs a value"));
-        match flag.as_str() {
-            "--scenario" => args.scenario = Some(PathBuf::from(value()?)),
-            "--step" => args.step = Some(value()?.parse().map_err(|e| format!("--step: {e}"))?),
-            "--seed" => args.seed = value()?.parse().map_err(|e| format!("--seed: {e}"))?,
-            "--pose" => args.pose = Some(numbers::<3>("--pose", &value()?)?),
-            "--pedestrians" => {
-                for p in value()?.split(';').filter(|p| !p.trim().is_empty()) {
-                    args.pedestrians.push(numbers::<2>("--pedestrians", p)?);
-                }
-            }
-            "--scan" => args.scan = Some(PathBuf::from(value()?)),
-            "--line" => args.line = value()?.parse().map_err(|e| format!("--line: {e}"))?,
-            "--range-max" => {
-                args.range_max = value()?.parse().map_err(|e| format!("--range-max: {e}"))?
-            }
-            "--directions" => {
-                args.directions = value()?
-                    .split(',')
-                    .map(|d| d.trim().parse::<usize>())
-                    .collect::<std::result::Result<_, _>>()
-                    .map_err(|e| format!("--directions: {e}"))?
-            }
-            "--view" => args.view_m = value()?.parse().map_err(|e| format!("--view: {e}"))?,
-            "--out" => args.out = PathBuf::from(value()?),
-            "--title" => args.title = Some(value()?),
-            other => return Err(format!("unknown option {other}").into()),
-        }
-    }
-    Ok(args)
+        .map_err(|_| format!("{text}: expected {N} numbers separated by commas"))
 }
 
 /// What the figure draws, owned.
@@ -213,11 +200,13 @@ fn file_scene(args: &Args, file: &Path) -> Result<Scene> {
 }
 
 fn main() -> Result<()> {
-    let args = parse()?;
-    let scene = match (&args.scenario, &args.scan) {
-        (Some(file), None) => scenario_scene(&args, file)?,
-        (None, Some(file)) => file_scene(&args, file)?,
-        _ => return Err("give either --scenario FILE or --scan FILE".into()),
+    let args = Args::parse();
+    let scene = if let Some(file) = &args.scenario {
+        scenario_scene(&args, file)?
+    } else if let Some(file) = &args.scan {
+        file_scene(&args, file)?
+    } else {
+        return Err("give either --scenario FILE or --scan FILE".into());
     };
     let title = args.title.clone().unwrap_or_else(|| scene.title.clone());
     let svg_scene = EcScene {
