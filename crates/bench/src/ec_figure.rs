@@ -144,7 +144,7 @@ pub fn ec_scene_svg(
 /// the numbered directions.
 fn draw_map(out: &mut String, scene: &EcScene<'_>, numbers: &EcNumbers) {
     let [x, y, heading] = scene.pose;
-    let half = scene.view_m.max(0.5);
+    let half = scene.view_m.max(1.0);
     let s = MAP_PX / (2.0 * half);
     let px = |p: [f32; 2]| ((p[0] - x + half) * s, TITLE_H + (y + half - p[1]) * s);
     let (sin, cos) = heading.sin_cos();
@@ -154,9 +154,11 @@ fn draw_map(out: &mut String, scene: &EcScene<'_>, numbers: &EcNumbers) {
             y + sin * local[0] + cos * local[1],
         ]
     };
+    // Everything of the scene is clipped to its square, so far scan points stay out of the
+    // panels beside it.
     let _ = writeln!(
         out,
-        r##"<rect x="0" y="{TITLE_H}" width="{MAP_PX}" height="{MAP_PX}" fill="#fafafa" stroke="#999"/>"##
+        r##"<defs><clipPath id="scene"><rect x="0" y="{TITLE_H}" width="{MAP_PX}" height="{MAP_PX}"/></clipPath></defs><rect x="0" y="{TITLE_H}" width="{MAP_PX}" height="{MAP_PX}" fill="#fafafa" stroke="#999"/><g clip-path="url(#scene)">"##
     );
     out.push_str(r##"<g fill="#555">"##);
     for b in scene.walls {
@@ -236,7 +238,8 @@ fn draw_map(out: &mut String, scene: &EcScene<'_>, numbers: &EcNumbers) {
             .filter(|r| r.is_finite() && *r > 0.0)
             .unwrap_or(scan.range_max)
             .min(scan.range_max)
-            .min(2.0 * half);
+            // The number's circle stays inside the square.
+            .min(half - 0.6);
         let (ex, ey) = px(world([r * a.cos(), r * a.sin()]));
         let (lx, ly) = px(world([(r + 0.5) * a.cos(), (r + 0.5) * a.sin()]));
         let _ = writeln!(
@@ -246,6 +249,7 @@ fn draw_map(out: &mut String, scene: &EcScene<'_>, numbers: &EcNumbers) {
             k + 1
         );
     }
+    out.push_str("</g>\n");
 }
 
 /// The chosen directions' variation rate and entropy as two bar groups.
