@@ -33,7 +33,7 @@ use serde::{Deserialize, Serialize};
 use crate::navsim::{ScenarioEnv, protocol_env};
 use crate::protocol::Protocol;
 use crate::runner::{
-    ControllerFactory, EvalConfig, EvalError, RunRecord, episode_seed, run_episode,
+    ControllerFactory, EvalConfig, EvalError, RunRecord, episode_seed, run_observed,
 };
 use crate::scenario::{ScenarioLayout, TestScenario};
 use crate::stats::{StatsError, Summary, spl, summarize};
@@ -331,7 +331,13 @@ pub fn evaluate_suite(
                 seed: episode_seed(config.seed, j),
                 ..*config
             };
-            let record = run_episode(&mut env, controller.as_mut(), &layout_config, k);
+            let record = run_observed(
+                &mut env,
+                controller.as_mut(),
+                &layout_config,
+                k,
+                &mut |_, _, _| {},
+            );
             on_run_done();
             record
         })
