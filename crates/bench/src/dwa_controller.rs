@@ -3,7 +3,7 @@
 
 use crate::dwa::{Dwa, DwaConfig, DwaConfigError, DwaInput};
 use crate::route::{LookaheadError, RouteFollower};
-use crate::runner::{Action, Controller, ControllerFactory};
+use crate::runner::{Action, Controller, ControllerError, ControllerFactory};
 
 /// An observation DWA can read.
 pub trait ScanObservation {
@@ -45,17 +45,17 @@ impl<O: ScanObservation + ?Sized> Controller<O> for DwaController {
         }
     }
 
-    fn act(&mut self, observation: &O, pose: [f32; 3]) -> Action {
+    fn act(&mut self, observation: &O, pose: [f32; 3]) -> Result<Action, ControllerError> {
         let mut input = observation.dwa_input();
         if let Some(follower) = &mut self.follower {
             (input.goal_distance, input.goal_angle) =
                 follower.steer_for((input.goal_distance, input.goal_angle), pose);
         }
         let choice = self.dwa.choose(&input);
-        Action {
+        Ok(Action {
             v: choice.v,
             w: choice.w,
-        }
+        })
     }
 }
 
@@ -131,11 +131,15 @@ mod tests {
         let mut follower =
             DwaController::new(DwaConfig::default(), Some(1.5)).expect("valid settings");
         Controller::<OpenSpace>::reset(&mut follower, 0, Some(&route));
-        let along = follower.act(&observation, [0.0, 0.0, 0.0]);
+        let along = follower
+            .act(&observation, [0.0, 0.0, 0.0])
+            .expect("DWA always acts");
         let mut plain = DwaController::new(DwaConfig::default(), None).expect("valid settings");
         Controller::<OpenSpace>::reset(&mut plain, 0, Some(&route));
         assert!(plain.follower.is_none());
-        let straight = plain.act(&observation, [0.0, 0.0, 0.0]);
+        let straight = plain
+            .act(&observation, [0.0, 0.0, 0.0])
+            .expect("DWA always acts");
         assert!(along.w > straight.w + 0.1, "{along:?} {straight:?}");
     }
 

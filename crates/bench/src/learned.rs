@@ -6,7 +6,7 @@ use hrl::error::HrlError;
 use nav_sim::env::Observation;
 
 use crate::route::{LookaheadError, RouteFollower};
-use crate::runner::{Action, Controller, ControllerFactory};
+use crate::runner::{Action, Controller, ControllerError, ControllerFactory};
 
 /// A loaded policy that drives the robot from observations alone: [`Navigator`] (the
 /// hierarchy, or the low level under fixed weights) or [`BaselineController`] (LONG, GRING).
@@ -15,6 +15,8 @@ pub trait LearnedDriver: Clone + Sync + 'static {
     fn reset(&mut self);
     /// The command `(v, w)` for the run's newest observation.
     fn act(&mut self, observation: &Observation) -> Result<[f32; 2], HrlError>;
+    /// The skill weights behind the last command, for a hierarchy.
+    fn skill_weights(&self) -> Option<[f32; 5]>;
 }
 
 impl LearnedDriver for Navigator {
@@ -25,6 +27,10 @@ impl LearnedDriver for Navigator {
     fn act(&mut self, observation: &Observation) -> Result<[f32; 2], HrlError> {
         Navigator::act(self, observation)
     }
+
+    fn skill_weights(&self) -> Option<[f32; 5]> {
+        Some(self.weights().0)
+    }
 }
 
 impl LearnedDriver for BaselineController {
@@ -34,6 +40,10 @@ impl LearnedDriver for BaselineController {
 
     fn act(&mut self, observation: &Observation) -> Result<[f32; 2], HrlError> {
         BaselineController::act(self, observation)
+    }
+
+    fn skill_weights(&self) -> Option<[f32; 5]> {
+        None
     }
 }
 
@@ -93,7 +103,11 @@ impl<D: LearnedDriver> Controller<Observation> for LearnedController<D> {
         }
     }
 
-    fn act(&mut self, observation: &Observation, pose: [f32; 3]) -> Action {
+    fn act(
+        &mut self,
+        observation: &Observation,
+        pose: [f32; 3],
+    ) -> Result<Action, ControllerError> {
         let seen = match &mut self.follower {
             None => observation,
             Some(follower) => {
@@ -105,11 +119,11 @@ impl<D: LearnedDriver> Controller<Observation> for LearnedController<D> {
                 &*steered
             }
         };
-        // The policies' layouts were checked against their model cards when loaded, so an
-        // error here can only come from a malformed observation; the robot then stands still.
-        match self.driver.act(seen) {
-            Ok([v, w]) => Action { v, w },
-            Err(_) => Action { v: 0.0, w: 0.0 },
-        }
+        let [v, w] = self.driver.act(seen)?;
+        Ok(Action { v, w })
+    }
+
+    fn skill_weights(&self) -> Option<[f32; 5]> {
+        self.driver.skill_weights()
     }
 }
