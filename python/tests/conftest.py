@@ -20,6 +20,13 @@ def cargo(*args, stdin=None):
     return done.stdout
 
 
+def debug_build():
+    """The folder of the workspace's debug build (``cargo build --workspace --bins
+    --examples``, a no-op after ``cargo test --workspace``, whose feature set it shares)."""
+    cargo("build", "-q", "--workspace", "--bins", "--examples")
+    return Path(os.environ.get("CARGO_TARGET_DIR", str(ROOT / "target"))) / "debug"
+
+
 @pytest.fixture(scope="session")
 def root():
     return ROOT

@@ -2,6 +2,7 @@
 episode ends, seeding, rendering and argument errors."""
 
 import json
+import subprocess
 
 import gymnasium as gym
 import numpy as np
@@ -9,7 +10,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import ec_hrl_nav
-from conftest import CORRIDOR, cargo
+from conftest import CORRIDOR, ROOT, debug_build
 from ec_hrl_nav import NavEnv, TERM_NAMES, WEIGHT_NAMES
 
 
@@ -35,14 +36,17 @@ def test_registered_id_makes_the_default_env():
 
 
 def rust_trajectory(seed, acts, scenario=None, config=None):
-    args = ["run", "--release", "-q", "-p", "ec-hrl-nav-py", "--example", "dump_observations",
-            "--", "--seed", str(seed)]
+    args = [str(debug_build() / "examples" / "dump_observations"), "--seed", str(seed)]
     if scenario is not None:
         args += ["--scenario", str(scenario)]
     if config is not None:
         args += ["--config-json", json.dumps(config)]
     stdin = "".join(f"{v!r} {w!r}\n" for v, w in acts.tolist())
-    return [json.loads(line) for line in cargo(*args, stdin=stdin).splitlines()]
+    done = subprocess.run(args, cwd=ROOT, input=stdin, capture_output=True, text=True,
+                          check=False)
+    if done.returncode != 0:
+        raise RuntimeError(f"{' '.join(args)} failed:\n{done.stderr[-3000:]}")
+    return [json.loads(line) for line in done.stdout.splitlines()]
 
 
 def bits(a):
