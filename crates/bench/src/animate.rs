@@ -376,25 +376,7 @@ fn draw_frame(canvas: &mut Canvas, footprint: &Footprint, frame: &AnimationFrame
     }
     let [x, y, heading] = frame.pose;
     let (sin, cos) = heading.sin_cos();
-    let corners: Vec<[f32; 2]> = match *footprint {
-        Footprint::Rectangle {
-            x_min,
-            x_max,
-            y_min,
-            y_max,
-        } => vec![
-            [x_min, y_min],
-            [x_max, y_min],
-            [x_max, y_max],
-            [x_min, y_max],
-        ],
-        Footprint::Circle { radius } => (0..16)
-            .map(|k| {
-                let a = k as f32 * std::f32::consts::TAU / 16.0;
-                [radius * a.cos(), radius * a.sin()]
-            })
-            .collect(),
-    };
+    let corners = footprint.outline(16);
     let pixels: Vec<(f32, f32)> = corners
         .iter()
         .map(|c| canvas.px([x + cos * c[0] - sin * c[1], y + sin * c[0] + cos * c[1]]))

@@ -6,6 +6,7 @@
 //! the paper's reading; a black diamond: the mean over successful runs, where there is one).
 //! Each method keeps one colour in all three panels.
 
+use crate::figure::titled_svg_start;
 use crate::stats::{Rate, Summary};
 use nav_sim::render::xml_escape;
 use std::fmt::Write;
@@ -87,16 +88,7 @@ pub fn bar_chart_svg(title: &str, summaries: &[Summary]) -> String {
     let cell_w = LEFT + PANEL_W + 24.0;
     let width = 3.0 * cell_w;
     let height = TOP + PANEL_H + BOTTOM;
-    let mut out = String::new();
-    let _ = writeln!(
-        out,
-        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{width:.0}" height="{height:.0}" viewBox="0 0 {width:.0} {height:.0}" font-family="sans-serif">"#
-    );
-    let _ = writeln!(
-        out,
-        r#"<rect width="100%" height="100%" fill="white"/><text x="8" y="20" font-size="16">{}</text>"#,
-        xml_escape(title)
-    );
+    let mut out = titled_svg_start(width, height, title);
     for (p, panel) in panels.iter().enumerate() {
         let x0 = p as f32 * cell_w + LEFT;
         draw_panel(&mut out, panel, x0, summaries);

@@ -4,6 +4,7 @@
 //!
 //! The numbers come from `ec-metrics` alone ([`features_from_scan`] on the scan as given).
 
+use crate::figure::titled_svg_start;
 use ec_metrics::{EcConfig, EcError, ScanView, features_from_scan};
 use nav_sim::footprint::Footprint;
 use nav_sim::render::xml_escape;
@@ -101,16 +102,7 @@ pub fn ec_scene_svg(
     }
     let width = RIGHT_X + RIGHT_W + 20.0;
     let height = TITLE_H + MAP_PX + 20.0;
-    let mut out = String::new();
-    let _ = writeln!(
-        out,
-        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{width:.0}" height="{height:.0}" viewBox="0 0 {width:.0} {height:.0}" font-family="sans-serif">"#
-    );
-    let _ = writeln!(
-        out,
-        r#"<rect width="100%" height="100%" fill="white"/><text x="8" y="20" font-size="16">{}</text>"#,
-        xml_escape(scene.title)
-    );
+    let mut out = titled_svg_start(width, height, scene.title);
     draw_map(&mut out, scene, &numbers);
     let max_h = (config.neighbourhood().size() as f32).log2();
     draw_chosen_bars(&mut out, scene.chosen, &numbers, max_h);
@@ -196,25 +188,7 @@ fn draw_map(out: &mut String, scene: &EcScene<'_>, numbers: &EcNumbers) {
         let _ = write!(out, r#"<circle cx="{cx:.1}" cy="{cy:.1}" r="1.6"/>"#);
     }
     out.push_str("</g>\n");
-    let outline: Vec<[f32; 2]> = match scene.footprint {
-        Footprint::Rectangle {
-            x_min,
-            x_max,
-            y_min,
-            y_max,
-        } => vec![
-            [x_min, y_min],
-            [x_max, y_min],
-            [x_max, y_max],
-            [x_min, y_max],
-        ],
-        Footprint::Circle { radius } => (0..24)
-            .map(|k| {
-                let a = k as f32 * std::f32::consts::TAU / 24.0;
-                [radius * a.cos(), radius * a.sin()]
-            })
-            .collect(),
-    };
+    let outline = scene.footprint.outline(24);
     out.push_str(r##"<polygon fill="#9ecae1" stroke="black" points=""##);
     for &p in &outline {
         let (px_, py_) = px(world(p));

@@ -5,6 +5,22 @@ use nav_sim::render::xml_escape;
 use nav_sim::walls::WallBox;
 use std::fmt::Write;
 
+/// The opening of a white `width` x `height` SVG chart with `title` in its top-left corner;
+/// the caller appends the drawing and `</svg>`.
+pub fn titled_svg_start(width: f32, height: f32, title: &str) -> String {
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{width:.0}" height="{height:.0}" viewBox="0 0 {width:.0} {height:.0}" font-family="sans-serif">"#
+    );
+    let _ = writeln!(
+        out,
+        r#"<rect width="100%" height="100%" fill="white"/><text x="8" y="20" font-size="16">{}</text>"#,
+        xml_escape(title)
+    );
+    out
+}
+
 /// One robot trajectory to draw.
 #[derive(Debug, Clone, Copy)]
 pub struct DrawnPath<'a> {

@@ -38,6 +38,33 @@ impl Default for Footprint {
 }
 
 impl Footprint {
+    /// The outline as a polygon in the robot frame, counter-clockwise: a rectangle's four
+    /// corners, or a circle as `segments` points (at least 3).
+    pub fn outline(&self, segments: usize) -> Vec<[f32; 2]> {
+        match *self {
+            Self::Rectangle {
+                x_min,
+                x_max,
+                y_min,
+                y_max,
+            } => vec![
+                [x_min, y_min],
+                [x_max, y_min],
+                [x_max, y_max],
+                [x_min, y_max],
+            ],
+            Self::Circle { radius } => {
+                let n = segments.max(3);
+                (0..n)
+                    .map(|k| {
+                        let a = k as f32 * std::f32::consts::TAU / n as f32;
+                        [radius * a.cos(), radius * a.sin()]
+                    })
+                    .collect()
+            }
+        }
+    }
+
     /// Checks that the footprint is finite, non-empty and contains the origin; the error says
     /// which field is wrong.
     pub fn validate(&self) -> Result<(), String> {

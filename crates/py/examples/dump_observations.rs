@@ -14,6 +14,7 @@
 use std::io::BufRead;
 use std::path::PathBuf;
 
+use ec_hrl_nav_py::env::terms_array;
 use ec_hrl_nav_py::source::{env_config, env_source};
 use nav_sim::env::{NavEnv, Observation};
 use serde_json::{Value, json};
@@ -64,17 +65,7 @@ fn main() -> Result<(), String> {
         let step = env.step([v, w]).map_err(|e| e.to_string())?;
         let t = &step.reward;
         let mut m = observation(&step.observation);
-        m.insert(
-            "terms".into(),
-            bits(&[
-                t.success,
-                t.collision,
-                t.progress,
-                t.speed,
-                t.smoothness,
-                t.safety,
-            ]),
-        );
+        m.insert("terms".into(), bits(&terms_array(t)));
         m.insert("terminated".into(), json!(step.terminated));
         m.insert("truncated".into(), json!(step.truncated));
         println!("{}", Value::Object(m));

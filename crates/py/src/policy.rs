@@ -188,6 +188,28 @@ impl NativeNavigator {
         })
         .map_err(value_error)
     }
+
+    /// A sensor's scan resampled to the policy's beams (no return: the trained range).
+    fn resampled(
+        &self,
+        ranges: &[f32],
+        angle_min: f32,
+        angle_increment: f32,
+        range_min: f32,
+        range_max: f32,
+    ) -> PyResult<Vec<f32>> {
+        let sensor = SensorScan {
+            ranges,
+            angle_min,
+            angle_increment,
+            range_min,
+            range_max,
+        };
+        let fill = Fill {
+            no_return: self.range_max,
+        };
+        resample(&sensor, self.beams, fill).map_err(value_error)
+    }
 }
 
 /// The model card beside `path` and the range its policy was trained with.
@@ -314,17 +336,13 @@ impl NativeNavigator {
                 return Err(value_error(format!("{name}: {x} is not finite")));
             }
         }
-        let sensor = SensorScan {
-            ranges: ranges.as_slice().map_err(value_error)?,
+        let resampled = self.resampled(
+            ranges.as_slice().map_err(value_error)?,
             angle_min,
             angle_increment,
             range_min,
             range_max,
-        };
-        let fill = Fill {
-            no_return: self.range_max,
-        };
-        let resampled = resample(&sensor, self.beams, fill).map_err(value_error)?;
+        )?;
         let goal = [goal[0].hypot(goal[1]), goal[1].atan2(goal[0])];
         let obs = observation(resampled, self.range_max, [speed, turn_rate], goal);
         self.act_on(py, obs)
@@ -340,17 +358,13 @@ impl NativeNavigator {
         range_min: f32,
         range_max: f32,
     ) -> PyResult<Bound<'py, PyArray1<f32>>> {
-        let sensor = SensorScan {
-            ranges: ranges.as_slice().map_err(value_error)?,
+        let out = self.resampled(
+            ranges.as_slice().map_err(value_error)?,
             angle_min,
             angle_increment,
             range_min,
             range_max,
-        };
-        let fill = Fill {
-            no_return: self.range_max,
-        };
-        let out = resample(&sensor, self.beams, fill).map_err(value_error)?;
+        )?;
         Ok(PyArray1::from_vec(py, out))
     }
 }
