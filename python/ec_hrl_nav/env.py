@@ -89,8 +89,7 @@ def action_space(limits):
 
 def observation_dict(scan, state, goal, ec, weights):
     """The observation dict from the native arrays."""
-    obs = {"scan": scan, "state": state, "goal": goal,
-           "weights": np.asarray(weights, dtype=np.float32)}
+    obs = {"scan": scan, "state": state, "goal": goal, "weights": weights}
     if ec is not None:
         obs["ec"] = ec
     return obs
@@ -130,6 +129,7 @@ class NavEnv(gym.Env):
         self.render_mode = render_mode
         self.pixels_per_metre = float(pixels_per_metre)
         self._episode_seed = None
+        self._weights = None
 
     @property
     def episode_seed(self):
@@ -144,22 +144,26 @@ class NavEnv(gym.Env):
             episode = int(self.np_random.integers(_SEED_SPACE))
         self._episode_seed = episode
         scan, state, goal, ec = self._native.reset(episode)
-        obs = observation_dict(scan, state, goal, ec, self._native.weights)
+        # The episode's weights, kept as an array: every step hands out a copy.
+        self._weights = np.asarray(self._native.weights, dtype=np.float32)
+        obs = observation_dict(scan, state, goal, ec, self._weights.copy())
         info = {"episode_seed": episode, "noise_sigma": float(self._native.noise_sigma),
                 "source": self._native.source_name}
         return obs, info
 
     def step(self, action):
-        v, w = check_action(action, (2,))
-        (scan, state, goal, ec), terms, reward, flags, counters = self._native.step(
-            float(v), float(w))
+        v, w = check_action(action, (2,)).tolist()
+        (scan, state, goal, ec), terms, reward, flags, counters = self._native.step(v, w)
         terminated, truncated, crashed, reached_goal = flags
         crashes, path_length, steps = counters
-        obs = observation_dict(scan, state, goal, ec, self._native.weights)
-        info = dict(zip(TERM_NAMES, (float(t) for t in terms)))
-        info.update(crashed=crashed, reached_goal=reached_goal, crashes=crashes,
-                    path_length=float(path_length), steps=steps)
-        return obs, float(reward), terminated, truncated, info
+        obs = observation_dict(scan, state, goal, ec, self._weights.copy())
+        success, collision, progress, speed, smoothness, safety = terms
+        # The keys are TERM_NAMES, then the episode counters (written out: this is the hot path).
+        info = {"success": success, "collision": collision, "progress": progress,
+                "speed": speed, "smoothness": smoothness, "safety": safety,
+                "crashed": crashed, "reached_goal": reached_goal, "crashes": crashes,
+                "path_length": path_length, "steps": steps}
+        return obs, reward, terminated, truncated, info
 
     def render(self):
         if self.render_mode != "rgb_array":
