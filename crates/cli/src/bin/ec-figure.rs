@@ -180,13 +180,29 @@ fn file_scene(args: &Args, file: &Path) -> Result<Scene> {
         .lines()
         .filter(|l| !l.trim().is_empty())
         .nth(args.line)
-        .ok_or_else(|| format!("{}: no scan on line {}", file.display(), args.line))?;
+        .ok_or_else(|| {
+            format!(
+                "{}: no scan {} (blank lines skipped)",
+                file.display(),
+                args.line
+            )
+        })?;
     let ranges: Vec<f32> = line
         .split(|c: char| c == ',' || c.is_whitespace())
         .filter(|v| !v.is_empty())
         .map(|v| v.parse::<f32>())
         .collect::<std::result::Result<_, _>>()
-        .map_err(|e| format!("{}: line {}: {e}", file.display(), args.line))?;
+        .map_err(|e| format!("{}: scan {}: {e}", file.display(), args.line))?;
+    // As a ROS driver sends them: NaN and infinity mean no return; a negative range is wrong.
+    if let Some(beam) = ranges.iter().position(|&r| r < 0.0) {
+        return Err(format!(
+            "{}: scan {}, beam {beam}: range {} is negative",
+            file.display(),
+            args.line,
+            ranges[beam]
+        )
+        .into());
+    }
     let mut scan = LaserScan::empty(ranges.len(), args.range_max);
     scan.ranges = ranges;
     Ok(Scene {
@@ -199,12 +215,21 @@ fn file_scene(args: &Args, file: &Path) -> Result<Scene> {
     })
 }
 
-fn main() -> Result<()> {
-    let args = Args::parse();
+fn main() -> std::process::ExitCode {
+    match run(&Args::parse()) {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("ec-figure: {e}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(args: &Args) -> Result<()> {
     let scene = if let Some(file) = &args.scenario {
-        scenario_scene(&args, file)?
+        scenario_scene(args, file)?
     } else if let Some(file) = &args.scan {
-        file_scene(&args, file)?
+        file_scene(args, file)?
     } else {
         return Err("give either --scenario FILE or --scan FILE".into());
     };
@@ -224,7 +249,8 @@ fn main() -> Result<()> {
         chosen: &args.directions,
         view_m: args.view_m,
     };
-    let (svg, numbers) = ec_scene_svg(&svg_scene, &EcConfig::paper())?;
+    let (svg, numbers) = ec_scene_svg(&svg_scene, &EcConfig::paper())
+        .map_err(|e| format!("{}: {e}", scene.title))?;
     write_atomic(&args.out, svg.as_bytes())?;
     let png = args.out.with_extension("png");
     write_atomic(&png, &svg_to_png(&svg)?)?;
