@@ -62,6 +62,23 @@ pub struct ScenarioResults {
     pub paired: Vec<PairedTest>,
 }
 
+impl ScenarioResults {
+    /// The summaries, metrics and paired tests of one protocol, in table order.
+    pub fn of_protocol(
+        &self,
+        protocol: Protocol,
+    ) -> (Vec<Summary>, Vec<MethodMetrics>, Vec<PairedTest>) {
+        fn kept<T: Clone>(items: &[T], of: impl Fn(&T) -> bool) -> Vec<T> {
+            items.iter().filter(|x| of(x)).cloned().collect()
+        }
+        (
+            kept(&self.summaries, |s| s.protocol == protocol),
+            kept(&self.metrics, |m| m.protocol == protocol),
+            kept(&self.paired, |t| t.protocol == protocol),
+        )
+    }
+}
+
 /// Safety cap on a run's steps on top of the scenario's or layout's own limit (never reached
 /// by the shipped scenarios and suites, whose limits are far lower).
 pub const RUN_STEP_CAP: u32 = 100_000;
@@ -145,12 +162,7 @@ where
             .collect();
         results.paired.extend(paired_tests(name, protocol, &named)?);
         let file = format!("{name}-{protocol}-bars");
-        let group: Vec<Summary> = results
-            .summaries
-            .iter()
-            .filter(|s| s.protocol == protocol)
-            .cloned()
-            .collect();
+        let (group, _, _) = results.of_protocol(protocol);
         let svg = bar_chart_svg(
             &format!("{name}, {protocol} protocol ({} runs)", plan.runs),
             &group,

@@ -153,24 +153,7 @@ fn run(args: Args) -> Result<()> {
         let scenario = NavScenario::load(file, EnvConfig::default())?;
         let results = evaluate_scenario(name, &scenario, &methods, &plan)?;
         for &protocol in protocols {
-            let group: Vec<Summary> = results
-                .summaries
-                .iter()
-                .filter(|s| s.protocol == protocol)
-                .cloned()
-                .collect();
-            let metrics: Vec<MethodMetrics> = results
-                .metrics
-                .iter()
-                .filter(|m| m.protocol == protocol)
-                .cloned()
-                .collect();
-            let paired: Vec<PairedTest> = results
-                .paired
-                .iter()
-                .filter(|t| t.protocol == protocol)
-                .cloned()
-                .collect();
+            let (group, metrics, paired) = results.of_protocol(protocol);
             let section = format!(
                 "\n### {name}, {protocol} protocol ({} runs, seed {})\n\n{}\n\
                  Social and motion metrics (means per run):\n\n{}\n\
