@@ -8,6 +8,7 @@
 pub mod animate;
 pub mod bars;
 pub mod behaviour;
+pub mod csv;
 pub mod dwa;
 pub mod dwa_controller;
 pub mod ec_figure;

@@ -22,6 +22,7 @@
 //! A method's figures are means over its runs; the minimum gap is also given as the smallest
 //! over all runs.
 
+use crate::csv;
 use crate::protocol::Protocol;
 use crate::runner::RunRecord;
 use serde::{Deserialize, Serialize};
@@ -264,22 +265,22 @@ pub fn csv(methods: &[MethodMetrics]) -> String {
         let _ = writeln!(
             out,
             "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
-            csv_field(&m.method),
-            csv_field(&m.scenario),
+            csv::text(&m.method),
+            csv::text(&m.scenario),
             m.protocol,
             m.runs,
-            opt_field(m.min_pedestrian_gap_m),
-            opt_field(m.min_pedestrian_gap_all_m),
-            m.time_within_0_45_m_s,
-            m.time_within_1_2_m_s,
-            m.pedestrian_crashes_per_run,
-            m.wall_crashes_per_run,
+            csv::optional(m.min_pedestrian_gap_m),
+            csv::optional(m.min_pedestrian_gap_all_m),
+            csv::number(m.time_within_0_45_m_s),
+            csv::number(m.time_within_1_2_m_s),
+            csv::number(m.pedestrian_crashes_per_run),
+            csv::number(m.wall_crashes_per_run),
             m.runs_with_pedestrian_crash,
             m.runs_with_wall_crash,
-            opt_field(m.spl),
-            m.linear_jerk,
-            m.angular_jerk,
-            m.standing_still_s,
+            csv::optional(m.spl),
+            csv::number(m.linear_jerk),
+            csv::number(m.angular_jerk),
+            csv::number(m.standing_still_s),
         );
     }
     out
@@ -297,24 +298,24 @@ pub fn runs_csv(method: &str, scenario: &str, protocol: Protocol, runs: &[RunMet
         let _ = writeln!(
             out,
             "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
-            csv_field(method),
-            csv_field(scenario),
+            csv::text(method),
+            csv::text(scenario),
             protocol,
             r.run,
             r.success,
             r.crashes,
             r.pedestrian_crashes,
             r.wall_crashes,
-            opt_field(r.min_pedestrian_gap_m),
-            r.time_within_0_45_m_s,
-            r.time_within_1_2_m_s,
-            opt_field(r.spl),
-            opt_field(r.route_length_m),
-            r.path_length_m,
-            r.linear_jerk,
-            r.angular_jerk,
-            r.standing_still_s,
-            r.duration_s,
+            csv::optional(r.min_pedestrian_gap_m),
+            csv::number(r.time_within_0_45_m_s),
+            csv::number(r.time_within_1_2_m_s),
+            csv::optional(r.spl),
+            csv::optional(r.route_length_m),
+            csv::number(r.path_length_m),
+            csv::number(r.linear_jerk),
+            csv::number(r.angular_jerk),
+            csv::number(r.standing_still_s),
+            csv::number(r.duration_s),
         );
     }
     out
@@ -351,19 +352,6 @@ pub fn runs_json_lines(
         out.push('\n');
     }
     out
-}
-
-fn opt_field(x: Option<f64>) -> String {
-    x.map_or(String::new(), |x| x.to_string())
-}
-
-/// A CSV field, quoted when it holds a comma, a quote or a line break.
-fn csv_field(s: &str) -> String {
-    if s.contains([',', '"', '\n', '\r']) {
-        format!("\"{}\"", s.replace('"', "\"\""))
-    } else {
-        s.to_string()
-    }
 }
 
 #[cfg(test)]

@@ -1,5 +1,6 @@
 //! Summaries as Markdown tables (the paper's layout), CSV and JSON lines.
 
+use crate::csv;
 use crate::stats::{Rate, Summary};
 use crate::suite::SuiteRow;
 use std::fmt::Write;
@@ -59,26 +60,25 @@ pub fn csv(summaries: &[Summary]) -> String {
 
 /// One summary as a CSV line of [`CSV_HEADER`]'s columns, without the line break.
 fn csv_row(s: &Summary) -> String {
-    let opt = |x: Option<f64>| x.map_or(String::new(), |x| x.to_string());
     format!(
         "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
-        csv_field(&s.method),
-        csv_field(&s.scenario),
+        csv::text(&s.method),
+        csv::text(&s.scenario),
         s.protocol,
         s.runs,
-        s.success.rate,
-        s.success.low,
-        s.success.high,
-        s.collision.rate,
-        s.collision.low,
-        s.collision.high,
-        s.timeout.rate,
-        s.timeout.low,
-        s.timeout.high,
-        opt(s.path_length_m),
-        s.path_length_all_m,
-        opt(s.time_to_goal_s),
-        s.crashes_per_run,
+        csv::number(s.success.rate),
+        csv::number(s.success.low),
+        csv::number(s.success.high),
+        csv::number(s.collision.rate),
+        csv::number(s.collision.low),
+        csv::number(s.collision.high),
+        csv::number(s.timeout.rate),
+        csv::number(s.timeout.low),
+        csv::number(s.timeout.high),
+        csv::optional(s.path_length_m),
+        csv::number(s.path_length_all_m),
+        csv::optional(s.time_to_goal_s),
+        csv::number(s.crashes_per_run),
     )
 }
 
@@ -127,10 +127,10 @@ pub fn suite_csv(rows: &[SuiteRow]) -> String {
             out,
             "{},{},{},{},{}",
             csv_row(&r.summary),
-            csv_field(&r.suite),
+            csv::text(&r.suite),
             r.layouts,
-            r.spl,
-            r.route_length_m
+            csv::number(r.spl),
+            csv::number(r.route_length_m)
         );
     }
     out
@@ -146,15 +146,6 @@ pub fn suite_json_lines(rows: &[SuiteRow]) -> String {
         out.push('\n');
     }
     out
-}
-
-/// A CSV field, quoted when it holds a comma, a quote or a line break.
-fn csv_field(s: &str) -> String {
-    if s.contains([',', '"', '\n', '\r']) {
-        format!("\"{}\"", s.replace('"', "\"\""))
-    } else {
-        s.to_string()
-    }
 }
 
 /// The summaries as JSON lines: one object per (method, scenario, protocol) with the fields
