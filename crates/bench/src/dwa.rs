@@ -191,6 +191,8 @@ pub struct Dwa {
     /// Scan returns of the current call, `(range, x, y)` in the robot frame, only those close
     /// enough to matter, sorted by range.
     returns: Vec<[f32; 3]>,
+    /// The ranges of `returns`, in the same order.
+    ranges: Vec<f32>,
     /// The x coordinates of `returns`, in the same order (kept apart for vectorised loops).
     xs: Vec<f32>,
     /// The y coordinates of `returns`, in the same order.
@@ -199,6 +201,8 @@ pub struct Dwa {
     /// `i * w_samples + j` at `[(i * w_samples + j) * arc_poses ..]`: the arcs depend only on
     /// the window, which with the default accelerations is the same at every call.
     arcs: Vec<[f32; 3]>,
+    /// Distance of each pose of `arcs` from the origin, in the same order.
+    arc_norms: Vec<f32>,
     /// The window `(v_lo, v_hi, w_lo, w_hi)` that `arcs` were simulated for.
     arcs_window: Option<[f32; 4]>,
 }
@@ -224,9 +228,11 @@ impl Dwa {
         Ok(Self {
             config,
             returns: Vec::with_capacity(1024),
+            ranges: Vec::with_capacity(1024),
             xs: Vec::with_capacity(1024),
             ys: Vec::with_capacity(1024),
             arcs: Vec::new(),
+            arc_norms: Vec::new(),
             arcs_window: None,
         })
     }
@@ -271,7 +277,8 @@ impl Dwa {
                 let w = sample(w_lo, w_hi, j, c.w_samples);
                 let first = (i * c.w_samples + j) * poses;
                 let arc = &self.arcs[first..first + poses];
-                let (gap, collides) = self.arc_gap(arc, v);
+                let norms = &self.arc_norms[first..first + poses];
+                let (gap, collides) = self.arc_gap(arc, norms, v);
                 let end = arc[arc.len() - 1];
                 let score = c.heading_weight * heading_score(end, goal)
                     + c.clearance_weight * gap.clamp(0.0, c.clearance_cap_m) / c.clearance_cap_m
@@ -319,8 +326,10 @@ impl Dwa {
             self.returns.push([r, r * angle.cos(), r * angle.sin()]);
         }
         self.returns.sort_unstable_by(|a, b| a[0].total_cmp(&b[0]));
+        self.ranges.clear();
         self.xs.clear();
         self.ys.clear();
+        self.ranges.extend(self.returns.iter().map(|p| p[0]));
         self.xs.extend(self.returns.iter().map(|p| p[1]));
         self.ys.extend(self.returns.iter().map(|p| p[2]));
     }
@@ -330,6 +339,7 @@ impl Dwa {
         let c = self.config;
         let [v_lo, v_hi, w_lo, w_hi] = window;
         self.arcs.clear();
+        self.arc_norms.clear();
         for i in 0..c.v_samples {
             let v = sample(v_lo, v_hi, i, c.v_samples);
             for j in 0..c.w_samples {
@@ -353,21 +363,25 @@ impl Dwa {
                 (r * theta.sin(), r * (1.0 - theta.cos()))
             };
             self.arcs.push([x, y, theta]);
+            self.arc_norms.push(x.hypot(y));
         }
     }
 
     /// Smallest gap between the disc and a point along `arc` (the arc of speed `v`), and
     /// whether it is negative. Only points that some pose can come within the cap of are read;
     /// stops at the first collision, the gap then being the one found so far.
-    fn arc_gap(&self, arc: &[[f32; 3]], v: f32) -> (f32, bool) {
+    /// `norms` are the poses' distances from the origin: a point at range `r` is at least
+    /// `r - norm` from a pose, which lets the search over points sorted by range stop early
+    /// ([`min_squared_distance_below`]) without changing the gap.
+    fn arc_gap(&self, arc: &[[f32; 3]], norms: &[f32], v: f32) -> (f32, bool) {
         let c = &self.config;
         let radius_sq = c.radius_m * c.radius_m;
         let reach = v * c.horizon_s + c.radius_m + c.clearance_cap_m;
         let n = self.returns.partition_point(|p| p[0] <= reach);
-        let (xs, ys) = (&self.xs[..n], &self.ys[..n]);
+        let (ranges, xs, ys) = (&self.ranges[..n], &self.xs[..n], &self.ys[..n]);
         let mut min_sq = f32::INFINITY;
-        for pose in arc {
-            min_sq = min_sq.min(min_squared_distance(xs, ys, pose[0], pose[1]));
+        for (pose, &norm) in arc.iter().zip(norms) {
+            min_sq = min_squared_distance_below(ranges, xs, ys, [pose[0], pose[1], norm], min_sq);
             if min_sq < radius_sq {
                 return (min_sq.sqrt() - c.radius_m, true);
             }
@@ -377,6 +391,35 @@ impl Dwa {
         }
         (min_sq.sqrt() - c.radius_m, false)
     }
+}
+
+/// Points read between two tests of the range bound in [`min_squared_distance_below`].
+const BOUND_BLOCK: usize = 32;
+
+/// Slack of that bound in metres, far above the rounding error of coordinates of a few metres.
+const BOUND_SLACK_M: f32 = 1e-3;
+
+/// The smaller of `best` and the smallest squared distance from the pose `(x, y)` at
+/// distance `norm` from the origin to the points `(xs[i], ys[i])`, whose ranges `ranges[i]`
+/// ascend. A point at range `r` is at least `r - norm` from the pose, so the search stops at
+/// the first block of points that cannot come closer than `best`; a minimum has no rounding,
+/// so the result is the one over all points.
+fn min_squared_distance_below(
+    ranges: &[f32],
+    xs: &[f32],
+    ys: &[f32],
+    [x, y, norm]: [f32; 3],
+    mut best: f32,
+) -> f32 {
+    for start in (0..xs.len()).step_by(BOUND_BLOCK) {
+        let lower = ranges[start] - norm - BOUND_SLACK_M;
+        if lower > 0.0 && lower * lower > best {
+            break;
+        }
+        let end = (start + BOUND_BLOCK).min(xs.len());
+        best = best.min(min_squared_distance(&xs[start..end], &ys[start..end], x, y));
+    }
+    best
 }
 
 /// Smallest squared distance from `(x, y)` to the points `(xs[i], ys[i])`, infinite if there

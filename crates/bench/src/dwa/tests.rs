@@ -292,3 +292,37 @@ fn config_rejects_unknown_keys_and_bad_values() {
     assert_eq!(err.field, "w_samples");
     assert!(err.to_string().contains("w_samples"));
 }
+
+#[test]
+fn range_bound_search_finds_the_minimum_over_all_points() {
+    // Points of a scan-like cloud sorted by range, poses around the robot, and starting minima
+    // from none to tight: the bounded search must give exactly the full search's minimum.
+    let mut points: Vec<[f32; 3]> = (0..300)
+        .map(|i| {
+            let a = i as f32 * 0.021;
+            let r = 0.4 + 3.5 * ((i * 7919) % 300) as f32 / 300.0;
+            [r, r * a.cos(), r * a.sin()]
+        })
+        .collect();
+    points.sort_unstable_by(|a, b| a[0].total_cmp(&b[0]));
+    let ranges: Vec<f32> = points.iter().map(|p| p[0]).collect();
+    let xs: Vec<f32> = points.iter().map(|p| p[1]).collect();
+    let ys: Vec<f32> = points.iter().map(|p| p[2]).collect();
+    let mut pruned = 0;
+    for k in 0..40 {
+        let (x, y) = (0.05 * k as f32 - 1.0, 0.8 - 0.04 * k as f32);
+        let full = min_squared_distance(&xs, &ys, x, y);
+        for best in [f32::INFINITY, 4.0, full * 1.01, full, full * 0.5] {
+            let pose = [x, y, x.hypot(y)];
+            let bounded = min_squared_distance_below(&ranges, &xs, &ys, pose, best);
+            assert_eq!(
+                bounded.to_bits(),
+                best.min(full).to_bits(),
+                "pose {k}, best {best}"
+            );
+            let lower = ranges[ranges.len() - BOUND_BLOCK] - pose[2] - BOUND_SLACK_M;
+            pruned += usize::from(lower > 0.0 && lower * lower > best.min(full));
+        }
+    }
+    assert!(pruned > 0, "the bound never stopped a search");
+}
