@@ -104,7 +104,7 @@ impl TestScenario for NavScenario {
 }
 
 /// A nav-sim environment seen through [`EvalEnv`].
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 pub struct ScenarioEnv {
     env: NavEnv,
     observation: Observation,
@@ -198,6 +198,13 @@ impl EvalEnv for ScenarioEnv {
 
     fn robot_pose(&self) -> [f32; 3] {
         self.env.robot_pose().unwrap_or([0.0; 3])
+    }
+
+    fn strict_fork(&self) -> Self {
+        let mut fork = self.clone();
+        fork.env
+            .set_crash_protocol(crash_protocol(Protocol::Strict));
+        fork
     }
 
     /// The pedestrians' planner's path (A* on the coarse grid with walls inflated by its

@@ -94,6 +94,13 @@ pub trait EvalEnv {
     }
     /// Control period in seconds.
     fn dt(&self) -> f32;
+    /// A copy of the simulator in its current state whose steps follow the strict protocol:
+    /// a crash ends its episode with the robot where it crashed. A run under the paper
+    /// protocol is the strict protocol's run up to its first crash, so with this copy taken
+    /// before each step one simulation gives both ([`evaluate_both`]).
+    fn strict_fork(&self) -> Self
+    where
+        Self: Sized;
 }
 
 /// Settings of one evaluation.
@@ -185,6 +192,19 @@ pub enum EvalError {
     /// The settings are unusable.
     #[error("evaluation settings: {0}")]
     Config(&'static str),
+    /// The simulator's strict copy ([`EvalEnv::strict_fork`]) did not crash at the step where
+    /// the run did: the simulator is not deterministic, and the protocols cannot share a run.
+    #[error(
+        "run {run} (seed {seed}): the strict copy of the simulator did not crash at step {step} as the run did"
+    )]
+    Fork {
+        /// Index of the run.
+        run: usize,
+        /// Its episode seed.
+        seed: u64,
+        /// The step of the first crash.
+        step: u32,
+    },
 }
 
 /// The episode seed of run `run` under base seed `seed`: the simulator's SplitMix64 mix
@@ -208,6 +228,66 @@ where
     E: EvalEnv,
     B: std::error::Error + Send + Sync + 'static,
 {
+    in_parallel(
+        make_env,
+        factory,
+        config,
+        on_run_done,
+        |env, controller, run| run_observed(env, controller, config, run, &mut |_, _, _| {}),
+    )
+}
+
+/// The records of the same runs under both protocols, `(paper, strict)`, from one simulation
+/// per run: the paper protocol's run, forked before each step up to its first crash
+/// ([`EvalEnv::strict_fork`]); the strict run is the fork that crashed, or the whole run if
+/// it never crashed. Gives exactly what [`evaluate`] gives under each protocol apart, for
+/// about the cost of one. `make_env` makes simulators of the paper protocol; `config.protocol`
+/// is not read.
+pub fn evaluate_both<E, B>(
+    make_env: &(dyn Fn() -> Result<E, B> + Sync),
+    factory: &dyn ControllerFactory<E::Observation>,
+    config: &EvalConfig,
+    on_run_done: &(dyn Fn() + Sync),
+) -> Result<(Vec<RunRecord>, Vec<RunRecord>), EvalError>
+where
+    E: EvalEnv,
+    B: std::error::Error + Send + Sync + 'static,
+{
+    let paper = EvalConfig {
+        protocol: Protocol::Paper,
+        ..*config
+    };
+    let pairs = in_parallel(
+        make_env,
+        factory,
+        config,
+        on_run_done,
+        |env, controller, run| {
+            run_forked(env, controller, &paper, run, &mut |_, _, _| {}, true).map(
+                |(record, strict)| {
+                    let strict = strict.unwrap_or_else(|| record.clone());
+                    (record, strict)
+                },
+            )
+        },
+    )?;
+    Ok(pairs.into_iter().unzip())
+}
+
+/// `run_one` for every run of `config`, in parallel, each worker with its own simulator from
+/// `make_env` and each run with a fresh controller; results in run order.
+fn in_parallel<E, B, T>(
+    make_env: &(dyn Fn() -> Result<E, B> + Sync),
+    factory: &dyn ControllerFactory<E::Observation>,
+    config: &EvalConfig,
+    on_run_done: &(dyn Fn() + Sync),
+    run_one: impl Fn(&mut E, &mut dyn Controller<E::Observation>, usize) -> Result<T, EvalError> + Sync,
+) -> Result<Vec<T>, EvalError>
+where
+    E: EvalEnv,
+    B: std::error::Error + Send + Sync + 'static,
+    T: Send,
+{
     if config.runs == 0 {
         return Err(EvalError::Config("the number of runs must be at least 1"));
     }
@@ -224,9 +304,9 @@ where
                     Err(e) => return Err(EvalError::Build(e.to_string().into())),
                 };
                 let mut controller = factory.make();
-                let record = run_observed(env, controller.as_mut(), config, run, &mut |_, _, _| {});
+                let result = run_one(env, controller.as_mut(), run);
                 on_run_done();
-                record
+                result
             },
         )
         .collect()
@@ -247,6 +327,20 @@ pub fn run_observed<E: EvalEnv>(
     run: usize,
     on_step: &mut StepObserver<'_, E>,
 ) -> Result<RunRecord, EvalError> {
+    run_forked(env, controller, config, run, on_step, false).map(|(record, _)| record)
+}
+
+/// [`run_observed`], and with `fork` also the run's strict-protocol record where it differs:
+/// the steps up to the first crash, that step taken by a strict copy of the simulator
+/// ([`EvalEnv::strict_fork`]) made before it; `None` when the run never crashed.
+fn run_forked<E: EvalEnv>(
+    env: &mut E,
+    controller: &mut dyn Controller<E::Observation>,
+    config: &EvalConfig,
+    run: usize,
+    on_step: &mut StepObserver<'_, E>,
+    mut fork: bool,
+) -> Result<(RunRecord, Option<RunRecord>), EvalError> {
     let seed = episode_seed(config.seed, run);
     env.reset(seed).map_err(|e| EvalError::Reset {
         run,
@@ -259,70 +353,137 @@ pub fn run_observed<E: EvalEnv>(
         .as_deref()
         .map(|r| route_length([start[0], start[1]], r));
     controller.reset(seed, route.as_deref());
-    let dt = f64::from(env.dt());
-    let mut poses = vec![start];
-    let mut crash_points = Vec::new();
-    let mut clearances_m = Vec::new();
-    let mut pedestrian_gaps_m = Vec::new();
-    let mut velocities = Vec::new();
-    let mut pedestrian_crashes = 0u32;
-    let mut path_length_m = 0.0f64;
-    let (mut success, mut crashes, mut steps) = (false, 0u32, 0u32);
-    let mut done = false;
-    while !done && steps < config.max_steps {
-        steps += 1;
+    let ends = RunEnds {
+        run,
+        seed,
+        route_length_m,
+        dt_s: f64::from(env.dt()),
+    };
+    let step_error = |step: u32| {
+        move |e: E::Error| EvalError::Step {
+            run,
+            seed,
+            step,
+            cause: Box::new(e),
+        }
+    };
+    let mut recording = Recording::new(start);
+    let mut strict = None;
+    while !recording.done && recording.steps < config.max_steps {
+        let step = recording.steps + 1;
         let action = controller
             .act(env.observation(), env.robot_pose())
             .map_err(|source| EvalError::Controller {
                 run,
                 seed,
-                step: steps,
+                step,
                 source,
             })?;
-        let report = env.step(action).map_err(|e| EvalError::Step {
-            run,
-            seed,
-            step: steps,
-            cause: Box::new(e),
-        })?;
+        let strict_env = fork.then(|| env.strict_fork());
+        let report = env.step(action).map_err(step_error(step))?;
         on_step(&*env, &*controller, &report);
-        let pose = env.robot_pose();
-        let last = poses[poses.len() - 1];
-        path_length_m += f64::from((pose[0] - last[0]).hypot(pose[1] - last[1]));
-        poses.push(pose);
-        clearances_m.push(report.clearance_m);
-        pedestrian_gaps_m.push(report.pedestrian_gap_m.unwrap_or(f32::INFINITY));
-        velocities.push(report.velocity);
-        if report.crashed {
-            crashes += 1;
-            pedestrian_crashes += u32::from(report.pedestrian_crash);
-            crash_points.push([pose[0], pose[1]]);
+        if let Some(mut strict_env) = strict_env.filter(|_| report.crashed) {
+            let strict_report = strict_env.step(action).map_err(step_error(step))?;
+            if !strict_report.crashed {
+                return Err(EvalError::Fork { run, seed, step });
+            }
+            let mut branch = recording.clone();
+            branch.push(&strict_report, strict_env.robot_pose(), Protocol::Strict);
+            strict = Some(branch.finish(&ends, Protocol::Strict));
+            fork = false;
         }
-        let crash_ends_run = report.crashed && config.protocol.ends_at_first_crash();
-        success = report.reached_goal && !crash_ends_run;
-        done = report.done || report.reached_goal || crash_ends_run;
+        recording.push(&report, env.robot_pose(), config.protocol);
     }
-    let ended_by_crash = crashes > 0 && config.protocol.ends_at_first_crash();
-    Ok(RunRecord {
-        run,
-        seed,
-        outcome: RunOutcome {
-            success,
-            crashes,
-            timed_out: !success && !ended_by_crash,
-            path_length_m,
-            time_to_goal_s: success.then_some(f64::from(steps) * dt),
-            steps,
-        },
-        poses,
-        crash_points,
-        clearances_m,
-        pedestrian_crashes,
-        pedestrian_gaps_m,
-        velocities,
-        route_length_m,
-        dt_s: dt,
-    })
+    Ok((recording.finish(&ends, config.protocol), strict))
+}
+
+/// What a finished run's record takes besides its steps.
+struct RunEnds {
+    run: usize,
+    seed: u64,
+    route_length_m: Option<f64>,
+    dt_s: f64,
+}
+
+/// The steps of a run so far.
+#[derive(Clone)]
+struct Recording {
+    poses: Vec<[f32; 3]>,
+    crash_points: Vec<[f32; 2]>,
+    clearances_m: Vec<f32>,
+    pedestrian_gaps_m: Vec<f32>,
+    velocities: Vec<[f32; 2]>,
+    pedestrian_crashes: u32,
+    path_length_m: f64,
+    crashes: u32,
+    steps: u32,
+    success: bool,
+    done: bool,
+}
+
+impl Recording {
+    /// A run that starts at `start`.
+    fn new(start: [f32; 3]) -> Self {
+        Self {
+            poses: vec![start],
+            crash_points: Vec::new(),
+            clearances_m: Vec::new(),
+            pedestrian_gaps_m: Vec::new(),
+            velocities: Vec::new(),
+            pedestrian_crashes: 0,
+            path_length_m: 0.0,
+            crashes: 0,
+            steps: 0,
+            success: false,
+            done: false,
+        }
+    }
+
+    /// Adds a step that left the robot at `pose`; under [`Protocol::Strict`] a crash ends
+    /// the run even if the simulator would go on.
+    fn push(&mut self, report: &StepReport, pose: [f32; 3], protocol: Protocol) {
+        self.steps += 1;
+        let last = self.poses[self.poses.len() - 1];
+        self.path_length_m += f64::from((pose[0] - last[0]).hypot(pose[1] - last[1]));
+        self.poses.push(pose);
+        self.clearances_m.push(report.clearance_m);
+        self.pedestrian_gaps_m
+            .push(report.pedestrian_gap_m.unwrap_or(f32::INFINITY));
+        self.velocities.push(report.velocity);
+        if report.crashed {
+            self.crashes += 1;
+            self.pedestrian_crashes += u32::from(report.pedestrian_crash);
+            self.crash_points.push([pose[0], pose[1]]);
+        }
+        let crash_ends_run = report.crashed && protocol.ends_at_first_crash();
+        self.success = report.reached_goal && !crash_ends_run;
+        self.done = report.done || report.reached_goal || crash_ends_run;
+    }
+
+    /// The record of the run as it stands.
+    fn finish(self, ends: &RunEnds, protocol: Protocol) -> RunRecord {
+        let ended_by_crash = self.crashes > 0 && protocol.ends_at_first_crash();
+        RunRecord {
+            run: ends.run,
+            seed: ends.seed,
+            outcome: RunOutcome {
+                success: self.success,
+                crashes: self.crashes,
+                timed_out: !self.success && !ended_by_crash,
+                path_length_m: self.path_length_m,
+                time_to_goal_s: self.success.then_some(f64::from(self.steps) * ends.dt_s),
+                steps: self.steps,
+            },
+            poses: self.poses,
+            crash_points: self.crash_points,
+            clearances_m: self.clearances_m,
+            pedestrian_crashes: self.pedestrian_crashes,
+            pedestrian_gaps_m: self.pedestrian_gaps_m,
+            velocities: self.velocities,
+            route_length_m: ends.route_length_m,
+            dt_s: ends.dt_s,
+        }
+    }
 }
 
 /// Length in metres of the polyline from `start` through the `route`'s waypoints.

@@ -10,7 +10,8 @@ use bench::figure::{DrawnPath, TrajectoryFigure, svg_to_png, trajectory_svg};
 use bench::mcnemar::{PairedTest, paired_tests};
 use bench::protocol::Protocol;
 use bench::runner::{
-    ControllerFactory, EvalConfig, EvalEnv, RunRecord, evaluate, outcomes, run_observed,
+    ControllerFactory, EvalConfig, EvalEnv, RunRecord, evaluate, evaluate_both, outcomes,
+    run_observed,
 };
 use bench::scenario::TestScenario;
 use bench::social::{MethodMetrics, RunMetrics, method_metrics};
@@ -18,6 +19,7 @@ use bench::stats::{RunOutcome, Summary, summarize};
 use bench::suite::{Suite, SuiteRow, evaluate_suite, summarize_suite};
 use fileio::write_atomic;
 use nav_sim::env::Observation;
+use std::collections::HashMap;
 use std::path::Path;
 
 /// How much to evaluate.
@@ -107,20 +109,15 @@ where
     S::Env: EvalEnv<Observation = Observation> + Animated,
 {
     let mut results = ScenarioResults::default();
+    let mut records = method_records(name, scenario, methods, plan)?;
     for &protocol in plan.protocols {
         let mut protocol_outcomes: Vec<(&str, Vec<RunOutcome>)> = Vec::new();
         let config = eval_config(plan.runs, plan.seed, protocol);
-        for (method, factory) in methods {
+        for (index, (method, factory)) in methods.iter().enumerate() {
             let label = format!("{} {name} {protocol}", method.label());
-            let progress = RunProgress::start(&label, plan.runs);
-            let make_env = || scenario.make_env(protocol);
-            let records = evaluate(&make_env, factory.as_ref(), &config, &|| progress.tick())
-                .with_context(|| {
-                    format!(
-                        "evaluating {} on {name} ({protocol} protocol)",
-                        method.label()
-                    )
-                })?;
+            let records = records
+                .remove(&(index, protocol))
+                .context("a method's records are missing")?;
             let run_outcomes = outcomes(&records);
             let summary = summarize(method.label(), name, protocol, &run_outcomes)?;
             let runs: Vec<RunMetrics> = records.iter().map(RunMetrics::of).collect();
@@ -133,12 +130,6 @@ where
                 runs,
             });
             protocol_outcomes.push((method.label(), run_outcomes));
-            progress.finish(&format!(
-                "success {:.0} %, collision {:.0} %, timeout {:.0} %",
-                100.0 * summary.success_rate,
-                100.0 * summary.collision_rate,
-                100.0 * summary.timeout_rate
-            ));
             if plan.figure_runs > 0 {
                 let file = format!("{name}-{protocol}-{}", method.slug());
                 let svg = figure(
@@ -172,6 +163,73 @@ where
         write_atomic(&plan.out.join(format!("{file}.png")), &png)?;
     }
     Ok(results)
+}
+
+/// Every method's run records on `scenario` under every protocol of the plan, keyed by
+/// the method's index in `methods` and the protocol. With both protocols in the plan each run is simulated once
+/// ([`evaluate_both`]: the strict run is the paper run up to its first crash).
+fn method_records<S>(
+    name: &str,
+    scenario: &S,
+    methods: &Selected,
+    plan: &EvalPlan<'_>,
+) -> Result<HashMap<(usize, Protocol), Vec<RunRecord>>>
+where
+    S: TestScenario,
+    S::Env: EvalEnv<Observation = Observation>,
+{
+    let both = Protocol::ALL.iter().all(|p| plan.protocols.contains(p));
+    let mut records = HashMap::new();
+    for (index, (method, factory)) in methods.iter().enumerate() {
+        let protocols: Vec<Protocol> = if both {
+            Protocol::ALL.to_vec()
+        } else {
+            plan.protocols.to_vec()
+        };
+        let names: Vec<&str> = protocols.iter().map(|p| p.name()).collect();
+        let label = format!("{} {name} {}", method.label(), names.join("+"));
+        let progress = RunProgress::start(&label, plan.runs);
+        let context = || format!("evaluating {} on {name} ({label})", method.label());
+        let tick = || progress.tick();
+        let evaluated: Vec<(Protocol, Vec<RunRecord>)> = if both {
+            let config = eval_config(plan.runs, plan.seed, Protocol::Paper);
+            let make_env = || scenario.make_env(Protocol::Paper);
+            let (paper, strict) =
+                evaluate_both(&make_env, factory.as_ref(), &config, &tick).with_context(context)?;
+            vec![(Protocol::Paper, paper), (Protocol::Strict, strict)]
+        } else {
+            let mut evaluated = Vec::new();
+            for &protocol in &protocols {
+                let config = eval_config(plan.runs, plan.seed, protocol);
+                let make_env = || scenario.make_env(protocol);
+                let runs =
+                    evaluate(&make_env, factory.as_ref(), &config, &tick).with_context(context)?;
+                evaluated.push((protocol, runs));
+            }
+            evaluated
+        };
+        let lines: Vec<String> = evaluated
+            .iter()
+            .map(|(protocol, runs)| format!("{protocol}: {}", rates_line(runs)))
+            .collect();
+        progress.finish(&lines.join("; "));
+        for (protocol, runs) in evaluated {
+            records.insert((index, protocol), runs);
+        }
+    }
+    Ok(records)
+}
+
+/// `success S %, collision C %, timeout T %` of the runs.
+fn rates_line(records: &[RunRecord]) -> String {
+    let share = |count: usize| 100.0 * count as f64 / records.len().max(1) as f64;
+    let count = |f: fn(&RunOutcome) -> bool| records.iter().filter(|r| f(&r.outcome)).count();
+    format!(
+        "success {:.0} %, collision {:.0} %, timeout {:.0} %",
+        share(count(|o| o.success)),
+        share(count(|o| o.crashes > 0)),
+        share(count(|o| o.timed_out)),
+    )
 }
 
 /// Runs the first `plan.animate` runs of `factory` again, exactly as the evaluation ran them,

@@ -103,6 +103,7 @@ impl StaticWalls {
 }
 
 /// The robot and the pedestrians as kinematic rapier bodies.
+#[derive(Clone)]
 pub struct MovingBodies {
     bodies: RigidBodySet,
     colliders: ColliderSet,

@@ -126,7 +126,7 @@ struct BeamGeometry {
 }
 
 /// One running episode.
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 struct Episode {
     world: Arc<StaticWorld>,
     crowd: Crowd,
@@ -152,8 +152,8 @@ struct Episode {
     done: bool,
 }
 
-/// The navigation environment.
-#[derive(Debug)]
+/// The navigation environment. A clone goes on from the same state, step for step the same.
+#[derive(Debug, Clone)]
 pub struct NavEnv {
     config: EnvConfig,
     source: EnvSource,
@@ -200,6 +200,11 @@ impl NavEnv {
     /// The settings.
     pub fn config(&self) -> &EnvConfig {
         &self.config
+    }
+
+    /// Handles crashes by `crash` from the next step on; the running episode goes on.
+    pub fn set_crash_protocol(&mut self, crash: CrashProtocol) {
+        self.config.crash = crash;
     }
 
     /// Starts an episode whose randomness comes only from `seed`; returns its first

@@ -10,12 +10,15 @@ struct ToyObservation {
 }
 
 /// A robot on a line driving to `x = 1`, with a "pedestrian" and a noise level drawn from the
-/// seed, and optionally a crash at a fixed step that puts the robot back (the paper's rule).
+/// seed, and optionally a crash at a fixed step that puts the robot back (the paper's rule)
+/// or, in a strict copy, leaves it where it crashed and ends the episode.
+#[derive(Clone)]
 struct ToyEnv {
     obs: ToyObservation,
     steps: u32,
     limit: u32,
     crash_at_step: Option<u32>,
+    strict: bool,
 }
 
 impl ToyEnv {
@@ -30,6 +33,7 @@ impl ToyEnv {
             steps: 0,
             limit,
             crash_at_step,
+            strict: false,
         }
     }
 }
@@ -60,14 +64,14 @@ impl EvalEnv for ToyEnv {
     fn step(&mut self, action: Action) -> Result<StepReport, ToyError> {
         self.steps += 1;
         let crashed = self.crash_at_step == Some(self.steps);
-        if !crashed {
+        if !crashed || self.strict {
             self.obs.x += action.v * self.dt();
         }
-        let reached_goal = self.obs.x >= 1.0 - 1e-6;
+        let reached_goal = !crashed && self.obs.x >= 1.0 - 1e-6;
         Ok(StepReport {
             crashed,
             reached_goal,
-            done: reached_goal || self.steps >= self.limit,
+            done: reached_goal || self.steps >= self.limit || (crashed && self.strict),
             clearance_m: 1.0 - self.obs.x,
             velocity: [action.v, action.w],
             ..StepReport::default()
@@ -80,6 +84,13 @@ impl EvalEnv for ToyEnv {
 
     fn dt(&self) -> f32 {
         0.2
+    }
+
+    fn strict_fork(&self) -> Self {
+        Self {
+            strict: true,
+            ..self.clone()
+        }
     }
 }
 
@@ -315,4 +326,35 @@ fn a_failing_controller_ends_the_evaluation_naming_the_run_and_step() {
     assert!(text.contains("run 2") && text.contains("step 3"), "{text}");
     let cause = std::error::Error::source(&err).unwrap().to_string();
     assert!(cause.contains("expected 4"), "{cause}");
+}
+
+#[test]
+fn both_protocols_from_one_simulation_equal_separate_evaluations() {
+    for crash in [None, Some(1), Some(3), Some(40)] {
+        for v in [0.05, 0.5] {
+            let factory = ConstantFactory { v, seen: leak() };
+            let paper_env = move || Ok::<_, ToyError>(ToyEnv::new(50, crash));
+            let strict_env = move || {
+                Ok::<_, ToyError>(ToyEnv {
+                    strict: true,
+                    ..ToyEnv::new(50, crash)
+                })
+            };
+            let (paper_cfg, strict_cfg) = (config(5, Protocol::Paper), config(5, Protocol::Strict));
+            let (paper, strict) = evaluate_both(&paper_env, &factory, &paper_cfg, &|| ()).unwrap();
+            let label = format!("crash {crash:?}, v {v}");
+            assert_eq!(
+                paper,
+                evaluate(&paper_env, &factory, &paper_cfg, &|| ()).unwrap(),
+                "{label}"
+            );
+            assert_eq!(
+                strict,
+                evaluate(&strict_env, &factory, &strict_cfg, &|| ()).unwrap(),
+                "{label}"
+            );
+            let paper_crashes = paper[0].outcome.crashes;
+            assert_eq!(strict[0].outcome.crashes, paper_crashes.min(1), "{label}");
+        }
+    }
 }
