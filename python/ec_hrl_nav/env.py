@@ -87,14 +87,6 @@ def action_space(limits):
                       dtype=np.float32)
 
 
-def observation_dict(scan, state, goal, ec, weights):
-    """The observation dict from the native arrays."""
-    obs = {"scan": scan, "state": state, "goal": goal, "weights": weights}
-    if ec is not None:
-        obs["ec"] = ec
-    return obs
-
-
 def check_action(action, shape):
     """``action`` as a float32 array of ``shape``; a wrong shape raises ``ValueError``."""
     a = np.asarray(action, dtype=np.float32)
@@ -129,7 +121,6 @@ class NavEnv(gym.Env):
         self.render_mode = render_mode
         self.pixels_per_metre = float(pixels_per_metre)
         self._episode_seed = None
-        self._weights = None
 
     @property
     def episode_seed(self):
@@ -143,27 +134,17 @@ class NavEnv(gym.Env):
         else:
             episode = int(self.np_random.integers(_SEED_SPACE))
         self._episode_seed = episode
-        scan, state, goal, ec = self._native.reset(episode)
-        # The episode's weights, kept as an array: every step hands out a copy.
-        self._weights = np.asarray(self._native.weights, dtype=np.float32)
-        obs = observation_dict(scan, state, goal, ec, self._weights.copy())
+        obs = self._native.reset(episode)
         info = {"episode_seed": episode, "noise_sigma": float(self._native.noise_sigma),
                 "source": self._native.source_name}
         return obs, info
 
     def step(self, action):
         v, w = check_action(action, (2,)).tolist()
-        (scan, state, goal, ec), terms, reward, flags, counters = self._native.step(v, w)
-        terminated, truncated, crashed, reached_goal = flags
-        crashes, path_length, steps = counters
-        obs = observation_dict(scan, state, goal, ec, self._weights.copy())
-        success, collision, progress, speed, smoothness, safety = terms
-        # The keys are TERM_NAMES, then the episode counters (written out: this is the hot path).
-        info = {"success": success, "collision": collision, "progress": progress,
-                "speed": speed, "smoothness": smoothness, "safety": safety,
-                "crashed": crashed, "reached_goal": reached_goal, "crashes": crashes,
-                "path_length": path_length, "steps": steps}
-        return obs, reward, terminated, truncated, info
+        # The native step builds Gymnasium's (obs, reward, terminated, truncated, info): the
+        # hot path stays in one call. info: TERM_NAMES, then crashed, reached_goal, crashes,
+        # path_length, steps.
+        return self._native.step(v, w)
 
     def render(self):
         if self.render_mode != "rgb_array":

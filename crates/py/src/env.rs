@@ -6,7 +6,9 @@ use std::path::PathBuf;
 use hrl::weights::{SkillWeights, WEIGHT_COUNT};
 use nav_sim::env::{NavEnv, Observation};
 use numpy::{PyArray1, PyArray3};
+use pyo3::intern;
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
 
 use crate::frame::{FrameScene, render_frame};
 use crate::source::EnvSpec;
@@ -14,7 +16,7 @@ use crate::value_error;
 
 /// An observation as numpy arrays: scan, state `(v, w)`, goal `(distance, angle)`, EC
 /// features (or `None`).
-pub type PyObservation<'py> = (
+type PyObservation<'py> = (
     Bound<'py, PyArray1<f32>>,
     Bound<'py, PyArray1<f32>>,
     Bound<'py, PyArray1<f32>>,
@@ -35,7 +37,7 @@ pub fn terms_array(t: &nav_sim::reward::RewardTerms) -> [f32; 6] {
 }
 
 /// `obs` (and its EC features) as numpy arrays.
-pub fn observation_arrays<'py>(
+fn observation_arrays<'py>(
     py: Python<'py>,
     obs: &Observation,
     ec: Option<Vec<f32>>,
@@ -48,15 +50,29 @@ pub fn observation_arrays<'py>(
     )
 }
 
-/// One step's results: observation, the six reward terms, the weighted reward,
-/// terminated, truncated, crashed, reached goal, crashes, path length, steps.
-pub type PyStep<'py> = (
-    PyObservation<'py>,
-    [f32; 6],
-    f32,
-    (bool, bool, bool, bool),
-    (usize, f32, usize),
-);
+/// One step as Gymnasium's `step` returns it: observation dict, reward, terminated,
+/// truncated, info dict.
+pub type PyStep<'py> = (Bound<'py, PyDict>, f32, bool, bool, Bound<'py, PyDict>);
+
+/// The observation dict of the single env: `scan`, `state`, `goal`, `weights` and, on
+/// request, `ec`, each a new array (Gymnasium's users keep what they are handed).
+fn observation_dict<'py>(
+    py: Python<'py>,
+    obs: &Observation,
+    ec: Option<Vec<f32>>,
+    weights: &SkillWeights,
+) -> PyResult<Bound<'py, PyDict>> {
+    let (scan, state, goal, ec) = observation_arrays(py, obs, ec);
+    let dict = PyDict::new(py);
+    dict.set_item(intern!(py, "scan"), scan)?;
+    dict.set_item(intern!(py, "state"), state)?;
+    dict.set_item(intern!(py, "goal"), goal)?;
+    dict.set_item(intern!(py, "weights"), PyArray1::from_slice(py, &weights.0))?;
+    if let Some(ec) = ec {
+        dict.set_item(intern!(py, "ec"), ec)?;
+    }
+    Ok(dict)
+}
 
 /// The single environment behind `ec_hrl_nav.NavEnv`.
 #[pyclass(module = "ec_hrl_nav._native")]
@@ -100,12 +116,6 @@ impl NativeEnv {
         self.spec.source_name()
     }
 
-    /// The episode's skill weights.
-    #[getter]
-    fn weights(&self) -> [f32; WEIGHT_COUNT] {
-        self.weights.0
-    }
-
     /// The robot's pose `(x, y, heading)`, `None` before the first reset.
     #[getter]
     fn pose(&self) -> Option<[f32; 3]> {
@@ -118,8 +128,8 @@ impl NativeEnv {
         self.env.noise_sigma()
     }
 
-    /// Starts the episode of `seed`; returns its first observation.
-    fn reset<'py>(&mut self, py: Python<'py>, seed: u64) -> PyResult<PyObservation<'py>> {
+    /// Starts the episode of `seed`; returns its first observation dict.
+    fn reset<'py>(&mut self, py: Python<'py>, seed: u64) -> PyResult<Bound<'py, PyDict>> {
         let env = &mut self.env;
         let spec = &self.spec;
         let (obs, ec) = py
@@ -130,10 +140,12 @@ impl NativeEnv {
             })
             .map_err(value_error)?;
         self.weights = self.spec.weights.for_episode(seed);
-        Ok(observation_arrays(py, &obs, ec))
+        observation_dict(py, &obs, ec, &self.weights)
     }
 
-    /// Applies `(v, w)` for one control period (clipped to the limits; non-finite counts as 0).
+    /// Applies `(v, w)` for one control period (clipped to the limits; non-finite counts as
+    /// 0); returns `(observation, reward, terminated, truncated, info)` with the six
+    /// unweighted reward terms and the episode's counters in `info`.
     fn step<'py>(&mut self, py: Python<'py>, v: f32, w: f32) -> PyResult<PyStep<'py>> {
         let env = &mut self.env;
         let spec = &self.spec;
@@ -144,19 +156,28 @@ impl NativeEnv {
                 Ok((step, ec))
             })
             .map_err(value_error)?;
-        let info = step.info;
-        Ok((
-            observation_arrays(py, &step.observation, ec),
-            terms_array(&step.reward),
-            step.reward.weighted(self.weights.0),
-            (
-                step.terminated,
-                step.truncated,
-                info.crashed,
-                info.reached_goal,
-            ),
-            (info.crashes, info.path_length, info.steps),
-        ))
+        let obs = observation_dict(py, &step.observation, ec, &self.weights)?;
+        let info = PyDict::new(py);
+        let terms = terms_array(&step.reward);
+        let keys = [
+            intern!(py, "success"),
+            intern!(py, "collision"),
+            intern!(py, "progress"),
+            intern!(py, "speed"),
+            intern!(py, "smoothness"),
+            intern!(py, "safety"),
+        ];
+        for (key, term) in keys.into_iter().zip(terms) {
+            info.set_item(key, term)?;
+        }
+        let i = step.info;
+        info.set_item(intern!(py, "crashed"), i.crashed)?;
+        info.set_item(intern!(py, "reached_goal"), i.reached_goal)?;
+        info.set_item(intern!(py, "crashes"), i.crashes)?;
+        info.set_item(intern!(py, "path_length"), i.path_length)?;
+        info.set_item(intern!(py, "steps"), i.steps)?;
+        let reward = step.reward.weighted(self.weights.0);
+        Ok((obs, reward, step.terminated, step.truncated, info))
     }
 
     /// An RGB picture of the world (`height x width x 3`, uint8): walls, goal, pedestrians,
