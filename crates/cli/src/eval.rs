@@ -179,14 +179,10 @@ where
     S::Env: EvalEnv<Observation = Observation>,
 {
     let both = Protocol::ALL.iter().all(|p| plan.protocols.contains(p));
+    let protocols: &[Protocol] = if both { &Protocol::ALL } else { plan.protocols };
+    let names: Vec<&str> = protocols.iter().map(|p| p.name()).collect();
     let mut records = HashMap::new();
     for (index, (method, factory)) in methods.iter().enumerate() {
-        let protocols: Vec<Protocol> = if both {
-            Protocol::ALL.to_vec()
-        } else {
-            plan.protocols.to_vec()
-        };
-        let names: Vec<&str> = protocols.iter().map(|p| p.name()).collect();
         let label = format!("{} {name} {}", method.label(), names.join("+"));
         let progress = RunProgress::start(&label, plan.runs);
         let context = || format!("evaluating {} on {name} ({label})", method.label());
@@ -199,7 +195,7 @@ where
             vec![(Protocol::Paper, paper), (Protocol::Strict, strict)]
         } else {
             let mut evaluated = Vec::new();
-            for &protocol in &protocols {
+            for &protocol in protocols {
                 let config = eval_config(plan.runs, plan.seed, protocol);
                 let make_env = || scenario.make_env(protocol);
                 let runs =
@@ -208,28 +204,22 @@ where
             }
             evaluated
         };
-        let lines: Vec<String> = evaluated
-            .iter()
-            .map(|(protocol, runs)| format!("{protocol}: {}", rates_line(runs)))
-            .collect();
+        let mut lines = Vec::new();
+        for (protocol, runs) in &evaluated {
+            let summary = summarize(method.label(), name, *protocol, &outcomes(runs))?;
+            lines.push(format!(
+                "{protocol}: success {:.0} %, collision {:.0} %, timeout {:.0} %",
+                100.0 * summary.success_rate,
+                100.0 * summary.collision_rate,
+                100.0 * summary.timeout_rate
+            ));
+        }
         progress.finish(&lines.join("; "));
         for (protocol, runs) in evaluated {
             records.insert((index, protocol), runs);
         }
     }
     Ok(records)
-}
-
-/// `success S %, collision C %, timeout T %` of the runs.
-fn rates_line(records: &[RunRecord]) -> String {
-    let share = |count: usize| 100.0 * count as f64 / records.len().max(1) as f64;
-    let count = |f: fn(&RunOutcome) -> bool| records.iter().filter(|r| f(&r.outcome)).count();
-    format!(
-        "success {:.0} %, collision {:.0} %, timeout {:.0} %",
-        share(count(|o| o.success)),
-        share(count(|o| o.crashes > 0)),
-        share(count(|o| o.timed_out)),
-    )
 }
 
 /// Runs the first `plan.animate` runs of `factory` again, exactly as the evaluation ran them,
