@@ -143,7 +143,7 @@ fn task_lengths(
     for k in 0..episodes.max(1) * 5 {
         env.reset(episode_seed(1_000_000, k))?;
         let pose = env.robot_pose();
-        if let Some(route) = env.route() {
+        if let Some(route) = env.route().map(|r| r.waypoints) {
             let goal = route[route.len() - 1];
             let straight = (goal[0] - pose[0]).hypot(goal[1] - pose[1]);
             training.push((straight, path_length([pose[0], pose[1]], &route)));
@@ -218,7 +218,7 @@ fn drive(
     env.reset(seed)?;
     driver.reset();
     let start = env.robot_pose();
-    let route = env.route().unwrap_or_default();
+    let route = env.route().map(|r| r.waypoints).unwrap_or_default();
     let detour = match route.last() {
         Some(goal) => {
             let straight = (goal[0] - start[0]).hypot(goal[1] - start[1]);

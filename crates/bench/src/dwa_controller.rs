@@ -2,8 +2,8 @@
 //! speeds: on its own, or steering along the route a global planner found on the map.
 
 use crate::dwa::{Dwa, DwaConfig, DwaConfigError, DwaInput};
-use crate::route::{LookaheadError, RouteFollower};
 use crate::runner::{Action, Controller, ControllerError, ControllerFactory};
+use nav_sim::route::{LookaheadError, PlannedRoute, RouteFollower};
 
 /// An observation DWA can read.
 pub trait ScanObservation {
@@ -39,7 +39,7 @@ impl DwaController {
 }
 
 impl<O: ScanObservation + ?Sized> Controller<O> for DwaController {
-    fn reset(&mut self, _run_seed: u64, route: Option<&[[f32; 2]]>) {
+    fn reset(&mut self, _run_seed: u64, route: Option<&PlannedRoute>) {
         if let Some(follower) = &mut self.follower {
             follower.reset(route);
         }
@@ -127,7 +127,11 @@ mod tests {
     fn a_route_follower_turns_towards_the_route_and_a_plain_dwa_towards_the_goal() {
         // The goal is straight ahead, the route turns left at once.
         let observation = open_space((6.0, 0.0));
-        let route = [[0.0, 0.0], [0.0, 1.0], [0.0, 2.0], [0.0, 3.0], [6.0, 0.0]];
+        let route = PlannedRoute {
+            start: [0.0, 0.0],
+            waypoints: vec![[0.0, 1.0], [0.0, 2.0], [0.0, 3.0], [6.0, 0.0]],
+            map: std::sync::Arc::new(nav_sim::route::OpenFloor),
+        };
         let mut follower =
             DwaController::new(DwaConfig::default(), Some(1.5)).expect("valid settings");
         Controller::<OpenSpace>::reset(&mut follower, 0, Some(&route));

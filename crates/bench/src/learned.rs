@@ -5,8 +5,8 @@ use hrl::controller::Navigator;
 use hrl::error::HrlError;
 use nav_sim::env::Observation;
 
-use crate::route::{LookaheadError, RouteFollower};
 use crate::runner::{Action, Controller, ControllerError, ControllerFactory};
+use nav_sim::route::{LookaheadError, PlannedRoute, RouteFollower};
 
 /// A loaded policy that drives the robot from observations alone: [`Navigator`] (the
 /// hierarchy, or the low level under fixed weights) or [`BaselineController`] (LONG, GRING).
@@ -95,7 +95,7 @@ struct LearnedController<D> {
 }
 
 impl<D: LearnedDriver> Controller<Observation> for LearnedController<D> {
-    fn reset(&mut self, _run_seed: u64, route: Option<&[[f32; 2]]>) {
+    fn reset(&mut self, _run_seed: u64, route: Option<&PlannedRoute>) {
         // The deployed policies are deterministic: nothing to seed.
         self.driver.reset();
         if let Some(follower) = &mut self.follower {

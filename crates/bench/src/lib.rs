@@ -17,7 +17,6 @@ pub mod learned;
 pub mod mcnemar;
 pub mod navsim;
 pub mod protocol;
-pub mod route;
 pub mod runner;
 pub mod scenario;
 pub mod social;

@@ -8,6 +8,7 @@ use crate::scenario::{ScenarioLayout, TestScenario};
 use nav_sim::config::{CrashProtocol, EnvConfig};
 use nav_sim::env::{EnvError, EnvSource, NavEnv, Observation};
 use nav_sim::lidar::LaserScan;
+use nav_sim::route::PlannedRoute;
 use nav_sim::scenario::{Scenario, ScenarioError};
 use nav_sim::walls::{WallBox, merge_wall_boxes};
 use std::path::Path;
@@ -209,9 +210,14 @@ impl EvalEnv for ScenarioEnv {
 
     /// The pedestrians' planner's path (A* on the coarse grid with walls inflated by its
     /// margin), from the robot's start to the goal.
-    fn route(&self) -> Option<Vec<[f32; 2]>> {
+    fn route(&self) -> Option<PlannedRoute> {
         let [x, y, _] = self.env.robot_pose()?;
-        self.env.world()?.planner.path([x, y], self.env.goal()?)
+        let world = self.env.shared_world()?;
+        Some(PlannedRoute {
+            start: [x, y],
+            waypoints: world.planner.path([x, y], self.env.goal()?)?,
+            map: world,
+        })
     }
 
     fn dt(&self) -> f32 {

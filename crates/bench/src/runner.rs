@@ -7,6 +7,7 @@
 
 use crate::protocol::Protocol;
 use crate::stats::RunOutcome;
+use nav_sim::route::PlannedRoute;
 use rayon::prelude::*;
 
 /// A velocity command: linear speed `v` (m/s) and angular speed `w` (rad/s).
@@ -29,9 +30,9 @@ pub type ControllerError = Box<dyn std::error::Error + Send + Sync>;
 /// them; the learned policies of the paper see their observations only and ignore both.
 pub trait Controller<O: ?Sized> {
     /// Prepares for a new run; `run_seed` seeds any randomness the controller has, and
-    /// `route` holds the waypoints of a collision-free path from the start to the goal on
-    /// the map, where the simulator has a map planner.
-    fn reset(&mut self, run_seed: u64, route: Option<&[[f32; 2]]>);
+    /// `route` holds a collision-free route from the start to the goal on the map, with the
+    /// map, where the simulator has a map planner.
+    fn reset(&mut self, run_seed: u64, route: Option<&PlannedRoute>);
     /// The command for the current observation, with the robot's pose `(x, y, heading)` in
     /// the map frame; an error ends the evaluation (a broken policy must not read as a
     /// robot that stood still).
@@ -87,9 +88,9 @@ pub trait EvalEnv {
     fn step(&mut self, action: Action) -> Result<StepReport, Self::Error>;
     /// The robot's pose `(x, y, heading)` in the world frame.
     fn robot_pose(&self) -> [f32; 3];
-    /// After a reset: waypoints of a collision-free path from the robot to the goal planned
-    /// on the map, or `None` where the simulator has no map planner (the default).
-    fn route(&self) -> Option<Vec<[f32; 2]>> {
+    /// After a reset: a collision-free route from the robot to the goal planned on the map,
+    /// with the map, or `None` where the simulator has no map planner (the default).
+    fn route(&self) -> Option<PlannedRoute> {
         None
     }
     /// Control period in seconds.
@@ -349,10 +350,8 @@ fn run_forked<E: EvalEnv>(
     })?;
     let start = env.robot_pose();
     let route = env.route();
-    let route_length_m = route
-        .as_deref()
-        .map(|r| route_length([start[0], start[1]], r));
-    controller.reset(seed, route.as_deref());
+    let route_length_m = route.as_ref().map(|r| route_length(r.start, &r.waypoints));
+    controller.reset(seed, route.as_ref());
     let ends = RunEnds {
         run,
         seed,

@@ -353,12 +353,13 @@ mod tests {
     use bench::navsim::NavScenario;
     use bench::runner::{Action, Controller, ControllerError, ControllerFactory};
     use nav_sim::config::EnvConfig;
+    use nav_sim::route::PlannedRoute;
 
     /// A policy that breaks at its first command.
     struct Broken;
 
     impl Controller<Observation> for Broken {
-        fn reset(&mut self, _run_seed: u64, _route: Option<&[[f32; 2]]>) {}
+        fn reset(&mut self, _run_seed: u64, _route: Option<&PlannedRoute>) {}
         fn act(&mut self, _o: &Observation, _pose: [f32; 3]) -> Result<Action, ControllerError> {
             Err("policy input has 584 entries, the network expects 656".into())
         }

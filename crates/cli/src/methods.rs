@@ -6,7 +6,6 @@
 use bench::dwa::{DwaConfig, DwaConfigError};
 use bench::dwa_controller::DwaFactory;
 use bench::learned::LearnedFactory;
-use bench::route::LookaheadError;
 use bench::runner::ControllerFactory;
 use clap::ValueEnum;
 use hrl::config::Stage;
@@ -14,6 +13,7 @@ use hrl::controller::{BaselineController, LowLevelController, Navigator};
 use hrl::model::ModelCard;
 use hrl::weights::SkillWeights;
 use nav_sim::env::Observation;
+use nav_sim::route::LookaheadError;
 use std::path::{Path, PathBuf};
 
 /// The low-level policy file that the hierarchical methods drive, inside the models folder.
@@ -53,6 +53,10 @@ pub enum Method {
     /// EC-HRL as the local controller under the A* route (evaluated only when named).
     #[value(name = "ec-hrl-route")]
     EcHrlRoute,
+    /// The low level alone (every skill weight at 0.1) as the local controller under the A*
+    /// route (evaluated only when named).
+    #[value(name = "low-level-route")]
+    LowLevelRoute,
 }
 
 /// How far ahead on its route [`Method::DwaRoute`] steers, in metres.
@@ -104,7 +108,7 @@ pub enum MethodError {
 
 impl Method {
     /// Every method, in the order of the tables (the paper's, then the ablation).
-    pub const ALL: [Method; 9] = [
+    pub const ALL: [Method; 10] = [
         Method::Gring,
         Method::Long,
         Method::Dwa,
@@ -114,13 +118,14 @@ impl Method {
         Method::LowLevel,
         Method::HrlRoute,
         Method::EcHrlRoute,
+        Method::LowLevelRoute,
     ];
 
     /// Whether `nav-eval` evaluates the method when no method is named (the paper's).
     pub fn by_default(self) -> bool {
         !matches!(
             self,
-            Method::LowLevel | Method::HrlRoute | Method::EcHrlRoute
+            Method::LowLevel | Method::HrlRoute | Method::EcHrlRoute | Method::LowLevelRoute
         )
     }
 
@@ -129,7 +134,9 @@ impl Method {
     pub fn route_lookahead_m(self) -> Option<f32> {
         match self {
             Method::DwaRoute => Some(ROUTE_LOOKAHEAD_M),
-            Method::HrlRoute | Method::EcHrlRoute => Some(LEARNED_ROUTE_LOOKAHEAD_M),
+            Method::HrlRoute | Method::EcHrlRoute | Method::LowLevelRoute => {
+                Some(LEARNED_ROUTE_LOOKAHEAD_M)
+            }
             _ => None,
         }
     }
@@ -146,6 +153,7 @@ impl Method {
             Method::LowLevel => "Low level (w = 0.1)",
             Method::HrlRoute => "HRL + A* route",
             Method::EcHrlRoute => "EC-HRL + A* route",
+            Method::LowLevelRoute => "Low level (w = 0.1) + A* route",
         }
     }
 
@@ -161,6 +169,7 @@ impl Method {
             Method::LowLevel => "low-level",
             Method::HrlRoute => "hrl-route",
             Method::EcHrlRoute => "ec-hrl-route",
+            Method::LowLevelRoute => "low-level-route",
         }
     }
 
@@ -171,7 +180,7 @@ impl Method {
             Method::Hrl | Method::HrlRoute => Some("hrl.policy"),
             Method::Long => Some("long.policy"),
             Method::Gring => Some("gring.policy"),
-            Method::LowLevel => Some(LOW_LEVEL_FILE),
+            Method::LowLevel | Method::LowLevelRoute => Some(LOW_LEVEL_FILE),
             Method::Dwa | Method::DwaRoute => None,
         }
     }
@@ -183,7 +192,7 @@ impl Method {
             Method::Hrl | Method::HrlRoute => Some(Stage::Hrl),
             Method::Long => Some(Stage::Long),
             Method::Gring => Some(Stage::Gring),
-            Method::LowLevel => Some(Stage::LowLevel),
+            Method::LowLevel | Method::LowLevelRoute => Some(Stage::LowLevel),
             Method::Dwa | Method::DwaRoute => None,
         }
     }
@@ -263,8 +272,9 @@ impl Method {
             | Method::Hrl
             | Method::LowLevel
             | Method::EcHrlRoute
-            | Method::HrlRoute => {
-                let navigator = if self == Method::LowLevel {
+            | Method::HrlRoute
+            | Method::LowLevelRoute => {
+                let navigator = if matches!(self, Method::LowLevel | Method::LowLevelRoute) {
                     let low =
                         LowLevelController::load(path, &device).map_err(|e| model_error(&e))?;
                     Navigator::with_fixed_weights(low, SkillWeights(FIXED_WEIGHTS))

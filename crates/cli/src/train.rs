@@ -177,12 +177,14 @@ pub fn run(args: TrainArgs) -> Result<Finish> {
 }
 
 /// Scores a policy of the run on the config's validation suite: the mapless method of its
-/// stage, the paper protocol, `validation.runs` runs per layout on fixed episode seeds (the
+/// stage (along the A* route, with the run's lookahead, when the run trains with a route
+/// goal), the paper protocol, `validation.runs` runs per layout on fixed episode seeds (the
 /// same episodes at every validation and in every run, so that scores compare).
 struct SuiteValidator {
     suite: Suite,
     method: Method,
     low_level: PathBuf,
+    lookahead_m: Option<f32>,
     eval: EvalConfig,
 }
 
@@ -200,6 +202,7 @@ impl SuiteValidator {
             suite,
             method: Method::of_stage(config.stage),
             low_level: config.high_level.low_level_policy.clone(),
+            lookahead_m: config.env.route_goal.map(|r| r.lookahead_m),
             eval: eval_config(config.validation.runs, VALIDATION_SEED, Protocol::Paper),
         }))
     }
@@ -208,7 +211,7 @@ impl SuiteValidator {
     fn score(&mut self, policy: &Path) -> Result<ValidationScore, String> {
         let factory = self
             .method
-            .learned_factory(policy, &self.low_level, None)
+            .learned_factory(policy, &self.low_level, self.lookahead_m)
             .map_err(|e| e.to_string())?;
         let records = evaluate_suite(&self.suite, factory.as_ref(), &self.eval, &|| {})
             .map_err(|e| e.to_string())?;

@@ -352,6 +352,12 @@ impl TrainConfig {
                 "applies to the high levels only (the other agents' rewards are not goal-only)",
             );
         }
+        if self.high_level.hindsight_goals > 0 && self.env.route_goal.is_some() {
+            return bad(
+                "high_level.hindsight_goals",
+                "must be 0 with env.route_goal (relabelled goals are positions, not points on a route)",
+            );
+        }
         self.sac.validate().map_err(|e| HrlError::Config {
             field: "sac".into(),
             problem: e.to_string(),
@@ -430,6 +436,13 @@ mod tests {
         );
         c.high_level.hindsight_goals = 4;
         c.validate().unwrap();
+        c.env.route_goal = Some(nav_sim::config::RouteGoal { lookahead_m: 2.0 });
+        let err = c.validate().unwrap_err().to_string();
+        assert!(
+            err.contains("hindsight_goals") && err.contains("route_goal"),
+            "{err}"
+        );
+        c.env.route_goal = None;
         c.stage = Stage::LowLevel;
         assert!(
             c.validate()

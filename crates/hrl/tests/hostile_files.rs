@@ -201,3 +201,22 @@ proptest! {
         checkpoint(&smoke_run(&dir), CHECKPOINT_FILES[k], &e);
     }
 }
+
+#[test]
+fn every_shipped_training_config_loads_and_validates() {
+    let mut checked = 0;
+    for dir in ["configs", "configs/buildings"] {
+        for entry in std::fs::read_dir(repo().join(dir)).unwrap() {
+            let path = entry.unwrap().path();
+            if path.extension().is_some_and(|e| e == "toml") {
+                let config = TrainConfig::from_file(&path)
+                    .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+                config
+                    .validate()
+                    .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+                checked += 1;
+            }
+        }
+    }
+    assert!(checked >= 10, "{checked}");
+}

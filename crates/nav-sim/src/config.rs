@@ -92,6 +92,19 @@ pub struct EnvConfig {
     pub training_maps: TrainingMapConfig,
     /// Buildings of the layout families among the training maps (off by default).
     pub training_buildings: TrainingBuildings,
+    /// When set, the goal input of the observation is a point ahead on the A* route from the
+    /// start instead of the goal, and the progress reward counts the route still to go (a
+    /// deviation from the paper: local controllers for a global planner; off by default).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub route_goal: Option<RouteGoal>,
+}
+
+/// The goal input of a local controller under a global planner ([`crate::route`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RouteGoal {
+    /// How far ahead on the route the steered-for point lies at most, in metres.
+    pub lookahead_m: f32,
 }
 
 impl Default for EnvConfig {
@@ -111,6 +124,7 @@ impl Default for EnvConfig {
             pedestrian_keep_clear: 1.5,
             training_maps: TrainingMapConfig::default(),
             training_buildings: TrainingBuildings::default(),
+            route_goal: None,
         }
     }
 }
@@ -146,6 +160,9 @@ impl EnvConfig {
         positive("goal_radius", self.goal_radius)?;
         positive("reward.scale", self.reward.scale)?;
         positive("reward.safety_margin", self.reward.safety_margin)?;
+        if let Some(route_goal) = &self.route_goal {
+            positive("route_goal.lookahead_m", route_goal.lookahead_m)?;
+        }
         if !(self.lidar.noise_sigma_max.is_finite() && self.lidar.noise_sigma_max >= 0.0) {
             return Err(bad(
                 "lidar.noise_sigma_max",

@@ -19,6 +19,7 @@ use crate::lidar::{Disc, LaserScan, add_discs, add_noise, beam_directions};
 use crate::mapgen::{MapGenError, TrainingMap, generate};
 use crate::reward::{RewardTerms, StepOutcome, reward_terms};
 use crate::robot::{goal_in_robot_frame, unicycle_step};
+use crate::route::{PlannedRoute, RouteFollower};
 use crate::scenario::Scenario;
 use crate::world::StaticWorld;
 
@@ -150,6 +151,10 @@ struct Episode {
     static_pose: Option<[f32; 3]>,
     scan: LaserScan,
     done: bool,
+    /// With a route goal ([`EnvConfig::route_goal`]): the route being followed.
+    follower: Option<RouteFollower>,
+    /// The goal input of the observation, `(distance, angle)` in the robot frame.
+    goal_input: [f32; 2],
 }
 
 /// The navigation environment. A clone goes on from the same state, step for step the same.
@@ -287,7 +292,29 @@ impl NavEnv {
             static_pose: None,
             scan: LaserScan::empty(cfg.lidar.beams, cfg.lidar.range_max),
             done: false,
+            follower: None,
+            goal_input: [0.0; 2],
         };
+        if let Some(route_goal) = cfg.route_goal {
+            let mut follower =
+                RouteFollower::new(route_goal.lookahead_m).map_err(|e| ConfigError {
+                    field: "route_goal.lookahead_m".into(),
+                    problem: e.to_string(),
+                })?;
+            let from = [start[0], start[1]];
+            let route = episode
+                .world
+                .planner
+                .path(from, goal)
+                .map(|waypoints| PlannedRoute {
+                    start: from,
+                    waypoints,
+                    map: episode.world.clone(),
+                });
+            follower.reset(route.as_ref());
+            episode.follower = Some(follower);
+        }
+        episode.update_goal_input();
         episode.sense(&self.beams, cfg.lidar.range_max);
         let obs = episode.observation();
         self.episode = Some(episode);
@@ -305,7 +332,7 @@ impl NavEnv {
         let finite = |a: f32| if a.is_finite() { a } else { 0.0 };
         let v = finite(action[0]).clamp(0.0, cfg.robot.v_max);
         let w = finite(action[1]).clamp(-cfg.robot.w_max, cfg.robot.w_max);
-        let previous_goal_distance = distance(ep.pose, ep.goal);
+        let previous_goal_distance = ep.distance_to_go();
 
         let robot_disc = ([ep.pose[0], ep.pose[1]], cfg.footprint.bounding_radius());
         let world = &*ep.world;
@@ -335,14 +362,14 @@ impl NavEnv {
         ep.velocity = [v, w];
         ep.steps += 1;
         ep.sense(&self.beams, cfg.lidar.range_max);
+        ep.update_goal_input();
 
-        let goal_distance = distance(ep.pose, ep.goal);
-        let reached_goal = !crashed && goal_distance <= ep.goal_radius;
+        let reached_goal = !crashed && distance(ep.pose, ep.goal) <= ep.goal_radius;
         let outcome = StepOutcome {
             reached_goal,
             crashed,
             previous_goal_distance,
-            goal_distance,
+            goal_distance: ep.distance_to_go(),
             v,
             w,
         };
@@ -397,6 +424,11 @@ impl NavEnv {
         self.episode.as_ref().map(|e| &*e.world)
     }
 
+    /// The current episode's map, shared (`None` before the first reset).
+    pub fn shared_world(&self) -> Option<Arc<StaticWorld>> {
+        self.episode.as_ref().map(|e| Arc::clone(&e.world))
+    }
+
     /// The range noise standard deviation drawn for this episode (m).
     pub fn noise_sigma(&self) -> Option<f32> {
         self.episode.as_ref().map(|e| e.noise_sigma)
@@ -436,8 +468,31 @@ impl Episode {
         Observation {
             scan: self.scan.clone(),
             velocity: self.velocity,
-            goal: goal_in_robot_frame(self.pose, self.goal),
+            goal: self.goal_input,
         }
+    }
+
+    /// Sets the goal input for the current pose: the goal, or the point the route follower
+    /// steers for.
+    fn update_goal_input(&mut self) {
+        let goal = goal_in_robot_frame(self.pose, self.goal);
+        self.goal_input = match &mut self.follower {
+            None => goal,
+            Some(follower) => {
+                let (distance, angle) = follower.steer_for((goal[0], goal[1]), self.pose);
+                [distance, angle]
+            }
+        };
+    }
+
+    /// What the progress reward measures: the straight distance to the goal, or with a route
+    /// goal the distance still to go along the route.
+    fn distance_to_go(&self) -> f32 {
+        let robot = [self.pose[0], self.pose[1]];
+        self.follower
+            .as_ref()
+            .and_then(|f| f.distance_to_go(robot))
+            .unwrap_or_else(|| distance(self.pose, self.goal))
     }
 }
 

@@ -20,6 +20,7 @@ pub mod render;
 pub mod reward;
 pub mod robot;
 pub mod ros_map;
+pub mod route;
 pub mod scenario;
 pub mod vec_env;
 pub mod walls;

@@ -292,6 +292,72 @@ impl CoarsePlanner {
         self.component_at(p).is_some()
     }
 
+    /// Whether every coarse cell that the straight segment from `a` to `b` touches is free
+    /// (a corner crossed exactly counts both cells beside it): a robot centre driving along the
+    /// segment keeps the inflation's clearance from every wall. False when a point is not
+    /// finite or the segment leaves the map.
+    pub fn segment_free(&self, a: [f32; 2], b: [f32; 2]) -> bool {
+        let free = |ix: i64, iy: i64| {
+            self.index(ix, iy)
+                .is_some_and(|i| self.component[i] != BLOCKED)
+        };
+        if !(a.iter().chain(&b).all(|c| c.is_finite())) {
+            return false;
+        }
+        let (ca, cb) = (self.cell_of(a), self.cell_of(b));
+        if !free(ca.0, ca.1) {
+            return false;
+        }
+        // Amanatides-Woo traversal in cell units: along each axis, the step direction, the
+        // parameter length of one cell and the parameter at which the first border is crossed.
+        let axis = |k: usize, start: i64| {
+            let from = (a[k] - self.origin[k]) / self.cfg.cell;
+            let d = (b[k] - self.origin[k]) / self.cfg.cell - from;
+            let step: i64 = if d > 0.0 { 1 } else { -1 };
+            let delta = if d == 0.0 {
+                f32::INFINITY
+            } else {
+                1.0 / d.abs()
+            };
+            let first = if d > 0.0 {
+                (start as f32 + 1.0 - from) / d
+            } else if d < 0.0 {
+                (from - start as f32) / -d
+            } else {
+                f32::INFINITY
+            };
+            (step, delta, first)
+        };
+        let (sx, dx, mut tx) = axis(0, ca.0);
+        let (sy, dy, mut ty) = axis(1, ca.1);
+        let (mut ix, mut iy) = ca;
+        let mut moves = (cb.0 - ca.0).abs() + (cb.1 - ca.1).abs();
+        while moves > 0 {
+            if tx < ty {
+                ix += sx;
+                tx += dx;
+                moves -= 1;
+            } else if ty < tx {
+                iy += sy;
+                ty += dy;
+                moves -= 1;
+            } else {
+                if !(free(ix + sx, iy) && free(ix, iy + sy)) {
+                    return false;
+                }
+                ix += sx;
+                iy += sy;
+                tx += dx;
+                ty += dy;
+                moves -= 2;
+            }
+            if !free(ix, iy) {
+                return false;
+            }
+        }
+        free(cb.0, cb.1)
+    }
+
     /// The free component that contains `p`, if `p` is free.
     pub fn component_at(&self, p: [f32; 2]) -> Option<u32> {
         let label = self.component[self.index_of(p)?];
@@ -1015,6 +1081,11 @@ mod tests {
         g
     }
 
+    /// The point a fraction `t` of the way from `a` to `b`.
+    fn lerp(a: [f32; 2], b: [f32; 2], t: f32) -> [f32; 2] {
+        [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])]
+    }
+
     /// The `pathfinding` crate's A* over the same cells, moves, costs and heuristic.
     fn crate_astar(p: &CoarsePlanner, start: usize, goal: usize) -> Option<Vec<u32>> {
         let w = p.width as i64;
@@ -1080,6 +1151,48 @@ mod tests {
             }
         }
         assert_eq!(queries, 240);
+    }
+
+    #[test]
+    fn a_free_segment_touches_free_cells_only_and_a_wall_blocks_one() {
+        use crate::mapgen::{TrainingMapConfig, generate};
+        let g = room_with_wall(Some((2.0, 4.0)));
+        let p = CoarsePlanner::new(&g, &PlannerConfig::default());
+        // Through the gap, straight and slanted; across the wall; to outside the map.
+        assert!(p.segment_free([2.0, 3.0], [8.0, 3.0]));
+        assert!(p.segment_free([3.0, 2.6], [7.0, 3.4]));
+        assert!(!p.segment_free([2.0, 1.5], [8.0, 1.5]));
+        assert!(!p.segment_free([3.0, 3.0], [12.0, 3.0]));
+        assert!(!p.segment_free([3.0, 3.0], [f32::NAN, 3.0]));
+        // Wherever it says free, points sampled densely along the segment are all free; and
+        // it does not refuse many segments whose samples are all free (only corner grazes).
+        let map = generate(
+            &TrainingMapConfig::default(),
+            &mut ChaCha8Rng::seed_from_u64(7),
+        )
+        .unwrap();
+        let p = CoarsePlanner::new(&map.grid, &PlannerConfig::default());
+        let mut rng = ChaCha8Rng::seed_from_u64(8);
+        let (mut said_free, mut refused_sampled_free) = (0, 0);
+        for _ in 0..2000 {
+            let a = p.random_free_point(&mut rng, None).unwrap();
+            let b = [
+                a[0] + rng.random_range(-4.0..4.0f32),
+                a[1] + rng.random_range(-4.0..4.0f32),
+            ];
+            let sampled_free = (0..=2000).all(|k| p.is_free(lerp(a, b, k as f32 / 2000.0)));
+            if p.segment_free(a, b) {
+                said_free += 1;
+                assert!(sampled_free, "{a:?} -> {b:?}");
+            } else if sampled_free {
+                refused_sampled_free += 1;
+            }
+        }
+        assert!(said_free > 200, "{said_free}");
+        assert!(
+            refused_sampled_free * 50 < said_free,
+            "{refused_sampled_free} of {said_free}"
+        );
     }
 
     #[test]

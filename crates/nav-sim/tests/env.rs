@@ -358,3 +358,60 @@ fn training_buildings_mix_layouts_into_the_training_maps() {
         assert!(err.to_string().contains("training_buildings"), "{err}");
     }
 }
+
+#[test]
+fn with_a_route_goal_a_controller_that_steers_for_its_goal_input_drives_the_corridor() {
+    use nav_sim::config::RouteGoal;
+    let drive = |route_goal: Option<RouteGoal>| {
+        let cfg = EnvConfig {
+            route_goal,
+            crash: CrashProtocol::RestorePose,
+            ..EnvConfig::default()
+        };
+        let mut env = NavEnv::new(cfg.clone(), corridor(&cfg)).unwrap();
+        let mut obs = env.reset(5).unwrap();
+        let first_goal = obs.goal;
+        let (mut progress, mut crashes) = (0.0f32, 0);
+        loop {
+            // Full speed, turning towards the goal input (on the spot when it is behind).
+            let [_, angle] = obs.goal;
+            let v = if angle.abs() < 0.6 { 0.5 } else { 0.0 };
+            let step = env.step([v, 2.0 * angle]).unwrap();
+            progress += step.reward.progress;
+            crashes += usize::from(step.info.crashed);
+            obs = step.observation;
+            if step.terminated || step.truncated {
+                return (first_goal, step.info.reached_goal, crashes, progress);
+            }
+        }
+    };
+    let lookahead = 2.0;
+    let (first, reached, crashes, progress) = drive(Some(RouteGoal {
+        lookahead_m: lookahead,
+    }));
+    // The goal input is a point on the route, not the goal more than 10 m away.
+    assert!(first[0] <= lookahead + 1e-4, "{first:?}");
+    assert!(reached, "the route leads to the goal ({crashes} crashes)");
+    // Progress counts the route driven: about its length times the reward scale.
+    assert!(progress > 15.0 * 20.0, "{progress}");
+    // Steering for the goal itself, the same controller never gets there.
+    let (first, reached, _, _) = drive(None);
+    assert!(first[0] > 10.0, "{first:?}");
+    assert!(!reached);
+}
+
+#[test]
+fn a_route_goal_needs_a_positive_lookahead_and_no_unknown_keys() {
+    let bad = EnvConfig {
+        route_goal: Some(nav_sim::config::RouteGoal { lookahead_m: 0.0 }),
+        ..EnvConfig::default()
+    };
+    let err = bad.validate().unwrap_err().to_string();
+    assert!(err.contains("route_goal.lookahead_m"), "{err}");
+    let err = toml::from_str::<EnvConfig>("[route_goal]\nlookahead_m = 2.0\nahead = 1.0\n")
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("ahead"), "{err}");
+    let ok: EnvConfig = toml::from_str("[route_goal]\nlookahead_m = 2.5\n").unwrap();
+    assert_eq!(ok.route_goal.map(|r| r.lookahead_m), Some(2.5));
+}

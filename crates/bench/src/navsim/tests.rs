@@ -3,6 +3,7 @@ use crate::dwa::DwaConfig;
 use crate::dwa_controller::DwaFactory;
 use crate::runner::{Controller, ControllerFactory, EvalConfig, episode_seed, evaluate, outcomes};
 use crate::stats::summarize;
+use nav_sim::route::PlannedRoute;
 use std::path::PathBuf;
 use std::sync::{Mutex, OnceLock};
 
@@ -36,7 +37,7 @@ struct Recorder {
 }
 
 impl Controller<Observation> for Recorder {
-    fn reset(&mut self, run_seed: u64, _route: Option<&[[f32; 2]]>) {
+    fn reset(&mut self, run_seed: u64, _route: Option<&PlannedRoute>) {
         self.seed = run_seed;
         self.recorded = false;
     }
@@ -144,7 +145,8 @@ fn a_scenario_run_has_a_route_from_the_start_to_the_goal_through_free_cells() {
     env.reset(3).unwrap();
     let route = env
         .route()
-        .expect("the corridor's start and goal are connected");
+        .expect("the corridor's start and goal are connected")
+        .waypoints;
     let [x, y, _] = env.robot_pose();
     let goal = env.env().goal().unwrap();
     assert!(

@@ -1,4 +1,5 @@
 use super::*;
+use nav_sim::route::PlannedRoute;
 use std::sync::Mutex;
 
 /// The first observation of a run: what pairing must keep equal across methods.
@@ -103,7 +104,7 @@ struct Constant {
 }
 
 impl Controller<ToyObservation> for Constant {
-    fn reset(&mut self, run_seed: u64, _route: Option<&[[f32; 2]]>) {
+    fn reset(&mut self, run_seed: u64, _route: Option<&PlannedRoute>) {
         self.seed = run_seed;
         self.first = None;
     }
@@ -287,7 +288,7 @@ struct FailsInRunTwo {
 }
 
 impl Controller<ToyObservation> for FailsInRunTwo {
-    fn reset(&mut self, run_seed: u64, _route: Option<&[[f32; 2]]>) {
+    fn reset(&mut self, run_seed: u64, _route: Option<&PlannedRoute>) {
         self.seed = run_seed;
         self.steps = 0;
     }

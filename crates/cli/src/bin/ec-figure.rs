@@ -148,7 +148,7 @@ fn scenario_scene(args: &Args, file: &Path) -> Result<Scene> {
     env.reset(args.seed)?;
     let factory = DwaFactory::following_routes(DwaConfig::default(), 1.5)?;
     let mut controller = ControllerFactory::<nav_sim::env::Observation>::make(&factory);
-    controller.reset(args.seed, env.route().as_deref());
+    controller.reset(args.seed, env.route().as_ref());
     for _ in 0..steps {
         let action = controller.act(env.observation(), env.robot_pose())?;
         if env.step(action)?.done {
