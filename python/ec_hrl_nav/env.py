@@ -87,14 +87,6 @@ def action_space(limits):
                       dtype=np.float32)
 
 
-def check_action(action, shape):
-    """``action`` as a float32 array of ``shape``; a wrong shape raises ``ValueError``."""
-    a = np.asarray(action, dtype=np.float32)
-    if a.shape != shape:
-        raise ValueError(f"action: expected shape {shape} (v, w), got {a.shape}")
-    return a
-
-
 class NavEnv(gym.Env):
     """The navigation simulator as a Gymnasium environment (see the module docs).
 
@@ -140,11 +132,11 @@ class NavEnv(gym.Env):
         return obs, info
 
     def step(self, action):
-        v, w = check_action(action, (2,)).tolist()
-        # The native step builds Gymnasium's (obs, reward, terminated, truncated, info): the
-        # hot path stays in one call. info: TERM_NAMES, then crashed, reached_goal, crashes,
-        # path_length, steps.
-        return self._native.step(v, w)
+        # The native step checks the action (a float32 array of shape (2,) is read as it is,
+        # anything else converted by numpy, another shape a ValueError) and builds
+        # Gymnasium's (obs, reward, terminated, truncated, info): the hot path is one call.
+        # info: TERM_NAMES, then crashed, reached_goal, crashes, path_length, steps.
+        return self._native.step(action)
 
     def render(self):
         if self.render_mode != "rgb_array":

@@ -5,16 +5,23 @@
   ``step_rate`` (the same command cycle, a reset with the next seed at every episode end,
   weights 0.1): its rate divided by the Rust one is what Python costs per step;
 - ``vector``: ``NavVectorEnv`` with ``--worlds`` worlds on 1 and on 2 threads (world steps
-  per second; random commands, next-step autoreset).
+  per second; random commands, next-step autoreset);
+- ``pairs``: ``--pairs`` runs of ``single`` and of the Rust ``step_rate`` binary
+  (``--rust-bin``), each in its own process, alternating which goes first; prints both median
+  rates and their ratio (on a shared machine single pairs vary by tens of percent).
 
     python bench_steps.py single --steps 20000 [--scenario configs/scenarios/corridor.toml]
     python bench_steps.py vector --worlds 16 --steps 2000 [--scenario ...]
+    python bench_steps.py pairs --pairs 16 --steps 30000 --rust-bin target/release/examples/step_rate [--scenario ...]
 
 Prints one JSON line per measurement.
 """
 
 import argparse
 import json
+import statistics
+import subprocess
+import sys
 import time
 
 import numpy as np
@@ -64,15 +71,42 @@ def vector(args):
         del venv
 
 
+def pairs(args):
+    scenario = ["--scenario", args.scenario] if args.scenario else []
+    rust_cmd = [args.rust_bin, "--steps", str(args.steps), *scenario]
+    python_cmd = [sys.executable, __file__, "single", "--steps", str(args.steps), *scenario]
+    run = lambda cmd: json.loads(subprocess.run(cmd, check=True, capture_output=True,
+                                                text=True).stdout.strip().splitlines()[-1])
+    rust, python = [], []
+    for k in range(args.pairs):
+        first, second = (rust_cmd, python_cmd) if k % 2 == 0 else (python_cmd, rust_cmd)
+        a, b = run(first), run(second)
+        r, p = (a, b) if k % 2 == 0 else (b, a)
+        if r["reward_sum"] != p["reward_sum"]:
+            raise SystemExit(f"pair {k}: the runners stepped different episodes")
+        rust.append(r["steps_per_s"])
+        python.append(p["steps_per_s"])
+    ratios = [p / r for r, p in zip(rust, python)]
+    print(json.dumps({"source": str(args.scenario or "training_maps"), "pairs": args.pairs,
+                      "steps": args.steps, "rust_median": statistics.median(rust),
+                      "python_median": statistics.median(python),
+                      "ratio_of_medians": round(statistics.median(python)
+                                                / statistics.median(rust), 3),
+                      "median_ratio": round(statistics.median(ratios), 3),
+                      "ratios": [round(x, 2) for x in ratios]}))
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("mode", choices=["single", "vector"])
+    p.add_argument("mode", choices=["single", "vector", "pairs"])
     p.add_argument("--steps", type=int, default=20000)
     p.add_argument("--worlds", type=int, default=16)
     p.add_argument("--threads", type=int, nargs="+", default=[1, 2])
     p.add_argument("--scenario")
+    p.add_argument("--pairs", type=int, default=16)
+    p.add_argument("--rust-bin", default="target/release/examples/step_rate")
     args = p.parse_args()
-    single(args) if args.mode == "single" else vector(args)
+    {"single": single, "vector": vector, "pairs": pairs}[args.mode](args)
 
 
 if __name__ == "__main__":

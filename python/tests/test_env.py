@@ -180,9 +180,21 @@ def test_bad_actions_are_value_errors():
     env.reset(seed=0)
     with pytest.raises(ValueError, match="shape"):
         env.step(np.float32([0.1, 0.0, 0.3]))
+    with pytest.raises(ValueError, match=r"shape \(2,\) \(v, w\), got \(1, 2\)"):
+        env.step([[0.1, 0.0]])
     # Non-finite commands count as zero, as in the Rust env.
     obs, *_ = env.step(np.float32([np.nan, np.inf]))
     assert obs["state"].tolist() == [0.0, 0.0]
+
+
+def test_any_array_like_action_steps_as_its_float32_array():
+    a, b = NavEnv(scenario=CORRIDOR), NavEnv(scenario=CORRIDOR)
+    a.reset(seed=3)
+    b.reset(seed=3)
+    for cmd in [(0.4, 0.3), (0.5, -0.2), (0.123456789, 0.1)]:
+        oa = a.step(np.float32(cmd))[0]
+        ob = b.step(list(cmd))[0]
+        assert all(np.array_equal(oa[k], ob[k]) for k in oa)
 
 
 def test_default_config_is_documented():

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use hrl::weights::{SkillWeights, WEIGHT_COUNT};
 use nav_sim::env::{NavEnv, Observation};
-use numpy::{PyArray1, PyArray3};
+use numpy::{PyArray1, PyArray3, PyArrayMethods, PyUntypedArray, PyUntypedArrayMethods};
 use pyo3::intern;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -72,6 +72,43 @@ fn observation_dict<'py>(
         dict.set_item(intern!(py, "ec"), ec)?;
     }
     Ok(dict)
+}
+
+/// The command `(v, w)` of an action: a float32 array of shape (2,) is read as it is,
+/// anything else goes through `numpy.asarray(action, dtype=float32)` first; another shape is
+/// a `ValueError` that names it.
+fn action_pair(action: &Bound<'_, PyAny>) -> PyResult<[f32; 2]> {
+    let converted;
+    let array = match action.cast::<PyArray1<f32>>() {
+        Ok(array) => array,
+        Err(_) => {
+            let py = action.py();
+            let asarray = py
+                .import(intern!(py, "numpy"))?
+                .getattr(intern!(py, "asarray"))?;
+            let any = asarray.call1((action, intern!(py, "float32")))?;
+            let untyped = any.cast::<PyUntypedArray>()?;
+            if untyped.ndim() != 1 {
+                return Err(shape_error(untyped.shape()));
+            }
+            converted = any.cast_into::<PyArray1<f32>>()?;
+            &converted
+        }
+    };
+    match (array.len(), array.get_owned(0), array.get_owned(1)) {
+        (2, Some(v), Some(w)) => Ok([v, w]),
+        _ => Err(shape_error(array.shape())),
+    }
+}
+
+/// The error for an action of `shape`, written as numpy writes shapes.
+fn shape_error(shape: &[usize]) -> PyErr {
+    let dims: Vec<String> = shape.iter().map(usize::to_string).collect();
+    let tuple = match dims.as_slice() {
+        [one] => format!("({one},)"),
+        _ => format!("({})", dims.join(", ")),
+    };
+    value_error(format!("action: expected shape (2,) (v, w), got {tuple}"))
 }
 
 /// The single environment behind `ec_hrl_nav.NavEnv`.
@@ -143,10 +180,12 @@ impl NativeEnv {
         observation_dict(py, &obs, ec, &self.weights)
     }
 
-    /// Applies `(v, w)` for one control period (clipped to the limits; non-finite counts as
-    /// 0); returns `(observation, reward, terminated, truncated, info)` with the six
-    /// unweighted reward terms and the episode's counters in `info`.
-    fn step<'py>(&mut self, py: Python<'py>, v: f32, w: f32) -> PyResult<PyStep<'py>> {
+    /// Applies the action `(v, w)` (anything numpy makes a float32 array of shape (2,) of)
+    /// for one control period (clipped to the limits; non-finite counts as 0); returns
+    /// `(observation, reward, terminated, truncated, info)` with the six unweighted reward
+    /// terms and the episode's counters in `info`.
+    fn step<'py>(&mut self, py: Python<'py>, action: &Bound<'py, PyAny>) -> PyResult<PyStep<'py>> {
+        let [v, w] = action_pair(action)?;
         let env = &mut self.env;
         let spec = &self.spec;
         let (step, ec) = py
