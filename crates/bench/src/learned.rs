@@ -3,6 +3,7 @@
 use hrl::controller::BaselineController;
 use hrl::controller::Navigator;
 use hrl::error::HrlError;
+use nav_sim::config::EnvConfig;
 use nav_sim::env::Observation;
 
 use crate::runner::{Action, Controller, ControllerError, ControllerFactory};
@@ -47,6 +48,72 @@ impl LearnedDriver for BaselineController {
     }
 }
 
+/// Turning in place toward a steered-for point that lies far to the side or behind, before
+/// the policy drives on: the rotation shim that Nav2's controller server puts in front of
+/// its path-following controllers. It only turns where the scan shows the footprint room to
+/// sweep about its turning point.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RotationShim {
+    /// Turning starts once the point lies more than this far off the heading (rad)...
+    pub start_rad: f32,
+    /// ...and stops once it lies within this (rad).
+    pub stop_rad: f32,
+    /// Turn rate while turning (rad/s).
+    pub turn_rate: f32,
+    /// Nearest scan return that still lets the robot turn (m): the footprint's reach about
+    /// its turning point with a margin.
+    pub room_m: f32,
+}
+
+/// Turning angles that cannot work: the start must be finite, above the stop and at most
+/// half a turn, the stop at least 0.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+#[error(
+    "turning in place above {start_deg} degrees until within {stop_deg}: the start must lie above the stop (at least 0) and at most at 180 degrees"
+)]
+pub struct RotationShimError {
+    /// The start angle asked for (degrees).
+    pub start_deg: f32,
+    /// The stop angle asked for (degrees).
+    pub stop_deg: f32,
+}
+
+impl RotationShim {
+    /// Room kept beyond the footprint's reach while turning in place (m).
+    pub const MARGIN_M: f32 = 0.1;
+
+    /// A shim for `config`'s robot that turns at its top rate once the point is more than
+    /// `start_deg` degrees off the heading, until it is within `stop_deg`.
+    pub fn for_robot(
+        config: &EnvConfig,
+        start_deg: f32,
+        stop_deg: f32,
+    ) -> Result<Self, RotationShimError> {
+        if !(stop_deg >= 0.0 && start_deg > stop_deg && start_deg <= 180.0) {
+            return Err(RotationShimError {
+                start_deg,
+                stop_deg,
+            });
+        }
+        Ok(Self {
+            start_rad: start_deg.to_radians(),
+            stop_rad: stop_deg.to_radians(),
+            turn_rate: config.robot.w_max,
+            room_m: config.footprint.bounding_radius() + Self::MARGIN_M,
+        })
+    }
+
+    /// The turn in place for a point at `angle` (rad, positive to the left), or `None` to
+    /// let the policy drive; `turning` says whether the last step turned and is updated.
+    fn command(&self, angle: f32, scan: &[f32], turning: &mut bool) -> Option<[f32; 2]> {
+        let off = angle.abs();
+        let wanted = off > self.start_rad || (*turning && off > self.stop_rad);
+        let room = scan.iter().all(|&r| !(r < self.room_m));
+        *turning = wanted && room;
+        turning.then(|| [0.0, self.turn_rate.copysign(angle)])
+    }
+}
+
 /// Makes controllers that share one loaded driver (its policies are shared; each controller
 /// keeps its own run state).
 #[derive(Debug, Clone)]
@@ -54,6 +121,8 @@ pub struct LearnedFactory<D> {
     prototype: D,
     /// Set when the controllers steer along each run's route.
     follower: Option<RouteFollower>,
+    /// Set when they turn in place toward a route point far off their heading.
+    shim: Option<RotationShim>,
 }
 
 impl<D: LearnedDriver> LearnedFactory<D> {
@@ -62,6 +131,7 @@ impl<D: LearnedDriver> LearnedFactory<D> {
         Self {
             prototype,
             follower: None,
+            shim: None,
         }
     }
 
@@ -72,7 +142,17 @@ impl<D: LearnedDriver> LearnedFactory<D> {
         Ok(Self {
             prototype,
             follower: Some(RouteFollower::new(lookahead_m)?),
+            shim: None,
         })
+    }
+
+    /// The same controllers turning in place with `shim` where the route's point lies far
+    /// off their heading (only when following routes).
+    pub fn with_rotation_shim(self, shim: RotationShim) -> Self {
+        Self {
+            shim: Some(shim),
+            ..self
+        }
     }
 }
 
@@ -81,6 +161,8 @@ impl<D: LearnedDriver> ControllerFactory<Observation> for LearnedFactory<D> {
         Box::new(LearnedController {
             driver: self.prototype.clone(),
             follower: self.follower.clone(),
+            shim: self.shim,
+            turning: false,
             steered: None,
         })
     }
@@ -90,6 +172,9 @@ impl<D: LearnedDriver> ControllerFactory<Observation> for LearnedFactory<D> {
 struct LearnedController<D> {
     driver: D,
     follower: Option<RouteFollower>,
+    shim: Option<RotationShim>,
+    /// The last step turned in place.
+    turning: bool,
     /// The observation with its goal replaced by the route's point, when following routes.
     steered: Option<Observation>,
 }
@@ -98,6 +183,7 @@ impl<D: LearnedDriver> Controller<Observation> for LearnedController<D> {
     fn reset(&mut self, _run_seed: u64, route: Option<&PlannedRoute>) {
         // The deployed policies are deterministic: nothing to seed.
         self.driver.reset();
+        self.turning = false;
         if let Some(follower) = &mut self.follower {
             follower.reset(route);
         }
@@ -119,7 +205,15 @@ impl<D: LearnedDriver> Controller<Observation> for LearnedController<D> {
                 &*steered
             }
         };
+        // The driver sees every observation, so its state runs on while the shim turns.
         let [v, w] = self.driver.act(seen)?;
+        let turn = match (&self.shim, &self.follower) {
+            (Some(shim), Some(_)) => {
+                shim.command(seen.goal[1], &seen.scan.ranges, &mut self.turning)
+            }
+            _ => None,
+        };
+        let [v, w] = turn.unwrap_or([v, w]);
         Ok(Action { v, w })
     }
 

@@ -33,6 +33,8 @@ pub struct EvalPlan<'a> {
     pub protocols: &'a [Protocol],
     /// How many runs per method to draw on the map.
     pub figure_runs: usize,
+    /// With a suite: how many failed runs per method to draw, each on its own layout.
+    pub figure_failures: usize,
     /// How many runs per method to write as animated GIFs.
     pub animate: usize,
     /// Folder for figures.
@@ -48,6 +50,17 @@ pub struct MethodRuns {
     pub protocol: Protocol,
     /// Per run, in run order.
     pub runs: Vec<RunMetrics>,
+}
+
+/// What the evaluation of one suite gives: the rows per family and overall, and every run,
+/// protocols outermost, then methods.
+#[derive(Debug, Clone, Default)]
+pub struct SuiteResults {
+    /// Rates, path lengths and SPL per method, protocol and family, then `all`.
+    pub rows: Vec<SuiteRow>,
+    /// The runs of each method on each layout (named by [`MethodRuns::method`] and the
+    /// layout's name).
+    pub runs: Vec<(String, MethodRuns)>,
 }
 
 /// What the evaluation of one scenario gives; each list has protocols outermost, then
@@ -268,14 +281,14 @@ where
 
 /// Evaluates every method of `methods` on every layout of `suite` (`plan.runs` runs per
 /// layout) under every protocol of the plan, draws the first runs of each method on the
-/// first layout of each family, and returns the rows per family and overall, protocols
-/// outermost, then methods.
+/// first layout of each family and its first failed runs on their layouts, and returns the
+/// rows per family and overall with every run.
 pub fn evaluate_suite_methods(
     suite: &Suite,
     methods: &Selected,
     plan: &EvalPlan<'_>,
-) -> Result<Vec<SuiteRow>> {
-    let mut rows = Vec::new();
+) -> Result<SuiteResults> {
+    let mut results = SuiteResults::default();
     let runs = plan.runs * suite.layouts.len();
     for &protocol in plan.protocols {
         let config = eval_config(plan.runs, plan.seed, protocol);
@@ -294,30 +307,56 @@ pub fn evaluate_suite_methods(
                     all.spl
                 ));
             }
+            let mut drawn: Vec<(usize, &[RunRecord])> = Vec::new();
             if plan.figure_runs > 0 {
                 for family in suite.families() {
-                    let Some(j) = suite
+                    if let Some(j) = suite
                         .layouts
                         .iter()
                         .position(|l| l.generated().family == family)
-                    else {
-                        continue;
-                    };
-                    let layout = &suite.layouts[j];
-                    let name = layout.generated().name();
-                    let file = format!("{}-{name}-{protocol}-{}", suite.name, method.slug());
-                    let title = format!("{} {name} {protocol}", method.label());
-                    let shown = &records[j][..plan.figure_runs.min(records[j].len())];
-                    let svg = figure(&title, layout, shown);
-                    let png = svg_to_png(&svg).with_context(|| format!("drawing {file}.png"))?;
-                    write_atomic(&plan.out.join(format!("{file}.svg")), svg.as_bytes())?;
-                    write_atomic(&plan.out.join(format!("{file}.png")), &png)?;
+                    {
+                        drawn.push((j, &records[j][..plan.figure_runs.min(records[j].len())]));
+                    }
                 }
             }
-            rows.extend(method_rows);
+            let failed = records.iter().enumerate().flat_map(|(j, layout_records)| {
+                layout_records
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, r)| !r.outcome.success)
+                    .map(move |(k, _)| (j, &layout_records[k..=k]))
+            });
+            drawn.extend(failed.take(plan.figure_failures));
+            for (j, shown) in drawn {
+                let layout = &suite.layouts[j];
+                let name = layout.generated().name();
+                let mut file = format!("{}-{name}-{protocol}-{}", suite.name, method.slug());
+                let mut title = format!("{} {name} {protocol}", method.label());
+                if let [only] = shown
+                    && !only.outcome.success
+                {
+                    file.push_str(&format!("-failed-run{}", only.run));
+                    title.push_str(&format!(", run {} (failed)", only.run));
+                }
+                let svg = figure(&title, layout, shown);
+                let png = svg_to_png(&svg).with_context(|| format!("drawing {file}.png"))?;
+                write_atomic(&plan.out.join(format!("{file}.svg")), svg.as_bytes())?;
+                write_atomic(&plan.out.join(format!("{file}.png")), &png)?;
+            }
+            for (layout, layout_records) in suite.layouts.iter().zip(&records) {
+                results.runs.push((
+                    layout.generated().name(),
+                    MethodRuns {
+                        method: method.label().to_string(),
+                        protocol,
+                        runs: layout_records.iter().map(RunMetrics::of).collect(),
+                    },
+                ));
+            }
+            results.rows.extend(method_rows);
         }
     }
-    Ok(rows)
+    Ok(results)
 }
 
 /// The first runs drawn on the scenario's map.
@@ -386,6 +425,7 @@ mod tests {
             seed: 0,
             protocols: &[Protocol::Paper],
             figure_runs: 0,
+            figure_failures: 0,
             animate: 0,
             out: &out,
         };

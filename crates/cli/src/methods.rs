@@ -5,13 +5,14 @@
 
 use bench::dwa::{DwaConfig, DwaConfigError};
 use bench::dwa_controller::DwaFactory;
-use bench::learned::LearnedFactory;
+use bench::learned::{LearnedFactory, RotationShim, RotationShimError};
 use bench::runner::ControllerFactory;
 use clap::ValueEnum;
 use hrl::config::Stage;
 use hrl::controller::{BaselineController, LowLevelController, Navigator};
 use hrl::model::ModelCard;
 use hrl::weights::SkillWeights;
+use nav_sim::config::EnvConfig;
 use nav_sim::env::Observation;
 use nav_sim::route::LookaheadError;
 use std::path::{Path, PathBuf};
@@ -66,6 +67,33 @@ pub const ROUTE_LOOKAHEAD_M: f32 = 1.5;
 /// metres (chosen on the validation suite, docs/RESULTS.md).
 pub const LEARNED_ROUTE_LOOKAHEAD_M: f32 = 2.0;
 
+/// The learned route methods turn in place once the route's point lies more than this many
+/// degrees off their heading, by default (chosen on the validation suite, docs/RESULTS.md).
+pub const TURN_ABOVE_DEG: f32 = 90.0;
+
+/// A turn in place ends once the route's point lies within this many degrees of the heading.
+pub const TURN_STOP_DEG: f32 = 20.0;
+
+/// How the methods that follow routes follow them.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RouteOptions {
+    /// Metres ahead on the route to steer for, in place of each method's default.
+    pub lookahead_m: Option<f32>,
+    /// The learned route methods (`hrl-route`, `ec-hrl-route`, `low-level-route`) turn in
+    /// place while the route's point lies more than this many degrees off their heading
+    /// (until within [`TURN_STOP_DEG`]; [`RotationShim`]); `None`: they never do.
+    pub turn_above_deg: Option<f32>,
+}
+
+impl Default for RouteOptions {
+    fn default() -> Self {
+        Self {
+            lookahead_m: None,
+            turn_above_deg: Some(TURN_ABOVE_DEG),
+        }
+    }
+}
+
 /// The skill weights of [`Method::LowLevel`].
 pub const FIXED_WEIGHTS: [f32; 5] = [0.1; 5];
 
@@ -95,6 +123,14 @@ pub enum MethodError {
         method: &'static str,
         /// What is wrong.
         cause: LookaheadError,
+    },
+    /// Its turn in place is unusable.
+    #[error("{method}: {cause}")]
+    TurnInPlace {
+        /// Display name of the method.
+        method: &'static str,
+        /// What is wrong.
+        cause: RotationShimError,
     },
     /// The model files exist but cannot be used.
     #[error("{method}: {problem}")]
@@ -198,14 +234,16 @@ impl Method {
     }
 
     /// A factory of this method's controllers, reading its model from `models` if it has one;
-    /// a method that follows routes steers `lookahead_m` ahead when given, its
-    /// [`Method::route_lookahead_m`] otherwise.
+    /// a method that follows routes does so as `route` says (its lookahead, when not given
+    /// there, is its [`Method::route_lookahead_m`]).
     pub fn load(
         self,
         models: &Path,
-        lookahead_m: Option<f32>,
+        route: &RouteOptions,
     ) -> Result<Box<dyn ControllerFactory<Observation>>, MethodError> {
-        let lookahead = self.route_lookahead_m().map(|m| lookahead_m.unwrap_or(m));
+        let lookahead = self
+            .route_lookahead_m()
+            .map(|m| route.lookahead_m.unwrap_or(m));
         let Some(file) = self.model_file() else {
             let factory = match lookahead {
                 Some(m) => DwaFactory::following_routes(DwaConfig::default(), m),
@@ -237,7 +275,8 @@ impl Method {
                 card.stage
             )));
         }
-        self.learned_factory(&path, &models.join(LOW_LEVEL_FILE), lookahead)
+        let turn_above = lookahead.and(route.turn_above_deg);
+        self.learned_factory(&path, &models.join(LOW_LEVEL_FILE), lookahead, turn_above)
     }
 
     /// The mapless method whose policy a training stage writes.
@@ -253,12 +292,14 @@ impl Method {
 
     /// A factory of this learned method's controllers from the policy at `path` (with the
     /// low level at `low` under a high level), steering `lookahead` metres ahead on the route
-    /// when given.
+    /// when given, and then turning in place while the route's point lies more than
+    /// `turn_above_deg` degrees off the heading, when given.
     pub fn learned_factory(
         self,
         path: &Path,
         low: &Path,
         lookahead: Option<f32>,
+        turn_above_deg: Option<f32>,
     ) -> Result<Box<dyn ControllerFactory<Observation>>, MethodError> {
         let model_error = |e: &dyn std::fmt::Display| MethodError::Model {
             method: self.label(),
@@ -281,16 +322,24 @@ impl Method {
                 } else {
                     Navigator::load_hierarchy(path, low, &device).map_err(|e| model_error(&e))?
                 };
-                let factory = match lookahead {
-                    Some(m) => LearnedFactory::following_routes(navigator, m).map_err(|cause| {
-                        MethodError::Lookahead {
-                            method: self.label(),
-                            cause,
-                        }
-                    })?,
-                    None => LearnedFactory::new(navigator),
+                let Some(m) = lookahead else {
+                    return Ok(Box::new(LearnedFactory::new(navigator)));
                 };
-                Ok(Box::new(factory))
+                let factory = LearnedFactory::following_routes(navigator, m).map_err(|cause| {
+                    MethodError::Lookahead {
+                        method: self.label(),
+                        cause,
+                    }
+                })?;
+                let Some(start) = turn_above_deg else {
+                    return Ok(Box::new(factory));
+                };
+                let shim = RotationShim::for_robot(&EnvConfig::default(), start, TURN_STOP_DEG)
+                    .map_err(|cause| MethodError::TurnInPlace {
+                        method: self.label(),
+                        cause,
+                    })?;
+                Ok(Box::new(factory.with_rotation_shim(shim)))
             }
             Method::Long | Method::Gring => {
                 let controller =
@@ -308,18 +357,18 @@ impl Method {
 pub type Selected = Vec<(Method, Box<dyn ControllerFactory<Observation>>)>;
 
 /// The methods to evaluate: those named, each of which must load, or, when none is named,
-/// every method that loads; the others are returned as warnings. `lookahead_m`, when given,
-/// replaces the route lookahead of every method that follows routes.
+/// every method that loads; the others are returned as warnings. The methods that follow
+/// routes do so as `route` says.
 pub fn select(
     named: &[Method],
     models: &Path,
-    lookahead_m: Option<f32>,
+    route: &RouteOptions,
 ) -> Result<(Selected, Vec<MethodError>), MethodError> {
     let mut chosen = Vec::new();
     let mut skipped = Vec::new();
     if named.is_empty() {
         for m in Method::ALL.into_iter().filter(|m| m.by_default()) {
-            match m.load(models, lookahead_m) {
+            match m.load(models, route) {
                 Ok(f) => chosen.push((m, f)),
                 Err(e) => skipped.push(e),
             }
@@ -329,7 +378,7 @@ pub fn select(
         unique.sort_by_key(|m| Method::ALL.iter().position(|a| a == m));
         unique.dedup();
         for m in unique {
-            chosen.push((m, m.load(models, lookahead_m)?));
+            chosen.push((m, m.load(models, route)?));
         }
     }
     Ok((chosen, skipped))
@@ -342,13 +391,17 @@ mod tests {
     #[test]
     fn unnamed_methods_without_models_are_skipped_named_ones_fail() {
         let models = Path::new("no-such-models-folder");
-        let (chosen, skipped) = select(&[], models, None).unwrap();
+        let (chosen, skipped) = select(&[], models, &RouteOptions::default()).unwrap();
         let chosen: Vec<Method> = chosen.iter().map(|(method, _)| *method).collect();
         assert_eq!(chosen, [Method::Dwa, Method::DwaRoute]);
         assert_eq!(skipped.len(), 4);
-        let err = select(&[Method::Dwa, Method::EcHrl], models, None)
-            .err()
-            .unwrap();
+        let err = select(
+            &[Method::Dwa, Method::EcHrl],
+            models,
+            &RouteOptions::default(),
+        )
+        .err()
+        .unwrap();
         let text = err.to_string();
         assert!(
             text.contains("EC-HRL") && text.contains("ec_hrl.policy"),
@@ -367,9 +420,11 @@ mod tests {
     #[test]
     fn the_low_level_ablation_runs_only_when_named() {
         let models = Path::new("no-such-models-folder");
-        let (_, skipped) = select(&[], models, None).unwrap();
+        let (_, skipped) = select(&[], models, &RouteOptions::default()).unwrap();
         assert!(skipped.iter().all(|e| !e.to_string().contains("Low level")));
-        let err = select(&[Method::LowLevel], models, None).err().unwrap();
+        let err = select(&[Method::LowLevel], models, &RouteOptions::default())
+            .err()
+            .unwrap();
         assert!(err.to_string().contains("low_level.policy"), "{err}");
     }
 
@@ -403,34 +458,71 @@ mod tests {
                 )
                 .unwrap();
             }
-            let err = method.load(&dir, None).err().unwrap().to_string();
+            let err = method
+                .load(&dir, &RouteOptions::default())
+                .err()
+                .unwrap()
+                .to_string();
             assert!(
                 err.contains(&format!("{file}.policy")) && err.contains(stage),
                 "{method:?}: {err}"
             );
-            assert!(method.load(&shipped, None).is_ok(), "{method:?}");
+            assert!(
+                method.load(&shipped, &RouteOptions::default()).is_ok(),
+                "{method:?}"
+            );
         }
         std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]
-    fn route_methods_load_the_hierarchy_and_check_their_lookahead() {
+    fn route_methods_load_the_hierarchy_and_check_their_lookahead_and_turn() {
         let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models");
-        for m in [Method::EcHrlRoute, Method::HrlRoute] {
+        let options = |lookahead_m, turn_above_deg| RouteOptions {
+            lookahead_m,
+            turn_above_deg,
+        };
+        for m in [Method::EcHrlRoute, Method::HrlRoute, Method::LowLevelRoute] {
             assert!(!m.by_default());
-            assert!(m.load(&shipped, None).is_ok());
-            let err = m.load(&shipped, Some(-1.0)).err().unwrap().to_string();
+            assert!(m.load(&shipped, &RouteOptions::default()).is_ok());
+            assert!(m.load(&shipped, &options(None, None)).is_ok());
+            let err = m
+                .load(&shipped, &options(Some(-1.0), None))
+                .err()
+                .unwrap()
+                .to_string();
             assert!(
                 err.contains(m.label()) && err.contains("lookahead"),
                 "{err}"
             );
+            for bad in [TURN_STOP_DEG, 181.0, f32::NAN] {
+                let err = m
+                    .load(&shipped, &options(None, Some(bad)))
+                    .err()
+                    .unwrap()
+                    .to_string();
+                assert!(
+                    err.contains(m.label()) && err.contains("turning in place"),
+                    "{err}"
+                );
+            }
         }
-        assert!(Method::EcHrl.load(&shipped, Some(-1.0)).is_ok());
+        // Mapless methods follow no route: the route options do not concern them.
+        assert!(
+            Method::EcHrl
+                .load(&shipped, &options(Some(-1.0), Some(f32::NAN)))
+                .is_ok()
+        );
     }
 
     #[test]
     fn named_methods_come_in_table_order_once() {
-        let (chosen, _) = select(&[Method::Dwa, Method::Dwa], Path::new("."), None).unwrap();
+        let (chosen, _) = select(
+            &[Method::Dwa, Method::Dwa],
+            Path::new("."),
+            &RouteOptions::default(),
+        )
+        .unwrap();
         assert_eq!(chosen.len(), 1);
     }
 }

@@ -177,8 +177,8 @@ pub fn run(args: TrainArgs) -> Result<Finish> {
 }
 
 /// Scores a policy of the run on the config's validation suite: the mapless method of its
-/// stage (along the A* route, with the run's lookahead, when the run trains with a route
-/// goal), the paper protocol, `validation.runs` runs per layout on fixed episode seeds (the
+/// stage (along the A* route, with the run's lookahead and without turning in place, when
+/// the run trains with a route goal), the paper protocol, `validation.runs` runs per layout on fixed episode seeds (the
 /// same episodes at every validation and in every run, so that scores compare).
 struct SuiteValidator {
     suite: Suite,
@@ -211,7 +211,7 @@ impl SuiteValidator {
     fn score(&mut self, policy: &Path) -> Result<ValidationScore, String> {
         let factory = self
             .method
-            .learned_factory(policy, &self.low_level, self.lookahead_m)
+            .learned_factory(policy, &self.low_level, self.lookahead_m, None)
             .map_err(|e| e.to_string())?;
         let records = evaluate_suite(&self.suite, factory.as_ref(), &self.eval, &|| {})
             .map_err(|e| e.to_string())?;

@@ -57,6 +57,8 @@ fn a_tiny_suite_writes_family_rows_an_all_row_and_figures() {
         "json",
         "--figure-runs",
         "1",
+        "--figure-failures",
+        "5",
         "--out",
         &out_s,
     ]);
@@ -93,7 +95,41 @@ fn a_tiny_suite_writes_family_rows_an_all_row_and_figures() {
         out.join("tiny-maze-validation-0-strict-dwa-route.svg")
             .is_file()
     );
+    // One row per run, named by its layout; each failed run drawn on its own.
+    let runs = std::fs::read_to_string(out.join("runs.csv")).unwrap();
+    let lines: Vec<&str> = runs.lines().collect();
+    assert_eq!(lines.len(), 3, "{runs}");
+    assert!(lines[0].starts_with("method,scenario,protocol,run,success,"));
+    let mut failed = Vec::new();
+    for (line, layout) in lines[1..]
+        .iter()
+        .zip(["hall-validation-0", "maze-validation-0"])
+    {
+        let cells: Vec<&str> = line.split(',').collect();
+        assert_eq!(
+            &cells[..4],
+            ["DWA + A* route", layout, "strict", "0"],
+            "{line}"
+        );
+        if cells[4] == "false" {
+            failed.push(format!("tiny-{layout}-strict-dwa-route-failed-run0.png"));
+        }
+    }
+    let mut drawn: Vec<String> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.contains("-failed-run") && n.ends_with(".png"))
+        .collect();
+    drawn.sort();
+    assert_eq!(drawn, failed);
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn failure_figures_need_a_suite() {
+    let o = nav_eval(&["--method", "dwa", "--figure-failures", "1"]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--suite"));
 }
 
 #[test]

@@ -1,8 +1,8 @@
 //! Long randomised sweeps over the parsers of the files a user hands in: map YAML, PGM
 //! images and scenario TOML. Every case must end quickly in a loaded map or scenario or in an
 //! error that names the file, never in a panic, and the process's peak memory must stay far
-//! below what a hostile header declares. The sweeps take minutes, so they are ignored by
-//! default; run them with
+//! below what a hostile header declares. A short sweep of each parser runs with the ordinary
+//! tests; the long ones take minutes, so they are ignored by default: run them with
 //! `cargo test -p nav-sim --test hostile_inputs -- --ignored` (`PROPTEST_CASES` sets the cases).
 //! (The concrete faults they look for have fast tests in `map_loader.rs` and `scenarios.rs`.)
 
@@ -14,8 +14,10 @@ use nav_sim::ros_map::{MAX_MAP_CELLS, MapFrame, load_ros_map};
 use nav_sim::scenario::{MAX_SCENARIO_PEDESTRIANS, MAX_SCENARIO_STEPS, Scenario};
 use proptest::prelude::*;
 
-/// Cases per sweep, unless `PROPTEST_CASES` says otherwise.
+/// Cases per long sweep, unless `PROPTEST_CASES` says otherwise.
 const CASES: u32 = 10_000;
+/// Cases per short sweep, run with the ordinary tests.
+const QUICK_CASES: u32 = 64;
 
 fn cases() -> u32 {
     std::env::var("PROPTEST_CASES")
@@ -31,9 +33,17 @@ const CASE_TIME: Duration = Duration::from_secs(10);
 /// cases can hold, nowhere near the gigabytes their headers claim.
 const PEAK_MEMORY: u64 = 1 << 30;
 
-/// A folder of its own for each test (tests run on parallel threads).
-fn folder(test: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("nav-sim-hostile-{test}-{}", std::process::id()));
+/// A folder of its own for each kind of file and test (tests run on parallel threads, each
+/// named after its test).
+fn folder(kind: &str) -> PathBuf {
+    let test = std::thread::current()
+        .name()
+        .unwrap_or("main")
+        .replace("::", "-");
+    let dir = std::env::temp_dir().join(format!(
+        "nav-sim-hostile-{kind}-{test}-{}",
+        std::process::id()
+    ));
     std::fs::create_dir_all(&dir).unwrap();
     dir
 }
@@ -331,52 +341,98 @@ fn scenario_file() -> impl Strategy<Value = String> {
         })
 }
 
+/// A random PGM image behind a good YAML file.
+fn pgm_case(pgm: &[u8], unknown_is_occupied: bool) -> Result<(), TestCaseError> {
+    let dir = folder("pgm");
+    let frame = MapFrame {
+        unknown_is_occupied,
+        ..MapFrame::default()
+    };
+    load(&dir, GOOD_YAML, pgm, &frame)
+}
+
+/// A random map YAML file in front of a good image, its resolution scaled by `factor`.
+fn yaml_case(yaml: &str, factor: f32) -> Result<(), TestCaseError> {
+    let dir = folder("yaml");
+    let pgm = b"P5 4 3 255\n\x00\xff\x80\x00\xff\x80\x00\xff\x80\x00\xff\x80";
+    let frame = MapFrame {
+        resolution_factor: factor,
+        ..MapFrame::default()
+    };
+    load(&dir, yaml, pgm, &frame)
+}
+
+/// A random scenario file on a tiny map: a valid scenario or an error naming a field.
+fn scenario_case(text: &str) -> Result<(), TestCaseError> {
+    let dir = folder("scenario");
+    write_tiny_map(&dir);
+    let file = dir.join("s.toml");
+    std::fs::write(&file, text).unwrap();
+    let started = Instant::now();
+    match Scenario::load(&file, &EnvConfig::default()) {
+        Ok(s) => {
+            prop_assert!((1..=MAX_SCENARIO_STEPS).contains(&s.max_steps));
+            prop_assert!(s.routes.len() <= MAX_SCENARIO_PEDESTRIANS);
+            prop_assert!(s.goal_radius.is_finite() && s.goal_radius > 0.0);
+            prop_assert!(!s.name.trim().is_empty());
+            for p in [s.start, s.goal]
+                .into_iter()
+                .chain(s.routes.iter().flat_map(|r| [r.0, r.1]))
+            {
+                prop_assert!(s.world.planner.is_free(p), "{p:?}");
+            }
+        }
+        Err(e) => {
+            let msg = e.to_string();
+            prop_assert!(msg.contains("s.toml: field `"), "{msg}");
+        }
+    }
+    check_budget(started, "scenario")
+}
+
+/// Resolution factors tried on the YAML files.
+fn factors() -> impl Strategy<Value = f32> {
+    prop_oneof![Just(1.0_f32), 1e-3_f32..1e3, Just(1e37), Just(f32::MAX)]
+}
+
+// A short sweep of each parser with the ordinary tests.
+proptest! {
+    #![proptest_config(ProptestConfig { cases: QUICK_CASES, ..ProptestConfig::default() })]
+
+    #[test]
+    fn a_few_random_pgm_files(pgm in pgm_file(), unknown_is_occupied in any::<bool>()) {
+        pgm_case(&pgm, unknown_is_occupied)?;
+    }
+
+    #[test]
+    fn a_few_random_map_yaml_files(yaml in yaml_file(), factor in factors()) {
+        yaml_case(&yaml, factor)?;
+    }
+
+    #[test]
+    fn a_few_random_scenario_files(text in scenario_file()) {
+        scenario_case(&text)?;
+    }
+}
+
 proptest! {
     #![proptest_config(ProptestConfig { cases: cases(), ..ProptestConfig::default() })]
 
     #[test]
     #[ignore = "long sweep: run with --ignored"]
     fn any_pgm_gives_a_bounded_grid_or_an_error(pgm in pgm_file(), unknown_is_occupied in any::<bool>()) {
-        let dir = folder("pgm");
-        let frame = MapFrame { unknown_is_occupied, ..MapFrame::default() };
-        load(&dir, GOOD_YAML, &pgm, &frame)?;
+        pgm_case(&pgm, unknown_is_occupied)?;
     }
 
     #[test]
     #[ignore = "long sweep: run with --ignored"]
-    fn any_map_yaml_gives_a_bounded_grid_or_an_error(
-        yaml in yaml_file(),
-        factor in prop_oneof![Just(1.0_f32), 1e-3_f32..1e3, Just(1e37), Just(f32::MAX)],
-    ) {
-        let dir = folder("yaml");
-        let pgm = b"P5 4 3 255\n\x00\xff\x80\x00\xff\x80\x00\xff\x80\x00\xff\x80";
-        let frame = MapFrame { resolution_factor: factor, ..MapFrame::default() };
-        load(&dir, &yaml, pgm, &frame)?;
+    fn any_map_yaml_gives_a_bounded_grid_or_an_error(yaml in yaml_file(), factor in factors()) {
+        yaml_case(&yaml, factor)?;
     }
 
     #[test]
     #[ignore = "long sweep: run with --ignored"]
     fn any_scenario_gives_a_valid_scenario_or_an_error(text in scenario_file()) {
-        let dir = folder("scenario");
-        write_tiny_map(&dir);
-        let file = dir.join("s.toml");
-        std::fs::write(&file, &text).unwrap();
-        let started = Instant::now();
-        match Scenario::load(&file, &EnvConfig::default()) {
-            Ok(s) => {
-                prop_assert!((1..=MAX_SCENARIO_STEPS).contains(&s.max_steps));
-                prop_assert!(s.routes.len() <= MAX_SCENARIO_PEDESTRIANS);
-                prop_assert!(s.goal_radius.is_finite() && s.goal_radius > 0.0);
-                prop_assert!(!s.name.trim().is_empty());
-                for p in [s.start, s.goal].into_iter().chain(s.routes.iter().flat_map(|r| [r.0, r.1])) {
-                    prop_assert!(s.world.planner.is_free(p), "{p:?}");
-                }
-            }
-            Err(e) => {
-                let msg = e.to_string();
-                prop_assert!(msg.contains("s.toml: field `"), "{msg}");
-            }
-        }
-        check_budget(started, "scenario")?;
+        scenario_case(&text)?;
     }
 }

@@ -11,8 +11,8 @@ use bench::suite::{Suite, SuiteRow};
 use bench::table::{csv, json_lines, markdown, suite_csv, suite_json_lines, suite_markdown};
 use clap::{Parser, ValueEnum};
 use fileio::write_atomic;
-use nav_cli::eval::{EvalPlan, evaluate_scenario, evaluate_suite_methods};
-use nav_cli::methods::{Method, Selected, select};
+use nav_cli::eval::{EvalPlan, SuiteResults, evaluate_scenario, evaluate_suite_methods};
+use nav_cli::methods::{Method, RouteOptions, Selected, select};
 use nav_sim::config::EnvConfig;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -61,6 +61,10 @@ struct Args {
     /// Runs per method drawn on the map (with --suite: on the first layout of each family).
     #[arg(long, default_value_t = 10)]
     figure_runs: usize,
+    /// With --suite: failed runs per method (the first K, in suite order) drawn each on its
+    /// own layout.
+    #[arg(long, default_value_t = 0, value_name = "K", requires = "suite")]
+    figure_failures: usize,
     /// Runs per method (the first K) written as animated GIFs.
     #[arg(long, default_value_t = 0, value_name = "K")]
     animate: usize,
@@ -68,6 +72,25 @@ struct Args {
     /// ec-hrl-route) steer for, in place of each one's default.
     #[arg(long)]
     route_lookahead: Option<f32>,
+    /// The learned route methods (hrl-route, ec-hrl-route, low-level-route) turn in place
+    /// toward the route's point once it lies more than DEG degrees off their heading, until
+    /// it is within 20 (where the scan leaves the footprint room to turn); `off`: never.
+    #[arg(long, value_name = "DEG|off", default_value = "90", value_parser = turn_above)]
+    turn_in_place: TurnInPlace,
+}
+
+/// The `--turn-in-place` setting: an angle in degrees, or none.
+#[derive(Debug, Clone, Copy)]
+struct TurnInPlace(Option<f32>);
+
+/// Parses `--turn-in-place`: `off`, or a number of degrees (checked when the methods load).
+fn turn_above(text: &str) -> Result<TurnInPlace, String> {
+    if text == "off" {
+        return Ok(TurnInPlace(None));
+    }
+    text.parse::<f32>()
+        .map(|deg| TurnInPlace(Some(deg)))
+        .map_err(|_| format!("`{text}` is neither a number of degrees nor `off`"))
 }
 
 /// Runs per layout of a suite when --runs is not given.
@@ -113,7 +136,11 @@ fn run(args: Args) -> Result<()> {
         ProtocolChoice::Strict => &[Protocol::Strict],
         ProtocolChoice::Both => &Protocol::ALL,
     };
-    let (methods, skipped) = select(&args.method, &args.models, args.route_lookahead)?;
+    let route = RouteOptions {
+        lookahead_m: args.route_lookahead,
+        turn_above_deg: args.turn_in_place.0,
+    };
+    let (methods, skipped) = select(&args.method, &args.models, &route)?;
     for reason in &skipped {
         eprintln!("nav-eval: warning: skipping {reason}");
     }
@@ -131,6 +158,7 @@ fn run(args: Args) -> Result<()> {
         seed: args.seed,
         protocols,
         figure_runs: args.figure_runs,
+        figure_failures: args.figure_failures,
         animate: args.animate,
         out: &args.out,
     };
@@ -207,7 +235,7 @@ fn run(args: Args) -> Result<()> {
 /// Evaluates the suite in `file` and prints and writes its tables.
 fn run_suite(file: &Path, methods: &Selected, plan: &EvalPlan<'_>, format: Format) -> Result<()> {
     let suite = Suite::load(file, &EnvConfig::default())?;
-    let rows = evaluate_suite_methods(&suite, methods, plan)?;
+    let SuiteResults { rows, runs } = evaluate_suite_methods(&suite, methods, plan)?;
     let mut report = String::new();
     for &protocol in plan.protocols {
         let mut group: Vec<SuiteRow> = rows
@@ -241,12 +269,22 @@ fn run_suite(file: &Path, methods: &Selected, plan: &EvalPlan<'_>, format: Forma
         Format::Csv => print!("{}", suite_csv(&rows)),
         Format::Json => print!("{}", suite_json_lines(&rows)),
     }
+    let mut runs_csv = format!("{}\n", social::RUNS_CSV_HEADER);
+    let mut runs_json = String::new();
+    for (layout, m) in &runs {
+        runs_csv.push_str(&social::runs_csv(&m.method, layout, m.protocol, &m.runs));
+        runs_json.push_str(&social::runs_json_lines(
+            &m.method, layout, m.protocol, &m.runs,
+        ));
+    }
     write_atomic(&plan.out.join("summary.md"), report.trim_start().as_bytes())?;
     write_atomic(&plan.out.join("summary.csv"), suite_csv(&rows).as_bytes())?;
     write_atomic(
         &plan.out.join("summary.jsonl"),
         suite_json_lines(&rows).as_bytes(),
     )?;
+    write_atomic(&plan.out.join("runs.csv"), runs_csv.as_bytes())?;
+    write_atomic(&plan.out.join("runs.jsonl"), runs_json.as_bytes())?;
     Ok(())
 }
 
