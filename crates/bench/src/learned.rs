@@ -108,7 +108,7 @@ impl RotationShim {
     fn command(&self, angle: f32, scan: &[f32], turning: &mut bool) -> Option<[f32; 2]> {
         let off = angle.abs();
         let wanted = off > self.start_rad || (*turning && off > self.stop_rad);
-        let room = scan.iter().all(|&r| !(r < self.room_m));
+        let room = scan.iter().all(|&r| r >= self.room_m);
         *turning = wanted && room;
         turning.then(|| [0.0, self.turn_rate.copysign(angle)])
     }
@@ -219,5 +219,70 @@ impl<D: LearnedDriver> Controller<Observation> for LearnedController<D> {
 
     fn skill_weights(&self) -> Option<[f32; 5]> {
         self.driver.skill_weights()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn shim() -> RotationShim {
+        RotationShim::for_robot(&EnvConfig::default(), 45.0, 20.0).expect("valid angles")
+    }
+
+    #[test]
+    fn the_shim_turns_toward_a_point_far_off_the_heading_until_it_is_near_ahead() {
+        let shim = shim();
+        let open = [5.0f32; 16];
+        let mut turning = false;
+        // 30 degrees off: the policy drives.
+        assert_eq!(shim.command(30f32.to_radians(), &open, &mut turning), None);
+        // 100 degrees to the right: a turn in place to the right at the top rate.
+        let w_max = EnvConfig::default().robot.w_max;
+        assert_eq!(
+            shim.command(-100f32.to_radians(), &open, &mut turning),
+            Some([0.0, -w_max])
+        );
+        // Once turning it goes on below the start angle, down to the stop angle.
+        assert_eq!(
+            shim.command(-30f32.to_radians(), &open, &mut turning),
+            Some([0.0, -w_max])
+        );
+        assert_eq!(shim.command(-15f32.to_radians(), &open, &mut turning), None);
+        assert_eq!(shim.command(-30f32.to_radians(), &open, &mut turning), None);
+        // Behind and to the left: to the left.
+        assert_eq!(
+            shim.command(170f32.to_radians(), &open, &mut turning),
+            Some([0.0, w_max])
+        );
+    }
+
+    #[test]
+    fn the_shim_leaves_the_policy_to_drive_where_a_wall_is_within_the_footprints_reach() {
+        let shim = shim();
+        let mut near = [5.0f32; 16];
+        near[7] = shim.room_m - 0.05;
+        let mut turning = true;
+        assert_eq!(shim.command(120f32.to_radians(), &near, &mut turning), None);
+        assert!(!turning);
+        // A return just beyond the reach leaves room.
+        near[7] = shim.room_m + 0.05;
+        assert!(
+            shim.command(120f32.to_radians(), &near, &mut turning)
+                .is_some()
+        );
+        // The reach covers the footprint's far corner (0.7 m behind, 0.4 m aside).
+        assert!(shim.room_m > 0.7f32.hypot(0.4));
+    }
+
+    #[test]
+    fn unusable_angles_are_rejected() {
+        let config = EnvConfig::default();
+        for (start, stop) in [(20.0, 20.0), (190.0, 20.0), (f32::NAN, 20.0), (45.0, -1.0)] {
+            assert!(
+                RotationShim::for_robot(&config, start, stop).is_err(),
+                "{start} {stop}"
+            );
+        }
     }
 }

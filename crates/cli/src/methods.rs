@@ -69,7 +69,7 @@ pub const LEARNED_ROUTE_LOOKAHEAD_M: f32 = 2.0;
 
 /// The learned route methods turn in place once the route's point lies more than this many
 /// degrees off their heading, by default (chosen on the validation suite, docs/RESULTS.md).
-pub const TURN_ABOVE_DEG: f32 = 90.0;
+pub const TURN_ABOVE_DEG: f32 = 45.0;
 
 /// A turn in place ends once the route's point lies within this many degrees of the heading.
 pub const TURN_STOP_DEG: f32 = 20.0;

@@ -75,7 +75,7 @@ struct Args {
     /// The learned route methods (hrl-route, ec-hrl-route, low-level-route) turn in place
     /// toward the route's point once it lies more than DEG degrees off their heading, until
     /// it is within 20 (where the scan leaves the footprint room to turn); `off`: never.
-    #[arg(long, value_name = "DEG|off", default_value = "90", value_parser = turn_above)]
+    #[arg(long, value_name = "DEG|off", default_value = "45", value_parser = turn_above)]
     turn_in_place: TurnInPlace,
 }
 
