@@ -61,7 +61,7 @@ pub struct RotationShim {
     /// Turn rate while turning (rad/s).
     pub turn_rate: f32,
     /// Nearest scan return that still lets the robot turn (m): the footprint's reach about
-    /// its turning point with a margin.
+    /// its turning point with a margin (a range that is not a number counts as nearer).
     pub room_m: f32,
 }
 
