@@ -108,8 +108,8 @@ impl RotationShim {
     fn command(&self, angle: f32, scan: &[f32], turning: &mut bool) -> Option<[f32; 2]> {
         let off = angle.abs();
         let wanted = off > self.start_rad || (*turning && off > self.stop_rad);
-        let room = scan.iter().all(|&r| r >= self.room_m);
-        *turning = wanted && room;
+        // The scan is searched only when a turn is wanted (most steps it is not).
+        *turning = wanted && scan.iter().all(|&r| r >= self.room_m);
         turning.then(|| [0.0, self.turn_rate.copysign(angle)])
     }
 }
@@ -207,12 +207,8 @@ impl<D: LearnedDriver> Controller<Observation> for LearnedController<D> {
         };
         // The driver sees every observation, so its state runs on while the shim turns.
         let [v, w] = self.driver.act(seen)?;
-        let turn = match (&self.shim, &self.follower) {
-            (Some(shim), Some(_)) => {
-                shim.command(seen.goal[1], &seen.scan.ranges, &mut self.turning)
-            }
-            _ => None,
-        };
+        let shim = self.follower.as_ref().and(self.shim.as_ref());
+        let turn = shim.and_then(|s| s.command(seen.goal[1], &seen.scan.ranges, &mut self.turning));
         let [v, w] = turn.unwrap_or([v, w]);
         Ok(Action { v, w })
     }
