@@ -7,6 +7,7 @@ use nav_sim::config::EnvConfig;
 use nav_sim::env::Observation;
 
 use crate::runner::{Action, Controller, ControllerError, ControllerFactory};
+use nav_sim::explored::{Explorer, ExplorerConfig, ExplorerError};
 use nav_sim::route::{LookaheadError, PlannedRoute, RouteFollower};
 
 /// A loaded policy that drives the robot from observations alone: [`Navigator`] (the
@@ -119,10 +120,36 @@ impl RotationShim {
 #[derive(Debug, Clone)]
 pub struct LearnedFactory<D> {
     prototype: D,
-    /// Set when the controllers steer along each run's route.
-    follower: Option<RouteFollower>,
+    /// Set when the controllers steer along a route.
+    route: Option<RouteSource>,
     /// Set when they turn in place toward a route point far off their heading.
     shim: Option<RotationShim>,
+}
+
+/// Where a learned controller's routes come from.
+#[derive(Debug, Clone)]
+enum RouteSource {
+    /// The route planned on the map at the start of each run.
+    Map(RouteFollower),
+    /// Routes planned on the robot's memory of its own scans ([`Explorer`]): no map.
+    Memory(Box<Explorer>),
+}
+
+impl RouteSource {
+    fn reset(&mut self, route: Option<&PlannedRoute>) {
+        match self {
+            RouteSource::Map(follower) => follower.reset(route),
+            RouteSource::Memory(explorer) => explorer.reset(),
+        }
+    }
+
+    fn steer_for(&mut self, observation: &Observation, pose: [f32; 3]) -> (f32, f32) {
+        let goal = (observation.goal[0], observation.goal[1]);
+        match self {
+            RouteSource::Map(follower) => follower.steer_for(goal, pose),
+            RouteSource::Memory(explorer) => explorer.steer_for(goal, &observation.scan, pose),
+        }
+    }
 }
 
 impl<D: LearnedDriver> LearnedFactory<D> {
@@ -130,7 +157,7 @@ impl<D: LearnedDriver> LearnedFactory<D> {
     pub fn new(prototype: D) -> Self {
         Self {
             prototype,
-            follower: None,
+            route: None,
             shim: None,
         }
     }
@@ -141,13 +168,31 @@ impl<D: LearnedDriver> LearnedFactory<D> {
     pub fn following_routes(prototype: D, lookahead_m: f32) -> Result<Self, LookaheadError> {
         Ok(Self {
             prototype,
-            follower: Some(RouteFollower::new(lookahead_m)?),
+            route: Some(RouteSource::Map(RouteFollower::new(lookahead_m)?)),
+            shim: None,
+        })
+    }
+
+    /// Wraps a loaded driver as a local controller under routes planned on the robot's
+    /// memory of its own scans (no map): its controllers see the point `lookahead_m` ahead on
+    /// the newest route in place of the goal.
+    pub fn exploring(
+        prototype: D,
+        lookahead_m: f32,
+        config: ExplorerConfig,
+    ) -> Result<Self, ExplorerError> {
+        Ok(Self {
+            prototype,
+            route: Some(RouteSource::Memory(Box::new(Explorer::new(
+                lookahead_m,
+                config,
+            )?))),
             shim: None,
         })
     }
 
     /// The same controllers turning in place with `shim` where the route's point lies far
-    /// off their heading (only when following routes).
+    /// off their heading (only when following routes, from the map or from memory).
     pub fn with_rotation_shim(self, shim: RotationShim) -> Self {
         Self {
             shim: Some(shim),
@@ -160,7 +205,7 @@ impl<D: LearnedDriver> ControllerFactory<Observation> for LearnedFactory<D> {
     fn make(&self) -> Box<dyn Controller<Observation>> {
         Box::new(LearnedController {
             driver: self.prototype.clone(),
-            follower: self.follower.clone(),
+            route: self.route.clone(),
             shim: self.shim,
             turning: false,
             steered: None,
@@ -171,7 +216,7 @@ impl<D: LearnedDriver> ControllerFactory<Observation> for LearnedFactory<D> {
 /// One run's driver.
 struct LearnedController<D> {
     driver: D,
-    follower: Option<RouteFollower>,
+    route: Option<RouteSource>,
     shim: Option<RotationShim>,
     /// The last step turned in place.
     turning: bool,
@@ -184,8 +229,8 @@ impl<D: LearnedDriver> Controller<Observation> for LearnedController<D> {
         // The deployed policies are deterministic: nothing to seed.
         self.driver.reset();
         self.turning = false;
-        if let Some(follower) = &mut self.follower {
-            follower.reset(route);
+        if let Some(source) = &mut self.route {
+            source.reset(route);
         }
     }
 
@@ -194,11 +239,10 @@ impl<D: LearnedDriver> Controller<Observation> for LearnedController<D> {
         observation: &Observation,
         pose: [f32; 3],
     ) -> Result<Action, ControllerError> {
-        let seen = match &mut self.follower {
+        let seen = match &mut self.route {
             None => observation,
-            Some(follower) => {
-                let (distance, angle) =
-                    follower.steer_for((observation.goal[0], observation.goal[1]), pose);
+            Some(source) => {
+                let (distance, angle) = source.steer_for(observation, pose);
                 let steered = self.steered.get_or_insert_with(|| observation.clone());
                 steered.clone_from(observation);
                 steered.goal = [distance, angle];
@@ -207,7 +251,7 @@ impl<D: LearnedDriver> Controller<Observation> for LearnedController<D> {
         };
         // The driver sees every observation, so its state runs on while the shim turns.
         let [v, w] = self.driver.act(seen)?;
-        let shim = self.follower.as_ref().and(self.shim.as_ref());
+        let shim = self.route.as_ref().and(self.shim.as_ref());
         let turn = shim.and_then(|s| s.command(seen.goal[1], &seen.scan.ranges, &mut self.turning));
         let [v, w] = turn.unwrap_or([v, w]);
         Ok(Action { v, w })

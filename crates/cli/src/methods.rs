@@ -14,6 +14,7 @@ use hrl::model::ModelCard;
 use hrl::weights::SkillWeights;
 use nav_sim::config::EnvConfig;
 use nav_sim::env::Observation;
+use nav_sim::explored::{ExplorerConfig, ExplorerError};
 use nav_sim::route::LookaheadError;
 use std::path::{Path, PathBuf};
 
@@ -58,6 +59,19 @@ pub enum Method {
     /// route (evaluated only when named).
     #[value(name = "low-level-route")]
     LowLevelRoute,
+    /// HRL as the local controller under routes planned on the robot's memory of its own
+    /// scans: no map, unknown space taken as free, a new route every second
+    /// ([`nav_sim::explored`]; evaluated only when named).
+    #[value(name = "hrl-memory")]
+    HrlMemory,
+    /// EC-HRL under routes planned on the robot's memory of its own scans (evaluated only
+    /// when named).
+    #[value(name = "ec-hrl-memory")]
+    EcHrlMemory,
+    /// The low level alone (every skill weight at 0.1) under routes planned on the robot's
+    /// memory of its own scans (evaluated only when named).
+    #[value(name = "low-level-memory")]
+    LowLevelMemory,
 }
 
 /// How far ahead on its route [`Method::DwaRoute`] steers, in metres.
@@ -83,6 +97,8 @@ pub struct RouteOptions {
     /// place while the route's point lies more than this many degrees off their heading
     /// (until within [`TURN_STOP_DEG`]; [`RotationShim`]); `None`: they never do.
     pub turn_above_deg: Option<f32>,
+    /// The scan memory and its routes, for the `*-memory` methods.
+    pub memory: ExplorerConfig,
 }
 
 impl Default for RouteOptions {
@@ -90,8 +106,21 @@ impl Default for RouteOptions {
         Self {
             lookahead_m: None,
             turn_above_deg: Some(TURN_ABOVE_DEG),
+            memory: ExplorerConfig::default(),
         }
     }
+}
+
+/// Which routes a learned controller steers along.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum RouteGuide {
+    /// None: it steers for the goal (the paper's mapless methods).
+    None,
+    /// The route planned on the map, steering this many metres ahead on it.
+    Map(f32),
+    /// Routes planned on its memory of its own scans, this many metres ahead, with these
+    /// settings.
+    Memory(f32, ExplorerConfig),
 }
 
 /// The skill weights of [`Method::LowLevel`].
@@ -124,6 +153,14 @@ pub enum MethodError {
         /// What is wrong.
         cause: LookaheadError,
     },
+    /// Its scan memory is unusable.
+    #[error("{method}: {cause}")]
+    Memory {
+        /// Display name of the method.
+        method: &'static str,
+        /// What is wrong.
+        cause: ExplorerError,
+    },
     /// Its turn in place is unusable.
     #[error("{method}: {cause}")]
     TurnInPlace {
@@ -144,7 +181,7 @@ pub enum MethodError {
 
 impl Method {
     /// Every method, in the order of the tables (the paper's, then the ablation).
-    pub const ALL: [Method; 10] = [
+    pub const ALL: [Method; 13] = [
         Method::Gring,
         Method::Long,
         Method::Dwa,
@@ -155,13 +192,22 @@ impl Method {
         Method::HrlRoute,
         Method::EcHrlRoute,
         Method::LowLevelRoute,
+        Method::HrlMemory,
+        Method::EcHrlMemory,
+        Method::LowLevelMemory,
     ];
 
     /// Whether `nav-eval` evaluates the method when no method is named (the paper's).
     pub fn by_default(self) -> bool {
         !matches!(
             self,
-            Method::LowLevel | Method::HrlRoute | Method::EcHrlRoute | Method::LowLevelRoute
+            Method::LowLevel
+                | Method::HrlRoute
+                | Method::EcHrlRoute
+                | Method::LowLevelRoute
+                | Method::HrlMemory
+                | Method::EcHrlMemory
+                | Method::LowLevelMemory
         )
     }
 
@@ -170,11 +216,22 @@ impl Method {
     pub fn route_lookahead_m(self) -> Option<f32> {
         match self {
             Method::DwaRoute => Some(ROUTE_LOOKAHEAD_M),
-            Method::HrlRoute | Method::EcHrlRoute | Method::LowLevelRoute => {
-                Some(LEARNED_ROUTE_LOOKAHEAD_M)
-            }
+            Method::HrlRoute
+            | Method::EcHrlRoute
+            | Method::LowLevelRoute
+            | Method::HrlMemory
+            | Method::EcHrlMemory
+            | Method::LowLevelMemory => Some(LEARNED_ROUTE_LOOKAHEAD_M),
             _ => None,
         }
+    }
+
+    /// Whether the method plans its routes on its memory of its own scans (no map).
+    pub fn plans_on_memory(self) -> bool {
+        matches!(
+            self,
+            Method::HrlMemory | Method::EcHrlMemory | Method::LowLevelMemory
+        )
     }
 
     /// The name used in tables.
@@ -190,6 +247,9 @@ impl Method {
             Method::HrlRoute => "HRL + A* route",
             Method::EcHrlRoute => "EC-HRL + A* route",
             Method::LowLevelRoute => "Low level (w = 0.1) + A* route",
+            Method::HrlMemory => "HRL + scan memory",
+            Method::EcHrlMemory => "EC-HRL + scan memory",
+            Method::LowLevelMemory => "Low level (w = 0.1) + scan memory",
         }
     }
 
@@ -206,17 +266,22 @@ impl Method {
             Method::HrlRoute => "hrl-route",
             Method::EcHrlRoute => "ec-hrl-route",
             Method::LowLevelRoute => "low-level-route",
+            Method::HrlMemory => "hrl-memory",
+            Method::EcHrlMemory => "ec-hrl-memory",
+            Method::LowLevelMemory => "low-level-memory",
         }
     }
 
     /// The file name of its trained model inside the models folder, if it needs one.
     pub fn model_file(self) -> Option<&'static str> {
         match self {
-            Method::EcHrl | Method::EcHrlRoute => Some("ec_hrl.policy"),
-            Method::Hrl | Method::HrlRoute => Some("hrl.policy"),
+            Method::EcHrl | Method::EcHrlRoute | Method::EcHrlMemory => Some("ec_hrl.policy"),
+            Method::Hrl | Method::HrlRoute | Method::HrlMemory => Some("hrl.policy"),
             Method::Long => Some("long.policy"),
             Method::Gring => Some("gring.policy"),
-            Method::LowLevel | Method::LowLevelRoute => Some(LOW_LEVEL_FILE),
+            Method::LowLevel | Method::LowLevelRoute | Method::LowLevelMemory => {
+                Some(LOW_LEVEL_FILE)
+            }
             Method::Dwa | Method::DwaRoute => None,
         }
     }
@@ -224,11 +289,13 @@ impl Method {
     /// The stage whose policy its model file must hold, if it needs one.
     pub fn stage(self) -> Option<Stage> {
         match self {
-            Method::EcHrl | Method::EcHrlRoute => Some(Stage::EcHrl),
-            Method::Hrl | Method::HrlRoute => Some(Stage::Hrl),
+            Method::EcHrl | Method::EcHrlRoute | Method::EcHrlMemory => Some(Stage::EcHrl),
+            Method::Hrl | Method::HrlRoute | Method::HrlMemory => Some(Stage::Hrl),
             Method::Long => Some(Stage::Long),
             Method::Gring => Some(Stage::Gring),
-            Method::LowLevel | Method::LowLevelRoute => Some(Stage::LowLevel),
+            Method::LowLevel | Method::LowLevelRoute | Method::LowLevelMemory => {
+                Some(Stage::LowLevel)
+            }
             Method::Dwa | Method::DwaRoute => None,
         }
     }
@@ -276,7 +343,12 @@ impl Method {
             )));
         }
         let turn_above = lookahead.and(route.turn_above_deg);
-        self.learned_factory(&path, &models.join(LOW_LEVEL_FILE), lookahead, turn_above)
+        let guide = match lookahead {
+            None => RouteGuide::None,
+            Some(m) if self.plans_on_memory() => RouteGuide::Memory(m, route.memory),
+            Some(m) => RouteGuide::Map(m),
+        };
+        self.learned_factory(&path, &models.join(LOW_LEVEL_FILE), guide, turn_above)
     }
 
     /// The mapless method whose policy a training stage writes.
@@ -291,14 +363,14 @@ impl Method {
     }
 
     /// A factory of this learned method's controllers from the policy at `path` (with the
-    /// low level at `low` under a high level), steering `lookahead` metres ahead on the route
-    /// when given, and then turning in place while the route's point lies more than
-    /// `turn_above_deg` degrees off the heading, when given.
+    /// low level at `low` under a high level), steering along the routes of `guide`, and
+    /// then turning in place while the route's point lies more than `turn_above_deg` degrees
+    /// off the heading, when given.
     pub fn learned_factory(
         self,
         path: &Path,
         low: &Path,
-        lookahead: Option<f32>,
+        guide: RouteGuide,
         turn_above_deg: Option<f32>,
     ) -> Result<Box<dyn ControllerFactory<Observation>>, MethodError> {
         let model_error = |e: &dyn std::fmt::Display| MethodError::Model {
@@ -314,23 +386,37 @@ impl Method {
             | Method::LowLevel
             | Method::EcHrlRoute
             | Method::HrlRoute
-            | Method::LowLevelRoute => {
-                let navigator = if matches!(self, Method::LowLevel | Method::LowLevelRoute) {
+            | Method::LowLevelRoute
+            | Method::EcHrlMemory
+            | Method::HrlMemory
+            | Method::LowLevelMemory => {
+                let navigator = if matches!(
+                    self,
+                    Method::LowLevel | Method::LowLevelRoute | Method::LowLevelMemory
+                ) {
                     let low =
                         LowLevelController::load(path, &device).map_err(|e| model_error(&e))?;
                     Navigator::with_fixed_weights(low, SkillWeights(FIXED_WEIGHTS))
                 } else {
                     Navigator::load_hierarchy(path, low, &device).map_err(|e| model_error(&e))?
                 };
-                let Some(m) = lookahead else {
-                    return Ok(Box::new(LearnedFactory::new(navigator)));
-                };
-                let factory = LearnedFactory::following_routes(navigator, m).map_err(|cause| {
-                    MethodError::Lookahead {
-                        method: self.label(),
-                        cause,
-                    }
-                })?;
+                let factory =
+                    match guide {
+                        RouteGuide::None => return Ok(Box::new(LearnedFactory::new(navigator))),
+                        RouteGuide::Map(m) => LearnedFactory::following_routes(navigator, m)
+                            .map_err(|cause| MethodError::Lookahead {
+                                method: self.label(),
+                                cause,
+                            })?,
+                        RouteGuide::Memory(m, memory) => {
+                            LearnedFactory::exploring(navigator, m, memory).map_err(|cause| {
+                                MethodError::Memory {
+                                    method: self.label(),
+                                    cause,
+                                }
+                            })?
+                        }
+                    };
                 let Some(start) = turn_above_deg else {
                     return Ok(Box::new(factory));
                 };
@@ -481,8 +567,16 @@ mod tests {
         let options = |lookahead_m, turn_above_deg| RouteOptions {
             lookahead_m,
             turn_above_deg,
+            ..RouteOptions::default()
         };
-        for m in [Method::EcHrlRoute, Method::HrlRoute, Method::LowLevelRoute] {
+        for m in [
+            Method::EcHrlRoute,
+            Method::HrlRoute,
+            Method::LowLevelRoute,
+            Method::EcHrlMemory,
+            Method::HrlMemory,
+            Method::LowLevelMemory,
+        ] {
             assert!(!m.by_default());
             assert!(m.load(&shipped, &RouteOptions::default()).is_ok());
             assert!(m.load(&shipped, &options(None, None)).is_ok());
@@ -507,6 +601,19 @@ mod tests {
                 );
             }
         }
+        // The memory methods check their memory's settings.
+        let mut bad_memory = RouteOptions::default();
+        bad_memory.memory.replan_every = 0;
+        let err = Method::EcHrlMemory
+            .load(&shipped, &bad_memory)
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(
+            err.contains("EC-HRL") && err.contains("replan_every"),
+            "{err}"
+        );
+        assert!(Method::EcHrlRoute.load(&shipped, &bad_memory).is_ok());
         // Mapless methods follow no route: the route options do not concern them.
         assert!(
             Method::EcHrl

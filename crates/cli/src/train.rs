@@ -16,7 +16,7 @@ use hrl::train::{Finish, ValidateFn, ValidationScore, train};
 use nav_sim::config::EnvConfig;
 
 use crate::eval::eval_config;
-use crate::methods::Method;
+use crate::methods::{Method, RouteGuide};
 use indicatif::{ProgressBar, ProgressStyle};
 use sac::DeviceChoice;
 
@@ -209,9 +209,10 @@ impl SuiteValidator {
 
     /// Success and collision rates of the policy at `policy` over the whole suite.
     fn score(&mut self, policy: &Path) -> Result<ValidationScore, String> {
+        let guide = self.lookahead_m.map_or(RouteGuide::None, RouteGuide::Map);
         let factory = self
             .method
-            .learned_factory(policy, &self.low_level, self.lookahead_m, None)
+            .learned_factory(policy, &self.low_level, guide, None)
             .map_err(|e| e.to_string())?;
         let records = evaluate_suite(&self.suite, factory.as_ref(), &self.eval, &|| {})
             .map_err(|e| e.to_string())?;

@@ -11,6 +11,7 @@
 use std::fmt;
 use std::sync::Arc;
 
+use crate::planner::CoarsePlanner;
 use crate::world::StaticWorld;
 
 /// The map a route was planned on, as its follower uses it.
@@ -245,16 +246,27 @@ impl RouteFollower {
     }
 }
 
-/// A nav-sim map as a route follower uses it: line of sight and new routes on the
-/// pedestrians' planner (the walls inflated by its margin).
-impl RouteMap for StaticWorld {
+/// A planner's grid as a route follower uses it: line of sight and new routes over its free
+/// cells (the walls inflated by its margin).
+impl RouteMap for CoarsePlanner {
     fn line_free(&self, from: [f32; 2], to: [f32; 2]) -> bool {
-        self.planner.segment_free(from, to)
+        self.segment_free(from, to)
     }
 
     fn plan(&self, from: [f32; 2], to: [f32; 2]) -> Option<Vec<[f32; 2]>> {
-        let from = self.planner.nearest_free_point(from, REPLAN_SNAP_M)?;
-        self.planner.path(from, to)
+        let from = self.nearest_free_point(from, REPLAN_SNAP_M)?;
+        self.path(from, to)
+    }
+}
+
+/// A nav-sim map as a route follower uses it: the pedestrians' planner.
+impl RouteMap for StaticWorld {
+    fn line_free(&self, from: [f32; 2], to: [f32; 2]) -> bool {
+        self.planner.line_free(from, to)
+    }
+
+    fn plan(&self, from: [f32; 2], to: [f32; 2]) -> Option<Vec<[f32; 2]>> {
+        self.planner.plan(from, to)
     }
 }
 

@@ -14,6 +14,8 @@ use fileio::write_atomic;
 use nav_cli::eval::{EvalPlan, SuiteResults, evaluate_scenario, evaluate_suite_methods};
 use nav_cli::methods::{Method, RouteOptions, Selected, select};
 use nav_sim::config::EnvConfig;
+use nav_sim::explored::ExplorerConfig;
+use nav_sim::planner::PlannerConfig;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -77,6 +79,13 @@ struct Args {
     /// it is within 20 (where the scan leaves the footprint room to turn); `off`: never.
     #[arg(long, value_name = "DEG|off", default_value = "45", value_parser = turn_above)]
     turn_in_place: TurnInPlace,
+    /// Clearance in metres that the routes of the `*-memory` methods keep from the walls
+    /// their scans have shown (the inflation of their planner).
+    #[arg(long, value_name = "M", default_value_t = ExplorerConfig::default().planner.inflation)]
+    memory_inflation: f32,
+    /// The `*-memory` methods plan a new route on their scan memory every this many steps.
+    #[arg(long, value_name = "STEPS", default_value_t = ExplorerConfig::default().replan_every)]
+    memory_replan_every: u32,
 }
 
 /// The `--turn-in-place` setting: an angle in degrees, or none.
@@ -139,6 +148,14 @@ fn run(args: Args) -> Result<()> {
     let route = RouteOptions {
         lookahead_m: args.route_lookahead,
         turn_above_deg: args.turn_in_place.0,
+        memory: ExplorerConfig {
+            planner: PlannerConfig {
+                inflation: args.memory_inflation,
+                ..ExplorerConfig::default().planner
+            },
+            replan_every: args.memory_replan_every,
+            ..ExplorerConfig::default()
+        },
     };
     let (methods, skipped) = select(&args.method, &args.models, &route)?;
     for reason in &skipped {

@@ -1,0 +1,403 @@
+//! Memory of the robot's own scans for runs without a map: an occupancy grid built online
+//! from the LiDAR at the robot's pose, with space not yet seen taken as free (the free-space
+//! assumption of navigation in unknown terrain), and routes to the goal planned on it and
+//! planned again as walls come into view.
+//!
+//! Every scan adds evidence to the cell each return falls in and takes evidence from the
+//! cells its beam passed through (short of the return), so a pedestrian's trace fades once
+//! the beams see past where it stood. Nothing of the true map is read: only the scan, the
+//! robot's pose (odometry) and the goal's direction and distance, which the robot's
+//! observation holds anyway.
+
+use std::sync::Arc;
+
+use crate::grid::OccupancyGrid;
+use crate::lidar::LaserScan;
+use crate::planner::{CoarsePlanner, PlannerConfig, PlannerError};
+use crate::route::{LookaheadError, PlannedRoute, RouteFollower};
+
+/// Settings of the scan memory and of the routes planned on it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ExplorerConfig {
+    /// Side of a memory cell (m).
+    pub resolution_m: f32,
+    /// The memory covers the box around the start and the goal widened by this on each side (m).
+    pub margin_m: f32,
+    /// Beams clear the cells they crossed up to this far from the robot (m).
+    pub clear_reach_m: f32,
+    /// Cells within this of a return are not cleared by its beam (m), so that a beam grazing
+    /// a wall does not erase the wall's cells.
+    pub clear_short_m: f32,
+    /// The route planner on the memory; its inflation is the clearance routes keep.
+    pub planner: PlannerConfig,
+    /// A new route every this many steps.
+    pub replan_every: u32,
+}
+
+impl Default for ExplorerConfig {
+    fn default() -> Self {
+        Self {
+            resolution_m: 0.1,
+            margin_m: 30.0,
+            clear_reach_m: 10.0,
+            clear_short_m: 0.3,
+            // Less than the map planner's 0.75 m: a scan's noise thickens the walls it draws,
+            // which would close 2 m doors under 0.75 m.
+            planner: PlannerConfig {
+                inflation: 0.5,
+                heuristic_weight: 1.0,
+                ..PlannerConfig::default()
+            },
+            replan_every: 10,
+        }
+    }
+}
+
+/// Explorer settings that cannot be used.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ExplorerError {
+    /// The follower's lookahead.
+    #[error(transparent)]
+    Lookahead(#[from] LookaheadError),
+    /// The route planner's settings.
+    #[error("scan memory: {0}")]
+    Planner(#[from] PlannerError),
+    /// A length that is not a finite number in its range.
+    #[error("scan memory field `{field}` is {value}: it must be a finite number {range}")]
+    Length {
+        /// The field.
+        field: &'static str,
+        /// Its value.
+        value: f32,
+        /// What it must be.
+        range: &'static str,
+    },
+    /// `replan_every` is 0.
+    #[error("scan memory field `replan_every` is 0: it must be at least 1 step")]
+    ReplanEvery,
+}
+
+impl ExplorerConfig {
+    /// Checks every field.
+    pub fn validate(&self) -> Result<(), ExplorerError> {
+        let lengths = [
+            ("resolution_m", self.resolution_m, true),
+            ("margin_m", self.margin_m, false),
+            ("clear_reach_m", self.clear_reach_m, false),
+            ("clear_short_m", self.clear_short_m, false),
+        ];
+        for (field, value, positive) in lengths {
+            let ok = value.is_finite() && if positive { value > 0.0 } else { value >= 0.0 };
+            if !ok {
+                return Err(ExplorerError::Length {
+                    field,
+                    value,
+                    range: if positive { "above 0" } else { ">= 0" },
+                });
+            }
+        }
+        if self.replan_every == 0 {
+            return Err(ExplorerError::ReplanEvery);
+        }
+        Ok(self.planner.validate()?)
+    }
+}
+
+/// Evidence a return adds to its cell.
+const HIT: u8 = 2;
+/// Evidence a beam passing through takes from a cell.
+const PASS: u8 = 1;
+/// Evidence saturates here, so a cell seen many times still clears after a few passes.
+const MAX_EVIDENCE: u8 = 6;
+/// A cell with at least this much evidence is a wall.
+const OCCUPIED_AT: u8 = 2;
+/// The memory never exceeds this many cells a side (its resolution is coarsened instead).
+const MAX_SIDE_CELLS: usize = 2000;
+/// Start and goal are moved to a free route cell at most this far away (m).
+const SNAP_M: f32 = 1.0;
+
+/// The walls the robot's scans have shown so far, as evidence per cell.
+#[derive(Debug, Clone)]
+pub struct ExploredMap {
+    width: usize,
+    height: usize,
+    resolution: f32,
+    origin: [f32; 2],
+    evidence: Vec<u8>,
+}
+
+impl ExploredMap {
+    /// An empty memory covering the box around `a` and `b` widened by `cfg.margin_m`; `None`
+    /// where a point or a setting is not a finite number, or a size is not above 0.
+    pub fn around(a: [f32; 2], b: [f32; 2], cfg: &ExplorerConfig) -> Option<Self> {
+        let finite = a.iter().chain(&b).all(|v| v.is_finite());
+        if !(finite
+            && cfg.margin_m.is_finite()
+            && cfg.margin_m >= 0.0
+            && cfg.resolution_m.is_finite()
+            && cfg.resolution_m > 0.0)
+        {
+            return None;
+        }
+        let origin = [a[0].min(b[0]) - cfg.margin_m, a[1].min(b[1]) - cfg.margin_m];
+        let extent = [
+            (a[0] - b[0]).abs() + 2.0 * cfg.margin_m,
+            (a[1] - b[1]).abs() + 2.0 * cfg.margin_m,
+        ];
+        let resolution = cfg
+            .resolution_m
+            .max(extent[0].max(extent[1]) / MAX_SIDE_CELLS as f32);
+        let width = ((extent[0] / resolution).ceil() as usize).max(1);
+        let height = ((extent[1] / resolution).ceil() as usize).max(1);
+        Some(Self {
+            width,
+            height,
+            resolution,
+            origin,
+            evidence: vec![0; width * height],
+        })
+    }
+
+    /// Adds `scan`, taken at `pose` (x, y, heading), to the memory. Ranges that are not finite
+    /// are skipped; a beam at the scan's top range adds no wall.
+    pub fn integrate(&mut self, pose: [f32; 3], scan: &LaserScan, cfg: &ExplorerConfig) {
+        if !pose.iter().all(|v| v.is_finite()) {
+            return;
+        }
+        let step = self.resolution;
+        for (i, &range) in scan.ranges.iter().enumerate() {
+            if !(range.is_finite() && range >= 0.0) {
+                continue;
+            }
+            let angle = pose[2] + scan.angle(i);
+            let (sin, cos) = angle.sin_cos();
+            let clear_to = (range - cfg.clear_short_m).min(cfg.clear_reach_m);
+            let mut s = 0.0;
+            while s < clear_to {
+                if let Some(k) = self.index_at([pose[0] + s * cos, pose[1] + s * sin]) {
+                    self.evidence[k] = self.evidence[k].saturating_sub(PASS);
+                }
+                s += step;
+            }
+            if range < scan.range_max * 0.999
+                && let Some(k) = self.index_at([pose[0] + range * cos, pose[1] + range * sin])
+            {
+                self.evidence[k] = (self.evidence[k] + HIT).min(MAX_EVIDENCE);
+            }
+        }
+    }
+
+    /// The memory as an occupancy grid: walls where the evidence says so, free elsewhere.
+    pub fn occupancy(&self) -> OccupancyGrid {
+        let cells = self.evidence.iter().map(|&e| e >= OCCUPIED_AT).collect();
+        OccupancyGrid::from_cells(self.width, self.height, self.resolution, self.origin, cells)
+            .expect("the memory's size, resolution and origin were checked when it was made")
+    }
+
+    /// Whether the memory holds a wall at `p` (false outside it).
+    pub fn is_wall(&self, p: [f32; 2]) -> bool {
+        self.index_at(p)
+            .is_some_and(|k| self.evidence[k] >= OCCUPIED_AT)
+    }
+
+    fn index_at(&self, p: [f32; 2]) -> Option<usize> {
+        let fx = (p[0] - self.origin[0]) / self.resolution;
+        let fy = (p[1] - self.origin[1]) / self.resolution;
+        if !(fx >= 0.0 && fy >= 0.0) {
+            return None;
+        }
+        let (ix, iy) = (fx as usize, fy as usize);
+        (ix < self.width && iy < self.height).then_some(iy * self.width + ix)
+    }
+}
+
+/// A route source for a robot without a map: it remembers the run's scans
+/// ([`ExploredMap`]), plans a route to the goal on them every few steps, and steers along it
+/// with a [`RouteFollower`]; where no route is found it keeps the last one, and steers for
+/// the goal until it has one.
+#[derive(Debug, Clone)]
+pub struct Explorer {
+    cfg: ExplorerConfig,
+    follower: RouteFollower,
+    /// The run's memory, made at its first step.
+    map: Option<ExploredMap>,
+    /// Steps since the last route was planned.
+    since_plan: u32,
+}
+
+impl Explorer {
+    /// An explorer whose follower steers at most `lookahead_m` ahead along its routes, with
+    /// checked settings.
+    pub fn new(lookahead_m: f32, cfg: ExplorerConfig) -> Result<Self, ExplorerError> {
+        cfg.validate()?;
+        Ok(Self {
+            cfg,
+            follower: RouteFollower::new(lookahead_m)?,
+            map: None,
+            since_plan: 0,
+        })
+    }
+
+    /// Forgets the previous run.
+    pub fn reset(&mut self) {
+        self.map = None;
+        self.since_plan = 0;
+        self.follower.reset(None);
+    }
+
+    /// The run's memory so far (none before its first step).
+    pub fn map(&self) -> Option<&ExploredMap> {
+        self.map.as_ref()
+    }
+
+    /// Adds `scan` at `pose` to the memory and returns the point to steer for, `(distance,
+    /// angle)` in the robot frame, as [`RouteFollower::steer_for`] does for `goal` (the
+    /// observation's, in the same frame).
+    pub fn steer_for(&mut self, goal: (f32, f32), scan: &LaserScan, pose: [f32; 3]) -> (f32, f32) {
+        let heading = pose[2] + goal.1;
+        let goal_world = [
+            pose[0] + goal.0 * heading.cos(),
+            pose[1] + goal.0 * heading.sin(),
+        ];
+        let robot = [pose[0], pose[1]];
+        if self.map.is_none() {
+            self.map = ExploredMap::around(robot, goal_world, &self.cfg);
+            self.since_plan = self.cfg.replan_every;
+        }
+        let Some(map) = &mut self.map else {
+            return goal;
+        };
+        map.integrate(pose, scan, &self.cfg);
+        if self.since_plan >= self.cfg.replan_every {
+            // Where the memory leaves no way (pedestrians seen across a corridor), the last
+            // route stays: it was free before they came.
+            if let Some(route) = plan(map, robot, goal_world, &self.cfg) {
+                self.follower.reset(Some(&route));
+            }
+            self.since_plan = 0;
+        }
+        self.since_plan += 1;
+        self.follower.steer_for(goal, pose)
+    }
+}
+
+/// A route from `robot` to `goal` on `map`, both moved to a free cell nearby where they are
+/// not in one; `None` when there is none.
+fn plan(
+    map: &ExploredMap,
+    robot: [f32; 2],
+    goal: [f32; 2],
+    cfg: &ExplorerConfig,
+) -> Option<PlannedRoute> {
+    let planner = CoarsePlanner::new(&map.occupancy(), &cfg.planner);
+    let snap = |p: [f32; 2]| {
+        if planner.is_free(p) {
+            Some(p)
+        } else {
+            planner.nearest_free_point(p, SNAP_M)
+        }
+    };
+    let (from, to) = (snap(robot)?, snap(goal)?);
+    let mut waypoints = planner.path(from, to)?;
+    if to != goal {
+        waypoints.push(goal);
+    }
+    Some(PlannedRoute {
+        start: robot,
+        waypoints,
+        map: Arc::new(planner),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scan_of(ranges: Vec<f32>, range_max: f32) -> LaserScan {
+        let mut scan = LaserScan::empty(ranges.len(), range_max);
+        scan.ranges = ranges;
+        scan
+    }
+
+    #[test]
+    fn returns_become_walls_and_beams_clear_what_they_crossed() {
+        let cfg = ExplorerConfig::default();
+        let mut map = ExploredMap::around([0.0, 0.0], [10.0, 0.0], &cfg).expect("finite");
+        // Beam 0 looks behind (angle -pi); beam 2 of 4 straight ahead.
+        let mut ranges = vec![25.0; 4];
+        ranges[2] = 3.0;
+        let scan = scan_of(ranges, 25.0);
+        map.integrate([0.0, 0.0, 0.0], &scan, &cfg);
+        assert!(map.is_wall([3.05, 0.0]));
+        assert!(!map.is_wall([1.5, 0.0]));
+        // Nothing is drawn where a beam found nothing.
+        assert!(!map.is_wall([-3.0, 0.0]));
+        // The obstacle moves away: beams through its cell clear it.
+        let mut ranges = vec![25.0; 4];
+        ranges[2] = 8.0;
+        let scan = scan_of(ranges, 25.0);
+        for _ in 0..MAX_EVIDENCE {
+            map.integrate([0.0, 0.0, 0.0], &scan, &cfg);
+        }
+        assert!(!map.is_wall([3.05, 0.0]));
+        assert!(map.is_wall([8.05, 0.0]));
+    }
+
+    #[test]
+    fn ranges_that_are_not_numbers_add_nothing() {
+        let cfg = ExplorerConfig::default();
+        let mut map = ExploredMap::around([0.0, 0.0], [5.0, 5.0], &cfg).expect("finite");
+        let scan = scan_of(vec![f32::NAN, f32::INFINITY, -1.0, 2.0], 25.0);
+        map.integrate([0.0, 0.0, 0.0], &scan, &cfg);
+        let walls = map.occupancy().cells().iter().filter(|&&c| c).count();
+        assert_eq!(walls, 1);
+        map.integrate([f32::NAN, 0.0, 0.0], &scan, &cfg);
+        assert_eq!(map.occupancy().cells().iter().filter(|&&c| c).count(), 1);
+        assert!(ExploredMap::around([f32::NAN, 0.0], [1.0, 1.0], &cfg).is_none());
+    }
+
+    #[test]
+    fn a_wall_seen_across_the_way_sends_the_route_round_it() {
+        // A wall 2 m ahead from y = -3 to y = 1.5, the goal 6 m ahead: the robot at the origin
+        // sees the wall with a dense scan and must route round its upper end.
+        let beams = 720;
+        let mut scan = LaserScan::empty(beams, 25.0);
+        for i in 0..beams {
+            let a = scan.angle(i);
+            let (s, c) = a.sin_cos();
+            if c > 0.0 {
+                let y = 2.0 * s / c;
+                if (-3.0..=1.5).contains(&y) {
+                    scan.ranges[i] = 2.0 / c;
+                }
+            }
+        }
+        let mut explorer = Explorer::new(2.0, ExplorerConfig::default()).expect("lookahead");
+        // The goal 6 m straight ahead.
+        let (_, angle) = explorer.steer_for((6.0, 0.0), &scan, [0.0, 0.0, 0.0]);
+        assert!(angle > 0.3, "steers left round the wall's end, got {angle}");
+        let map = explorer.map().expect("made at the first step");
+        assert!(map.is_wall([2.05, 0.0]));
+        // Without the wall the route goes straight at the goal.
+        let mut open = Explorer::new(2.0, ExplorerConfig::default()).expect("lookahead");
+        let (_, angle) =
+            open.steer_for((6.0, 0.0), &LaserScan::empty(beams, 25.0), [0.0, 0.0, 0.0]);
+        // (within the planner cell's offset: 0.125 m at 2 m)
+        assert!(angle.abs() < 0.1, "{angle}");
+    }
+
+    #[test]
+    fn unusable_settings_are_rejected_with_their_field() {
+        let bad = |edit: fn(&mut ExplorerConfig)| {
+            let mut cfg = ExplorerConfig::default();
+            edit(&mut cfg);
+            Explorer::new(2.0, cfg).unwrap_err().to_string()
+        };
+        assert!(bad(|c| c.resolution_m = 0.0).contains("resolution_m"));
+        assert!(bad(|c| c.margin_m = f32::NAN).contains("margin_m"));
+        assert!(bad(|c| c.replan_every = 0).contains("replan_every"));
+        assert!(bad(|c| c.planner.inflation = -1.0).contains("inflation"));
+        let err = Explorer::new(-1.0, ExplorerConfig::default()).unwrap_err();
+        assert!(err.to_string().contains("lookahead"), "{err}");
+    }
+}
