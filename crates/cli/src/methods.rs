@@ -569,6 +569,8 @@ mod tests {
             turn_above_deg,
             ..RouteOptions::default()
         };
+        let load_error =
+            |m: Method, route: &RouteOptions| m.load(&shipped, route).err().unwrap().to_string();
         for m in [
             Method::EcHrlRoute,
             Method::HrlRoute,
@@ -580,21 +582,13 @@ mod tests {
             assert!(!m.by_default());
             assert!(m.load(&shipped, &RouteOptions::default()).is_ok());
             assert!(m.load(&shipped, &options(None, None)).is_ok());
-            let err = m
-                .load(&shipped, &options(Some(-1.0), None))
-                .err()
-                .unwrap()
-                .to_string();
+            let err = load_error(m, &options(Some(-1.0), None));
             assert!(
                 err.contains(m.label()) && err.contains("lookahead"),
                 "{err}"
             );
             for bad in [TURN_STOP_DEG, 181.0, f32::NAN] {
-                let err = m
-                    .load(&shipped, &options(None, Some(bad)))
-                    .err()
-                    .unwrap()
-                    .to_string();
+                let err = load_error(m, &options(None, Some(bad)));
                 assert!(
                     err.contains(m.label()) && err.contains("turning in place"),
                     "{err}"
@@ -604,11 +598,7 @@ mod tests {
         // The memory methods check their memory's settings.
         let mut bad_memory = RouteOptions::default();
         bad_memory.memory.replan_every = 0;
-        let err = Method::EcHrlMemory
-            .load(&shipped, &bad_memory)
-            .err()
-            .unwrap()
-            .to_string();
+        let err = load_error(Method::EcHrlMemory, &bad_memory);
         assert!(
             err.contains("EC-HRL") && err.contains("replan_every"),
             "{err}"
