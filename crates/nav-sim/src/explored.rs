@@ -13,7 +13,7 @@ use std::sync::Arc;
 
 use crate::grid::OccupancyGrid;
 use crate::lidar::LaserScan;
-use crate::planner::{CoarsePlanner, PlannerConfig, PlannerError};
+use crate::planner::{CoarsePlanner, MAX_ENTRY_COST, PlannerConfig, PlannerError, path_length};
 use crate::route::{LookaheadError, PlannedRoute, RouteFollower};
 
 /// Settings of the scan memory and of the routes planned on it.
@@ -30,8 +30,18 @@ pub struct ExplorerConfig {
     pub clear_short_m: f32,
     /// The route planner on the memory; its inflation is the clearance routes keep.
     pub planner: PlannerConfig,
+    /// A route through a cell no scan has seen costs this many times its length (1: unseen
+    /// space is as good as space seen free, the plain free-space assumption; at most
+    /// [`MAX_ENTRY_COST`]).
+    pub unseen_cost: f32,
     /// A new route every this many steps.
     pub replan_every: u32,
+    /// A new route longer than what is left of the current one by more than this is a detour
+    /// (m).
+    pub detour_m: f32,
+    /// A detour is taken only once this many plans in a row have proposed one (0: at once);
+    /// until then the current route stays, since what blocks it may be people walking by.
+    pub detour_patience: u32,
 }
 
 impl Default for ExplorerConfig {
@@ -49,6 +59,9 @@ impl Default for ExplorerConfig {
                 ..PlannerConfig::default()
             },
             replan_every: 10,
+            detour_m: 10.0,
+            detour_patience: 3,
+            unseen_cost: 1.0,
         }
     }
 }
@@ -75,6 +88,11 @@ pub enum ExplorerError {
     /// `replan_every` is 0.
     #[error("scan memory field `replan_every` is 0: it must be at least 1 step")]
     ReplanEvery,
+    /// `unseen_cost` is not a number in [1, MAX_ENTRY_COST].
+    #[error(
+        "scan memory field `unseen_cost` is {0}: it must be a number from 1 to {MAX_ENTRY_COST}"
+    )]
+    UnseenCost(f32),
 }
 
 impl ExplorerConfig {
@@ -85,6 +103,7 @@ impl ExplorerConfig {
             ("margin_m", self.margin_m, false),
             ("clear_reach_m", self.clear_reach_m, false),
             ("clear_short_m", self.clear_short_m, false),
+            ("detour_m", self.detour_m, false),
         ];
         for (field, value, positive) in lengths {
             let ok = value.is_finite() && if positive { value > 0.0 } else { value >= 0.0 };
@@ -98,6 +117,9 @@ impl ExplorerConfig {
         }
         if self.replan_every == 0 {
             return Err(ExplorerError::ReplanEvery);
+        }
+        if !(1.0..=MAX_ENTRY_COST).contains(&self.unseen_cost) {
+            return Err(ExplorerError::UnseenCost(self.unseen_cost));
         }
         Ok(self.planner.validate()?)
     }
@@ -124,6 +146,8 @@ pub struct ExploredMap {
     resolution: f32,
     origin: [f32; 2],
     evidence: Vec<u8>,
+    /// Whether a beam has crossed or ended in the cell.
+    seen: Vec<bool>,
 }
 
 impl ExploredMap {
@@ -155,6 +179,7 @@ impl ExploredMap {
             resolution,
             origin,
             evidence: vec![0; width * height],
+            seen: vec![false; width * height],
         })
     }
 
@@ -176,6 +201,7 @@ impl ExploredMap {
             while s < clear_to {
                 if let Some(k) = self.index_at([pose[0] + s * cos, pose[1] + s * sin]) {
                     self.evidence[k] = self.evidence[k].saturating_sub(PASS);
+                    self.seen[k] = true;
                 }
                 s += step;
             }
@@ -183,6 +209,7 @@ impl ExploredMap {
                 && let Some(k) = self.index_at([pose[0] + range * cos, pose[1] + range * sin])
             {
                 self.evidence[k] = (self.evidence[k] + HIT).min(MAX_EVIDENCE);
+                self.seen[k] = true;
             }
         }
     }
@@ -200,6 +227,11 @@ impl ExploredMap {
             .is_some_and(|k| self.evidence[k] >= OCCUPIED_AT)
     }
 
+    /// Whether a scan has shown the cell at `p`, as a wall or as free (false outside).
+    pub fn is_seen(&self, p: [f32; 2]) -> bool {
+        self.index_at(p).is_some_and(|k| self.seen[k])
+    }
+
     fn index_at(&self, p: [f32; 2]) -> Option<usize> {
         let fx = (p[0] - self.origin[0]) / self.resolution;
         let fy = (p[1] - self.origin[1]) / self.resolution;
@@ -213,8 +245,9 @@ impl ExploredMap {
 
 /// A route source for a robot without a map: it remembers the run's scans
 /// ([`ExploredMap`]), plans a route to the goal on them every few steps, and steers along it
-/// with a [`RouteFollower`]; where no route is found it keeps the last one, and steers for
-/// the goal until it has one.
+/// with a [`RouteFollower`]; where no route is found it keeps the last one, a much longer
+/// one replaces it only after [`ExplorerConfig::detour_patience`] plans, and until it has one
+/// it steers for the goal.
 #[derive(Debug, Clone)]
 pub struct Explorer {
     cfg: ExplorerConfig,
@@ -223,6 +256,8 @@ pub struct Explorer {
     map: Option<ExploredMap>,
     /// Steps since the last route was planned.
     since_plan: u32,
+    /// Plans in a row that proposed a detour not yet taken.
+    detours_proposed: u32,
 }
 
 impl Explorer {
@@ -235,6 +270,7 @@ impl Explorer {
             follower: RouteFollower::new(lookahead_m)?,
             map: None,
             since_plan: 0,
+            detours_proposed: 0,
         })
     }
 
@@ -242,6 +278,7 @@ impl Explorer {
     pub fn reset(&mut self) {
         self.map = None;
         self.since_plan = 0;
+        self.detours_proposed = 0;
         self.follower.reset(None);
     }
 
@@ -272,7 +309,15 @@ impl Explorer {
             // Where the memory leaves no way (pedestrians seen across a corridor), the last
             // route stays: it was free before they came.
             if let Some(route) = plan(map, robot, goal_world, &self.cfg) {
-                self.follower.reset(Some(&route));
+                let detour = self.follower.distance_to_go(robot).is_some_and(|left| {
+                    path_length(robot, &route.waypoints) > left + self.cfg.detour_m
+                });
+                if detour && self.detours_proposed < self.cfg.detour_patience {
+                    self.detours_proposed += 1;
+                } else {
+                    self.follower.reset(Some(&route));
+                    self.detours_proposed = 0;
+                }
             }
             self.since_plan = 0;
         }
@@ -289,7 +334,10 @@ fn plan(
     goal: [f32; 2],
     cfg: &ExplorerConfig,
 ) -> Option<PlannedRoute> {
-    let planner = CoarsePlanner::new(&map.occupancy(), &cfg.planner);
+    let mut planner = CoarsePlanner::new(&map.occupancy(), &cfg.planner);
+    if cfg.unseen_cost > 1.0 {
+        planner = planner.with_entry_costs(|p| if map.is_seen(p) { 1.0 } else { cfg.unseen_cost });
+    }
     let snap = |p: [f32; 2]| {
         if planner.is_free(p) {
             Some(p)
@@ -330,6 +378,9 @@ mod tests {
         map.integrate([0.0, 0.0, 0.0], &scan, &cfg);
         assert!(map.is_wall([3.05, 0.0]));
         assert!(!map.is_wall([1.5, 0.0]));
+        // Crossed and hit cells are seen; cells between the beams, and beyond their reach, not.
+        assert!(map.is_seen([1.5, 0.0]) && map.is_seen([3.05, 0.0]));
+        assert!(!map.is_seen([3.0, 3.0]) && !map.is_seen([-12.0, 0.0]));
         // Nothing is drawn where a beam found nothing.
         assert!(!map.is_wall([-3.0, 0.0]));
         // The obstacle moves away: beams through its cell clear it.
@@ -356,11 +407,9 @@ mod tests {
         assert!(ExploredMap::around([f32::NAN, 0.0], [1.0, 1.0], &cfg).is_none());
     }
 
-    #[test]
-    fn a_wall_seen_across_the_way_sends_the_route_round_it() {
-        // A wall 2 m ahead from y = -3 to y = 1.5, the goal 6 m ahead: the robot at the origin
-        // sees the wall with a dense scan and must route round its upper end.
-        let beams = 720;
+    /// A dense scan, from the origin looking along x, of a wall 2 m ahead from y = -3 to
+    /// y = 1.5: a route to a goal 6 m ahead must go round its upper end.
+    fn wall_ahead_scan(beams: usize) -> LaserScan {
         let mut scan = LaserScan::empty(beams, 25.0);
         for i in 0..beams {
             let a = scan.angle(i);
@@ -372,6 +421,13 @@ mod tests {
                 }
             }
         }
+        scan
+    }
+
+    #[test]
+    fn a_wall_seen_across_the_way_sends_the_route_round_it() {
+        let beams = 720;
+        let scan = wall_ahead_scan(beams);
         let mut explorer = Explorer::new(2.0, ExplorerConfig::default()).expect("lookahead");
         // The goal 6 m straight ahead.
         let (_, angle) = explorer.steer_for((6.0, 0.0), &scan, [0.0, 0.0, 0.0]);
@@ -387,6 +443,32 @@ mod tests {
     }
 
     #[test]
+    fn a_detour_waits_for_its_patience_then_is_taken() {
+        let beams = 720;
+        let cfg = ExplorerConfig {
+            replan_every: 1,
+            detour_m: 0.5,
+            detour_patience: 2,
+            ..ExplorerConfig::default()
+        };
+        let mut explorer = Explorer::new(2.0, cfg).expect("settings");
+        let origin = [0.0, 0.0, 0.0];
+        let goal = (6.0, 0.0);
+        // First a straight route over open floor.
+        let (_, angle) = explorer.steer_for(goal, &LaserScan::empty(beams, 25.0), origin);
+        assert!(angle.abs() < 0.1, "{angle}");
+        // Then a wall across it: two plans propose the way round and the route stays ...
+        let wall = wall_ahead_scan(beams);
+        for plan in 0..2 {
+            let (_, angle) = explorer.steer_for(goal, &wall, origin);
+            assert!(angle.abs() < 0.1, "plan {plan}: {angle}");
+        }
+        // ... and the third takes it.
+        let (_, angle) = explorer.steer_for(goal, &wall, origin);
+        assert!(angle > 0.3, "{angle}");
+    }
+
+    #[test]
     fn unusable_settings_are_rejected_with_their_field() {
         let bad = |edit: fn(&mut ExplorerConfig)| {
             let mut cfg = ExplorerConfig::default();
@@ -396,6 +478,9 @@ mod tests {
         assert!(bad(|c| c.resolution_m = 0.0).contains("resolution_m"));
         assert!(bad(|c| c.margin_m = f32::NAN).contains("margin_m"));
         assert!(bad(|c| c.replan_every = 0).contains("replan_every"));
+        assert!(bad(|c| c.unseen_cost = 0.5).contains("unseen_cost"));
+        assert!(bad(|c| c.detour_m = -1.0).contains("detour_m"));
+        assert!(bad(|c| c.unseen_cost = f32::NAN).contains("unseen_cost"));
         assert!(bad(|c| c.planner.inflation = -1.0).contains("inflation"));
         let err = Explorer::new(-1.0, ExplorerConfig::default()).unwrap_err();
         assert!(err.to_string().contains("lookahead"), "{err}");

@@ -145,6 +145,10 @@ const BLOCKED: u32 = u32::MAX;
 /// A* step costs (straight, diagonal) in thousandths of a cell.
 const STRAIGHT: u32 = 1000;
 const DIAGONAL: u32 = 1414;
+/// The entry cost of a cell that costs its length, in thousandths.
+const UNIT_ENTRY_COST: u16 = 1000;
+/// Entry costs are capped at this many times a cell's length.
+pub const MAX_ENTRY_COST: f32 = 10.0;
 
 /// The coarse inflated grid with its free-space components, ready for A* queries.
 #[derive(Debug, Clone)]
@@ -168,6 +172,9 @@ pub struct CoarsePlanner {
     component_start: Vec<u32>,
     /// A* moves allowed from each cell, one bit per entry of [`MOVES`].
     moves: Vec<u8>,
+    /// What entering each cell costs on a route, in thousandths of its length
+    /// ([`UNIT_ENTRY_COST`] for every cell when empty); see [`CoarsePlanner::with_entry_costs`].
+    entry_cost: Vec<u16>,
 }
 
 impl CoarsePlanner {
@@ -232,11 +239,33 @@ impl CoarsePlanner {
             component_cells: Vec::new(),
             component_start: Vec::new(),
             moves: Vec::new(),
+            entry_cost: Vec::new(),
         };
         let free = planner.inflated_free();
         planner.label_components(&free);
         planner.moves = planner.allowed_moves();
         planner
+    }
+
+    /// This planner with routes that weigh each cell by `cost_at` its centre: a path entering
+    /// the cell pays its step times that factor, so [`CoarsePlanner::path`] prefers cheap
+    /// cells where the detour is worth it. Factors are clamped to [1, [`MAX_ENTRY_COST`]]
+    /// (1 where not a number), which keeps the A* heuristic exact for the cheapest cells.
+    /// Which cells are free, and the lengths of [`CoarsePlanner::path_lengths_from`], do not
+    /// change.
+    pub fn with_entry_costs(mut self, cost_at: impl Fn([f32; 2]) -> f32) -> Self {
+        self.entry_cost = (0..self.width * self.height)
+            .map(|i| {
+                let factor = cost_at(self.centre_of(i as u32));
+                let factor = if factor.is_nan() {
+                    1.0
+                } else {
+                    factor.clamp(1.0, MAX_ENTRY_COST)
+                };
+                (factor * f32::from(UNIT_ENTRY_COST)).round() as u16
+            })
+            .collect();
+        self
     }
 
     /// The settings this planner was built with (after any replacement done by `new`).
@@ -712,15 +741,18 @@ impl CoarsePlanner {
                         y.wrapping_add_signed(dy as i32),
                     );
                     let next = ny * w + nx;
-                    let new_cost = cost
-                        + if dx != 0 && dy != 0 {
-                            DIAGONAL
-                        } else {
-                            STRAIGHT
-                        };
+                    let step = if dx != 0 && dy != 0 {
+                        DIAGONAL
+                    } else {
+                        STRAIGHT
+                    };
+                    let new_cost = cost.saturating_add(match self.entry_cost.get(next as usize) {
+                        Some(&entry) => step * u32::from(entry) / u32::from(UNIT_ENTRY_COST),
+                        None => step,
+                    });
                     if search.improve(next, cell, new_cost) {
                         search.open.push(OpenEntry {
-                            estimated: new_cost + heuristic(nx, ny),
+                            estimated: new_cost.saturating_add(heuristic(nx, ny)),
                             cost: new_cost,
                             cell: next,
                         });
@@ -1236,6 +1268,41 @@ mod tests {
                 assert!(disc_clear(&g, c, cfg.inflation), "free cell at {c:?}");
             }
         }
+    }
+
+    #[test]
+    fn entry_costs_send_the_path_round_dear_cells_and_unit_costs_change_nothing() {
+        let open = OccupancyGrid::new_free(200, 120, 0.05, [0.0, 0.0]).unwrap();
+        let cfg = PlannerConfig {
+            inflation: 0.3,
+            heuristic_weight: 1.0,
+            ..PlannerConfig::default()
+        };
+        let (from, to) = ([1.0, 3.0], [9.0, 3.0]);
+        let plain = CoarsePlanner::new(&open, &cfg);
+        let straight = plain.path(from, to).unwrap();
+        assert!(straight.iter().all(|w| (w[1] - 3.0).abs() < 0.2));
+        let unit = CoarsePlanner::new(&open, &cfg).with_entry_costs(|_| f32::NAN);
+        assert_eq!(unit.path(from, to).unwrap(), straight);
+        // A dear band across the middle, cheap only near the top wall: the path goes round.
+        let band = |p: [f32; 2]| {
+            if (4.0..6.0).contains(&p[0]) && p[1] < 4.5 {
+                8.0
+            } else {
+                1.0
+            }
+        };
+        let round = CoarsePlanner::new(&open, &cfg).with_entry_costs(band);
+        let path = round.path(from, to).unwrap();
+        assert!(
+            path.iter()
+                .filter(|w| (4.0..6.0).contains(&w[0]))
+                .all(|w| w[1] >= 4.5),
+            "{path:?}"
+        );
+        assert!(path_length(from, &path) > path_length(from, &straight) + 1.0);
+        // Entry costs leave the free space and the path lengths as they were.
+        assert_eq!(round.path_lengths_from(from), plain.path_lengths_from(from));
     }
 
     #[test]

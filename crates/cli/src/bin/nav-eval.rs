@@ -86,6 +86,22 @@ struct Args {
     /// The `*-memory` methods plan a new route on their scan memory every this many steps.
     #[arg(long, value_name = "STEPS", default_value_t = ExplorerConfig::default().replan_every)]
     memory_replan_every: u32,
+    /// The `*-memory` methods' routes pay this many times the length of a cell no scan has
+    /// seen yet (1: unseen space counts as free as space seen free; at most 10).
+    #[arg(long, value_name = "X", default_value_t = ExplorerConfig::default().unseen_cost)]
+    memory_unseen_cost: f32,
+    /// The scan memory of the `*-memory` methods covers the box of start and goal widened by
+    /// this many metres on each side.
+    #[arg(long, value_name = "M", default_value_t = ExplorerConfig::default().margin_m)]
+    memory_margin: f32,
+    /// The `*-memory` methods take a route more than `--memory-detour` metres longer than what
+    /// is left of their current one only after this many plans in a row proposed one
+    /// (0: at once).
+    #[arg(long, value_name = "PLANS", default_value_t = ExplorerConfig::default().detour_patience)]
+    memory_detour_patience: u32,
+    /// See `--memory-detour-patience` (m).
+    #[arg(long, value_name = "M", default_value_t = ExplorerConfig::default().detour_m)]
+    memory_detour: f32,
 }
 
 /// The `--turn-in-place` setting: an angle in degrees, or none.
@@ -154,6 +170,10 @@ fn run(args: Args) -> Result<()> {
                 ..ExplorerConfig::default().planner
             },
             replan_every: args.memory_replan_every,
+            unseen_cost: args.memory_unseen_cost,
+            margin_m: args.memory_margin,
+            detour_m: args.memory_detour,
+            detour_patience: args.memory_detour_patience,
             ..ExplorerConfig::default()
         },
     };
