@@ -145,6 +145,15 @@ const BLOCKED: u32 = u32::MAX;
 /// A* step costs (straight, diagonal) in thousandths of a cell.
 const STRAIGHT: u32 = 1000;
 const DIAGONAL: u32 = 1414;
+
+/// The cost of the A* move `(dx, dy)`: [`DIAGONAL`] when both are non-zero, else [`STRAIGHT`].
+fn move_cost(dx: i64, dy: i64) -> u32 {
+    if dx != 0 && dy != 0 {
+        DIAGONAL
+    } else {
+        STRAIGHT
+    }
+}
 /// The entry cost of a cell that costs its length, in thousandths.
 const UNIT_ENTRY_COST: u16 = 1000;
 /// Entry costs are capped at this many times a cell's length.
@@ -250,7 +259,8 @@ impl CoarsePlanner {
     /// This planner with routes that weigh each cell by `cost_at` its centre: a path entering
     /// the cell pays its step times that factor, so [`CoarsePlanner::path`] prefers cheap
     /// cells where the detour is worth it. Factors are clamped to [1, [`MAX_ENTRY_COST`]]
-    /// (1 where not a number), which keeps the A* heuristic exact for the cheapest cells.
+    /// (1 where not a number), so the A* heuristic, a path's length at unit cost, stays
+    /// admissible.
     /// Which cells are free, and the lengths of [`CoarsePlanner::path_lengths_from`], do not
     /// change.
     pub fn with_entry_costs(mut self, cost_at: impl Fn([f32; 2]) -> f32) -> Self {
@@ -438,11 +448,7 @@ impl CoarsePlanner {
                     continue;
                 }
                 let next = y.wrapping_add_signed(dy as i32) * w + x.wrapping_add_signed(dx as i32);
-                let step = if dx != 0 && dy != 0 {
-                    DIAGONAL
-                } else {
-                    STRAIGHT
-                };
+                let step = move_cost(dx, dy);
                 if c + step < cost[next as usize] {
                     cost[next as usize] = c + step;
                     open.push(Reverse((c + step, next)));
@@ -741,11 +747,7 @@ impl CoarsePlanner {
                         y.wrapping_add_signed(dy as i32),
                     );
                     let next = ny * w + nx;
-                    let step = if dx != 0 && dy != 0 {
-                        DIAGONAL
-                    } else {
-                        STRAIGHT
-                    };
+                    let step = move_cost(dx, dy);
                     let new_cost = cost.saturating_add(match self.entry_cost.get(next as usize) {
                         Some(&entry) => step * u32::from(entry) / u32::from(UNIT_ENTRY_COST),
                         None => step,
@@ -1129,14 +1131,7 @@ mod tests {
                 .into_iter()
                 .enumerate()
                 .filter(move |&(k, _)| bits & (1 << k) != 0)
-                .map(move |(_, (dx, dy))| {
-                    let cost = if dx != 0 && dy != 0 {
-                        DIAGONAL
-                    } else {
-                        STRAIGHT
-                    };
-                    ((i as i64 + dy * w + dx) as u32, cost)
-                })
+                .map(move |(_, (dx, dy))| ((i as i64 + dy * w + dx) as u32, move_cost(dx, dy)))
         };
         let heuristic = |&i: &u32| {
             let (dx, dy) = (

@@ -99,7 +99,8 @@ struct Args {
     /// (0: at once).
     #[arg(long, value_name = "PLANS", default_value_t = ExplorerConfig::default().detour_patience)]
     memory_detour_patience: u32,
-    /// See `--memory-detour-patience` (m).
+    /// A new route of the `*-memory` methods more than this many metres longer than what is
+    /// left of the current one is a detour (see `--memory-detour-patience`).
     #[arg(long, value_name = "M", default_value_t = ExplorerConfig::default().detour_m)]
     memory_detour: f32,
 }
