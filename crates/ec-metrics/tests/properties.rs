@@ -6,6 +6,7 @@ use ec_metrics::{
     metrics_per_beam,
 };
 use proptest::prelude::*;
+use proptest::test_runner::RngSeed;
 
 /// Odd neighbourhood sizes 1..=9.
 fn neighbourhood() -> impl Strategy<Value = Neighbourhood> {
@@ -29,6 +30,9 @@ fn near(a: f32, b: f32) -> bool {
 }
 
 proptest! {
+    // A fixed seed: the same cases on every run, so a test run is reproducible.
+    #![proptest_config(ProptestConfig { rng_seed: RngSeed::Fixed(0), ..ProptestConfig::default() })]
+
     #[test]
     fn scaling_all_ranges_changes_nothing(
         ranges in ranges(),

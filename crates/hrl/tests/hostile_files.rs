@@ -13,6 +13,7 @@ use hrl::config::TrainConfig;
 use hrl::model::ModelCard;
 use hrl::run::RunDir;
 use proptest::prelude::*;
+use proptest::test_runner::RngSeed;
 
 fn repo() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
@@ -160,7 +161,12 @@ const CHECKPOINT_FILES: [&str; 6] = [
 ];
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 1, ..ProptestConfig::default() })]
+    // A fixed seed: the same files on every run, so a test run is reproducible.
+    #![proptest_config(ProptestConfig {
+        cases: 1,
+        rng_seed: RngSeed::Fixed(0),
+        ..ProptestConfig::default()
+    })]
 
     #[test]
     fn one_damaged_file_of_each_kind(e in edits(), k in 0usize..CHECKPOINT_FILES.len()) {

@@ -13,6 +13,7 @@ use nav_sim::config::EnvConfig;
 use nav_sim::ros_map::{MAX_MAP_CELLS, MapFrame, load_ros_map};
 use nav_sim::scenario::{MAX_SCENARIO_PEDESTRIANS, MAX_SCENARIO_STEPS, Scenario};
 use proptest::prelude::*;
+use proptest::test_runner::RngSeed;
 
 /// Cases per long sweep, unless `PROPTEST_CASES` says otherwise.
 const CASES: u32 = 10_000;
@@ -397,7 +398,12 @@ fn factors() -> impl Strategy<Value = f32> {
 
 // A short sweep of each parser with the ordinary tests.
 proptest! {
-    #![proptest_config(ProptestConfig { cases: QUICK_CASES, ..ProptestConfig::default() })]
+    // A fixed seed: the same files on every run, so a test run is reproducible.
+    #![proptest_config(ProptestConfig {
+        cases: QUICK_CASES,
+        rng_seed: RngSeed::Fixed(0),
+        ..ProptestConfig::default()
+    })]
 
     #[test]
     fn a_few_random_pgm_files(pgm in pgm_file(), unknown_is_occupied in any::<bool>()) {
