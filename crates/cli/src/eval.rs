@@ -126,25 +126,25 @@ where
     for &protocol in plan.protocols {
         let mut protocol_outcomes: Vec<(&str, Vec<RunOutcome>)> = Vec::new();
         let config = eval_config(plan.runs, plan.seed, protocol);
-        for (index, (method, factory)) in methods.iter().enumerate() {
-            let label = format!("{} {name} {protocol}", method.label());
+        for (index, selected) in methods.iter().enumerate() {
+            let label = format!("{} {name} {protocol}", &selected.label);
             let records = records
                 .remove(&(index, protocol))
                 .context("a method's records are missing")?;
             let run_outcomes = outcomes(&records);
-            let summary = summarize(method.label(), name, protocol, &run_outcomes)?;
+            let summary = summarize(&selected.label, name, protocol, &run_outcomes)?;
             let runs: Vec<RunMetrics> = records.iter().map(RunMetrics::of).collect();
             results
                 .metrics
-                .extend(method_metrics(method.label(), name, protocol, &runs));
+                .extend(method_metrics(&selected.label, name, protocol, &runs));
             results.runs.push(MethodRuns {
-                method: method.label().to_string(),
+                method: selected.label.clone(),
                 protocol,
                 runs,
             });
-            protocol_outcomes.push((method.label(), run_outcomes));
+            protocol_outcomes.push((&selected.label, run_outcomes));
             if plan.figure_runs > 0 {
-                let file = format!("{name}-{protocol}-{}", method.slug());
+                let file = format!("{name}-{protocol}-{}", selected.method.slug());
                 let svg = figure(
                     &label,
                     scenario,
@@ -155,8 +155,8 @@ where
                 write_atomic(&plan.out.join(format!("{file}.png")), &png)?;
             }
             if plan.animate > 0 {
-                let file = format!("{name}-{protocol}-{}", method.slug());
-                animate(scenario, factory.as_ref(), &config, plan, &file)?;
+                let file = format!("{name}-{protocol}-{}", selected.method.slug());
+                animate(scenario, selected.factory.as_ref(), &config, plan, &file)?;
             }
             results.summaries.push(summary);
         }
@@ -195,31 +195,32 @@ where
     let protocols: &[Protocol] = if both { &Protocol::ALL } else { plan.protocols };
     let names: Vec<&str> = protocols.iter().map(|p| p.name()).collect();
     let mut records = HashMap::new();
-    for (index, (method, factory)) in methods.iter().enumerate() {
-        let label = format!("{} {name} {}", method.label(), names.join("+"));
+    for (index, selected) in methods.iter().enumerate() {
+        let label = format!("{} {name} {}", &selected.label, names.join("+"));
         let progress = RunProgress::start(&label, plan.runs);
-        let context = || format!("evaluating {} on {name} ({label})", method.label());
+        let context = || format!("evaluating {} on {name} ({label})", &selected.label);
         let tick = || progress.tick();
         let evaluated: Vec<(Protocol, Vec<RunRecord>)> = if both {
             let config = eval_config(plan.runs, plan.seed, Protocol::Paper);
             let make_env = || scenario.make_env(Protocol::Paper);
             let (paper, strict) =
-                evaluate_both(&make_env, factory.as_ref(), &config, &tick).with_context(context)?;
+                evaluate_both(&make_env, selected.factory.as_ref(), &config, &tick)
+                    .with_context(context)?;
             vec![(Protocol::Paper, paper), (Protocol::Strict, strict)]
         } else {
             let mut evaluated = Vec::new();
             for &protocol in protocols {
                 let config = eval_config(plan.runs, plan.seed, protocol);
                 let make_env = || scenario.make_env(protocol);
-                let runs =
-                    evaluate(&make_env, factory.as_ref(), &config, &tick).with_context(context)?;
+                let runs = evaluate(&make_env, selected.factory.as_ref(), &config, &tick)
+                    .with_context(context)?;
                 evaluated.push((protocol, runs));
             }
             evaluated
         };
         let mut lines = Vec::new();
         for (protocol, runs) in &evaluated {
-            let summary = summarize(method.label(), name, *protocol, &outcomes(runs))?;
+            let summary = summarize(&selected.label, name, *protocol, &outcomes(runs))?;
             lines.push(format!(
                 "{protocol}: success {:.0} %, collision {:.0} %, timeout {:.0} %",
                 100.0 * summary.success_rate,
@@ -292,12 +293,14 @@ pub fn evaluate_suite_methods(
     let runs = plan.runs * suite.layouts.len();
     for &protocol in plan.protocols {
         let config = eval_config(plan.runs, plan.seed, protocol);
-        for (method, factory) in methods {
-            let label = format!("{} {} {protocol}", method.label(), suite.name);
+        for selected in methods {
+            let label = format!("{} {} {protocol}", &selected.label, suite.name);
             let progress = RunProgress::start(&label, runs);
-            let records = evaluate_suite(suite, factory.as_ref(), &config, &|| progress.tick())
-                .with_context(|| format!("evaluating {label}"))?;
-            let method_rows = summarize_suite(method.label(), suite, protocol, &records)?;
+            let records = evaluate_suite(suite, selected.factory.as_ref(), &config, &|| {
+                progress.tick()
+            })
+            .with_context(|| format!("evaluating {label}"))?;
+            let method_rows = summarize_suite(&selected.label, suite, protocol, &records)?;
             if let Some(all) = method_rows.last() {
                 progress.finish(&format!(
                     "success {:.0} %, collision {:.0} %, timeout {:.0} %, SPL {:.2}",
@@ -330,8 +333,12 @@ pub fn evaluate_suite_methods(
             for (j, shown) in drawn {
                 let layout = &suite.layouts[j];
                 let name = layout.generated().name();
-                let mut file = format!("{}-{name}-{protocol}-{}", suite.name, method.slug());
-                let mut title = format!("{} {name} {protocol}", method.label());
+                let mut file = format!(
+                    "{}-{name}-{protocol}-{}",
+                    suite.name,
+                    selected.method.slug()
+                );
+                let mut title = format!("{} {name} {protocol}", &selected.label);
                 if let [only] = shown
                     && !only.outcome.success
                 {
@@ -347,7 +354,7 @@ pub fn evaluate_suite_methods(
                 results.runs.push((
                     layout.generated().name(),
                     MethodRuns {
-                        method: method.label().to_string(),
+                        method: selected.label.clone(),
                         protocol,
                         runs: layout_records.iter().map(RunMetrics::of).collect(),
                     },
@@ -388,7 +395,7 @@ fn figure<S: TestScenario>(title: &str, scenario: &S, records: &[RunRecord]) -> 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::methods::Method;
+    use crate::methods::{Method, SelectedMethod};
     use bench::navsim::NavScenario;
     use bench::runner::{Action, Controller, ControllerError, ControllerFactory};
     use nav_sim::config::EnvConfig;
@@ -418,7 +425,11 @@ mod tests {
             .join("../../configs/scenarios/corridor.toml");
         let scenario = NavScenario::load(&file, EnvConfig::default()).unwrap();
         let broken: Box<dyn ControllerFactory<Observation>> = Box::new(BrokenFactory);
-        let methods: Selected = vec![(Method::EcHrl, broken)];
+        let methods: Selected = vec![SelectedMethod {
+            method: Method::EcHrl,
+            label: Method::EcHrl.label().to_string(),
+            factory: broken,
+        }];
         let out = std::env::temp_dir().join(format!("nav-eval-broken-{}", std::process::id()));
         let plan = EvalPlan {
             runs: 1,

@@ -88,9 +88,10 @@ pub const TURN_ABOVE_DEG: f32 = 45.0;
 /// A turn in place ends once the route's point lies within this many degrees of the heading.
 pub const TURN_STOP_DEG: f32 = 20.0;
 
-/// How the methods that follow routes follow them.
+/// How the methods are set up: how those that follow routes follow them, and the skill
+/// weights of the low level alone.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct RouteOptions {
+pub struct MethodOptions {
     /// Metres ahead on the route to steer for, in place of each method's default.
     pub lookahead_m: Option<f32>,
     /// The learned route methods (`hrl-route`, `ec-hrl-route`, `low-level-route`) turn in
@@ -99,14 +100,17 @@ pub struct RouteOptions {
     pub turn_above_deg: Option<f32>,
     /// The scan memory and its routes, for the `*-memory` methods.
     pub memory: ExplorerConfig,
+    /// The fixed skill weights of the `low-level*` methods.
+    pub low_level_weights: SkillWeights,
 }
 
-impl Default for RouteOptions {
+impl Default for MethodOptions {
     fn default() -> Self {
         Self {
             lookahead_m: None,
             turn_above_deg: Some(TURN_ABOVE_DEG),
             memory: ExplorerConfig::default(),
+            low_level_weights: SkillWeights(FIXED_WEIGHTS),
         }
     }
 }
@@ -123,7 +127,7 @@ pub enum RouteGuide {
     Memory(f32, ExplorerConfig),
 }
 
-/// The skill weights of [`Method::LowLevel`].
+/// The skill weights of [`Method::LowLevel`] and its route variants unless set otherwise.
 pub const FIXED_WEIGHTS: [f32; 5] = [0.1; 5];
 
 /// Why a method cannot be evaluated.
@@ -253,6 +257,26 @@ impl Method {
         }
     }
 
+    /// The name used in tables when the `low-level*` methods run with `weights`: the
+    /// [`Method::label`], with the weights in place of `w = 0.1` when they are not
+    /// [`FIXED_WEIGHTS`].
+    pub fn label_with(self, weights: &SkillWeights) -> String {
+        let label = self.label();
+        if !self.has_fixed_weights() || weights.0 == FIXED_WEIGHTS {
+            return label.to_string();
+        }
+        let listed: Vec<String> = weights.0.iter().map(|w| format!("{w}")).collect();
+        label.replace("w = 0.1", &format!("w = [{}]", listed.join(", ")))
+    }
+
+    /// Whether the method is the low level alone under fixed skill weights.
+    fn has_fixed_weights(self) -> bool {
+        matches!(
+            self,
+            Method::LowLevel | Method::LowLevelRoute | Method::LowLevelMemory
+        )
+    }
+
     /// Its name on the command line and in file names.
     pub fn slug(self) -> &'static str {
         match self {
@@ -300,17 +324,17 @@ impl Method {
         }
     }
 
-    /// A factory of this method's controllers, reading its model from `models` if it has one;
-    /// a method that follows routes does so as `route` says (its lookahead, when not given
-    /// there, is its [`Method::route_lookahead_m`]).
+    /// A factory of this method's controllers, reading its model from `models` if it has one,
+    /// set up as `options` says (a route method's lookahead, when not given there, is its
+    /// [`Method::route_lookahead_m`]).
     pub fn load(
         self,
         models: &Path,
-        route: &RouteOptions,
+        options: &MethodOptions,
     ) -> Result<Box<dyn ControllerFactory<Observation>>, MethodError> {
         let lookahead = self
             .route_lookahead_m()
-            .map(|m| route.lookahead_m.unwrap_or(m));
+            .map(|m| options.lookahead_m.unwrap_or(m));
         let Some(file) = self.model_file() else {
             let factory = match lookahead {
                 Some(m) => DwaFactory::following_routes(DwaConfig::default(), m),
@@ -342,13 +366,19 @@ impl Method {
                 card.stage
             )));
         }
-        let turn_above = lookahead.and(route.turn_above_deg);
+        let turn_above = lookahead.and(options.turn_above_deg);
         let guide = match lookahead {
             None => RouteGuide::None,
-            Some(m) if self.plans_on_memory() => RouteGuide::Memory(m, route.memory),
+            Some(m) if self.plans_on_memory() => RouteGuide::Memory(m, options.memory),
             Some(m) => RouteGuide::Map(m),
         };
-        self.learned_factory(&path, &models.join(LOW_LEVEL_FILE), guide, turn_above)
+        self.learned_factory(
+            &path,
+            &models.join(LOW_LEVEL_FILE),
+            guide,
+            turn_above,
+            options.low_level_weights,
+        )
     }
 
     /// The mapless method whose policy a training stage writes.
@@ -363,15 +393,16 @@ impl Method {
     }
 
     /// A factory of this learned method's controllers from the policy at `path` (with the
-    /// low level at `low` under a high level), steering along the routes of `guide`, and
-    /// then turning in place while the route's point lies more than `turn_above_deg` degrees
-    /// off the heading, when given.
+    /// low level at `low` under a high level, or alone under `weights`), steering along the
+    /// routes of `guide`, and then turning in place while the route's point lies more than
+    /// `turn_above_deg` degrees off the heading, when given.
     pub fn learned_factory(
         self,
         path: &Path,
         low: &Path,
         guide: RouteGuide,
         turn_above_deg: Option<f32>,
+        weights: SkillWeights,
     ) -> Result<Box<dyn ControllerFactory<Observation>>, MethodError> {
         let model_error = |e: &dyn std::fmt::Display| MethodError::Model {
             method: self.label(),
@@ -390,13 +421,10 @@ impl Method {
             | Method::EcHrlMemory
             | Method::HrlMemory
             | Method::LowLevelMemory => {
-                let navigator = if matches!(
-                    self,
-                    Method::LowLevel | Method::LowLevelRoute | Method::LowLevelMemory
-                ) {
+                let navigator = if self.has_fixed_weights() {
                     let low =
                         LowLevelController::load(path, &device).map_err(|e| model_error(&e))?;
-                    Navigator::with_fixed_weights(low, SkillWeights(FIXED_WEIGHTS))
+                    Navigator::with_fixed_weights(low, weights)
                 } else {
                     Navigator::load_hierarchy(path, low, &device).map_err(|e| model_error(&e))?
                 };
@@ -439,23 +467,44 @@ impl Method {
     }
 }
 
-/// Methods chosen for an evaluation, each with its controller factory.
-pub type Selected = Vec<(Method, Box<dyn ControllerFactory<Observation>>)>;
+/// A method chosen for an evaluation, with its name in tables and its controllers.
+pub struct SelectedMethod {
+    /// The method.
+    pub method: Method,
+    /// Its name in tables ([`Method::label_with`] its options' weights).
+    pub label: String,
+    /// Its controllers.
+    pub factory: Box<dyn ControllerFactory<Observation>>,
+}
+
+impl SelectedMethod {
+    /// `method` loaded from `models` as `options` say.
+    fn load(method: Method, models: &Path, options: &MethodOptions) -> Result<Self, MethodError> {
+        Ok(Self {
+            method,
+            label: method.label_with(&options.low_level_weights),
+            factory: method.load(models, options)?,
+        })
+    }
+}
+
+/// The methods chosen for an evaluation, in table order.
+pub type Selected = Vec<SelectedMethod>;
 
 /// The methods to evaluate: those named, each of which must load, or, when none is named,
-/// every method that loads; the others are returned as warnings. The methods that follow
-/// routes do so as `route` says.
+/// every method that loads; the others are returned as warnings. The methods are set up as
+/// `options` say.
 pub fn select(
     named: &[Method],
     models: &Path,
-    route: &RouteOptions,
+    options: &MethodOptions,
 ) -> Result<(Selected, Vec<MethodError>), MethodError> {
     let mut chosen = Vec::new();
     let mut skipped = Vec::new();
     if named.is_empty() {
         for m in Method::ALL.into_iter().filter(|m| m.by_default()) {
-            match m.load(models, route) {
-                Ok(f) => chosen.push((m, f)),
+            match SelectedMethod::load(m, models, options) {
+                Ok(selected) => chosen.push(selected),
                 Err(e) => skipped.push(e),
             }
         }
@@ -464,7 +513,7 @@ pub fn select(
         unique.sort_by_key(|m| Method::ALL.iter().position(|a| a == m));
         unique.dedup();
         for m in unique {
-            chosen.push((m, m.load(models, route)?));
+            chosen.push(SelectedMethod::load(m, models, options)?);
         }
     }
     Ok((chosen, skipped))
@@ -477,14 +526,14 @@ mod tests {
     #[test]
     fn unnamed_methods_without_models_are_skipped_named_ones_fail() {
         let models = Path::new("no-such-models-folder");
-        let (chosen, skipped) = select(&[], models, &RouteOptions::default()).unwrap();
-        let chosen: Vec<Method> = chosen.iter().map(|(method, _)| *method).collect();
+        let (chosen, skipped) = select(&[], models, &MethodOptions::default()).unwrap();
+        let chosen: Vec<Method> = chosen.iter().map(|s| s.method).collect();
         assert_eq!(chosen, [Method::Dwa, Method::DwaRoute]);
         assert_eq!(skipped.len(), 4);
         let err = select(
             &[Method::Dwa, Method::EcHrl],
             models,
-            &RouteOptions::default(),
+            &MethodOptions::default(),
         )
         .err()
         .unwrap();
@@ -506,9 +555,9 @@ mod tests {
     #[test]
     fn the_low_level_ablation_runs_only_when_named() {
         let models = Path::new("no-such-models-folder");
-        let (_, skipped) = select(&[], models, &RouteOptions::default()).unwrap();
+        let (_, skipped) = select(&[], models, &MethodOptions::default()).unwrap();
         assert!(skipped.iter().all(|e| !e.to_string().contains("Low level")));
-        let err = select(&[Method::LowLevel], models, &RouteOptions::default())
+        let err = select(&[Method::LowLevel], models, &MethodOptions::default())
             .err()
             .unwrap();
         assert!(err.to_string().contains("low_level.policy"), "{err}");
@@ -545,7 +594,7 @@ mod tests {
                 .unwrap();
             }
             let err = method
-                .load(&dir, &RouteOptions::default())
+                .load(&dir, &MethodOptions::default())
                 .err()
                 .unwrap()
                 .to_string();
@@ -554,7 +603,7 @@ mod tests {
                 "{method:?}: {err}"
             );
             assert!(
-                method.load(&shipped, &RouteOptions::default()).is_ok(),
+                method.load(&shipped, &MethodOptions::default()).is_ok(),
                 "{method:?}"
             );
         }
@@ -564,13 +613,13 @@ mod tests {
     #[test]
     fn route_methods_load_the_hierarchy_and_check_their_lookahead_and_turn() {
         let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models");
-        let options = |lookahead_m, turn_above_deg| RouteOptions {
+        let options = |lookahead_m, turn_above_deg| MethodOptions {
             lookahead_m,
             turn_above_deg,
-            ..RouteOptions::default()
+            ..MethodOptions::default()
         };
         let load_error =
-            |m: Method, route: &RouteOptions| m.load(&shipped, route).err().unwrap().to_string();
+            |m: Method, route: &MethodOptions| m.load(&shipped, route).err().unwrap().to_string();
         for m in [
             Method::EcHrlRoute,
             Method::HrlRoute,
@@ -580,7 +629,7 @@ mod tests {
             Method::LowLevelMemory,
         ] {
             assert!(!m.by_default());
-            assert!(m.load(&shipped, &RouteOptions::default()).is_ok());
+            assert!(m.load(&shipped, &MethodOptions::default()).is_ok());
             assert!(m.load(&shipped, &options(None, None)).is_ok());
             let err = load_error(m, &options(Some(-1.0), None));
             assert!(
@@ -596,7 +645,7 @@ mod tests {
             }
         }
         // The memory methods check their memory's settings.
-        let mut bad_memory = RouteOptions::default();
+        let mut bad_memory = MethodOptions::default();
         bad_memory.memory.replan_every = 0;
         let err = load_error(Method::EcHrlMemory, &bad_memory);
         assert!(
@@ -617,9 +666,46 @@ mod tests {
         let (chosen, _) = select(
             &[Method::Dwa, Method::Dwa],
             Path::new("."),
-            &RouteOptions::default(),
+            &MethodOptions::default(),
         )
         .unwrap();
         assert_eq!(chosen.len(), 1);
+    }
+
+    #[test]
+    fn the_low_level_runs_under_the_weights_it_is_given_and_says_so() {
+        let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models");
+        let weights = SkillWeights([0.0, 0.2, 0.1, 0.1, 0.05]);
+        let options = MethodOptions {
+            low_level_weights: weights,
+            ..MethodOptions::default()
+        };
+        for method in [
+            Method::LowLevel,
+            Method::LowLevelRoute,
+            Method::LowLevelMemory,
+        ] {
+            let [chosen] = select(&[method], &shipped, &options)
+                .unwrap()
+                .0
+                .try_into()
+                .ok()
+                .unwrap();
+            assert_eq!(chosen.factory.make().skill_weights(), Some(weights.0));
+            assert!(
+                chosen.label.contains("w = [0, 0.2, 0.1, 0.1, 0.05]"),
+                "{}",
+                chosen.label
+            );
+            let default = method.label_with(&SkillWeights(FIXED_WEIGHTS));
+            assert_eq!(default, method.label());
+        }
+        let [ec_hrl] = select(&[Method::EcHrl], &shipped, &options)
+            .unwrap()
+            .0
+            .try_into()
+            .ok()
+            .unwrap();
+        assert_eq!(ec_hrl.label, "EC-HRL");
     }
 }

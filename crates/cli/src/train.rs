@@ -13,10 +13,11 @@ use clap::Parser;
 use hrl::config::{Stage, TrainConfig};
 use hrl::run::{MetricsRow, RunDir};
 use hrl::train::{Finish, ValidateFn, ValidationScore, train};
+use hrl::weights::SkillWeights;
 use nav_sim::config::EnvConfig;
 
 use crate::eval::eval_config;
-use crate::methods::{Method, RouteGuide};
+use crate::methods::{FIXED_WEIGHTS, Method, RouteGuide};
 use indicatif::{ProgressBar, ProgressStyle};
 use sac::DeviceChoice;
 
@@ -212,7 +213,13 @@ impl SuiteValidator {
         let guide = self.lookahead_m.map_or(RouteGuide::None, RouteGuide::Map);
         let factory = self
             .method
-            .learned_factory(policy, &self.low_level, guide, None)
+            .learned_factory(
+                policy,
+                &self.low_level,
+                guide,
+                None,
+                SkillWeights(FIXED_WEIGHTS),
+            )
             .map_err(|e| e.to_string())?;
         let records = evaluate_suite(&self.suite, factory.as_ref(), &self.eval, &|| {})
             .map_err(|e| e.to_string())?;

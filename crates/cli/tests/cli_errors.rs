@@ -65,6 +65,25 @@ fn zero_or_bad_runs_are_rejected() {
 }
 
 #[test]
+fn bad_low_level_weights_are_rejected_with_the_reason() {
+    let cases = [
+        ("0.1,0.1,0.1,0.1", "5 weights are needed"),
+        ("0.1,0.1,0.1,0.1,0.3", "outside [0, 0.2]"),
+        ("0.1,0.1,NaN,0.1,0.1", "outside [0, 0.2]"),
+        ("0.1,0.1,fast,0.1,0.1", "`fast` is not a number"),
+    ];
+    for (bad, reason) in cases {
+        let o = nav_eval(&["--method", "low-level", "--low-level-weights", bad]);
+        assert!(!o.status.success(), "--low-level-weights {bad} accepted");
+        let e = stderr(&o);
+        assert!(
+            e.contains("--low-level-weights") && e.contains(reason),
+            "{e}"
+        );
+    }
+}
+
+#[test]
 fn a_named_method_without_its_model_is_an_error_naming_the_file() {
     let o = nav_eval(&[
         "--method",

@@ -11,8 +11,9 @@ use bench::suite::{Suite, SuiteRow};
 use bench::table::{csv, json_lines, markdown, suite_csv, suite_json_lines, suite_markdown};
 use clap::{Parser, ValueEnum};
 use fileio::write_atomic;
+use hrl::weights::{SkillWeights, WEIGHT_COUNT, WEIGHT_MAX, WEIGHT_NAMES};
 use nav_cli::eval::{EvalPlan, SuiteResults, evaluate_scenario, evaluate_suite_methods};
-use nav_cli::methods::{Method, RouteOptions, Selected, select};
+use nav_cli::methods::{FIXED_WEIGHTS, Method, MethodOptions, Selected, select};
 use nav_sim::config::EnvConfig;
 use nav_sim::explored::ExplorerConfig;
 use nav_sim::planner::PlannerConfig;
@@ -103,6 +104,36 @@ struct Args {
     /// left of the current one is a detour (see `--memory-detour-patience`).
     #[arg(long, value_name = "M", default_value_t = ExplorerConfig::default().detour_m)]
     memory_detour: f32,
+    /// The five fixed skill weights (collision, progress, speed, smoothness, safety; each in
+    /// [0, 0.2]) of the low level alone (low-level, low-level-route, low-level-memory).
+    #[arg(long, value_name = "W,W,W,W,W", value_parser = skill_weights)]
+    low_level_weights: Option<SkillWeights>,
+}
+
+/// Parses `--low-level-weights`: five comma-separated numbers, each in [0, 0.2].
+fn skill_weights(text: &str) -> Result<SkillWeights, String> {
+    let numbers = text
+        .split(',')
+        .map(|part| {
+            let x: f32 = part
+                .trim()
+                .parse()
+                .map_err(|_| format!("`{}` is not a number", part.trim()))?;
+            if (0.0..=WEIGHT_MAX).contains(&x) {
+                Ok(x)
+            } else {
+                Err(format!("weight {x} is outside [0, {WEIGHT_MAX}]"))
+            }
+        })
+        .collect::<Result<Vec<f32>, String>>()?;
+    let weights: [f32; WEIGHT_COUNT] = numbers.try_into().map_err(|given: Vec<f32>| {
+        format!(
+            "{WEIGHT_COUNT} weights are needed ({}), {} given",
+            WEIGHT_NAMES.join(", "),
+            given.len()
+        )
+    })?;
+    Ok(SkillWeights(weights))
 }
 
 /// The `--turn-in-place` setting: an angle in degrees, or none.
@@ -162,7 +193,7 @@ fn run(args: Args) -> Result<()> {
         ProtocolChoice::Strict => &[Protocol::Strict],
         ProtocolChoice::Both => &Protocol::ALL,
     };
-    let route = RouteOptions {
+    let options = MethodOptions {
         lookahead_m: args.route_lookahead,
         turn_above_deg: args.turn_in_place.0,
         memory: ExplorerConfig {
@@ -177,8 +208,11 @@ fn run(args: Args) -> Result<()> {
             detour_patience: args.memory_detour_patience,
             ..ExplorerConfig::default()
         },
+        low_level_weights: args
+            .low_level_weights
+            .unwrap_or(SkillWeights(FIXED_WEIGHTS)),
     };
-    let (methods, skipped) = select(&args.method, &args.models, &route)?;
+    let (methods, skipped) = select(&args.method, &args.models, &options)?;
     for reason in &skipped {
         eprintln!("nav-eval: warning: skipping {reason}");
     }
