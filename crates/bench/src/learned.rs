@@ -6,6 +6,7 @@ use hrl::error::HrlError;
 use nav_sim::config::EnvConfig;
 use nav_sim::env::Observation;
 
+use crate::recovery::{RecoveryState, StuckRecovery};
 use crate::runner::{Action, Controller, ControllerError, ControllerFactory};
 use nav_sim::explored::{Explorer, ExplorerConfig, ExplorerError};
 use nav_sim::route::{LookaheadError, PlannedRoute, RouteFollower};
@@ -124,6 +125,8 @@ pub struct LearnedFactory<D> {
     route: Option<RouteSource>,
     /// Set when they turn in place toward a route point far off their heading.
     shim: Option<RotationShim>,
+    /// Set when they get the robot moving again once it is stuck.
+    recovery: Option<StuckRecovery>,
 }
 
 /// Where a learned controller's routes come from.
@@ -159,6 +162,7 @@ impl<D: LearnedDriver> LearnedFactory<D> {
             prototype,
             route: None,
             shim: None,
+            recovery: None,
         }
     }
 
@@ -170,6 +174,7 @@ impl<D: LearnedDriver> LearnedFactory<D> {
             prototype,
             route: Some(RouteSource::Map(RouteFollower::new(lookahead_m)?)),
             shim: None,
+            recovery: None,
         })
     }
 
@@ -188,6 +193,7 @@ impl<D: LearnedDriver> LearnedFactory<D> {
                 config,
             )?))),
             shim: None,
+            recovery: None,
         })
     }
 
@@ -199,6 +205,15 @@ impl<D: LearnedDriver> LearnedFactory<D> {
             ..self
         }
     }
+
+    /// The same controllers trying other motions, as `recovery` says, whenever the robot
+    /// stops moving under their commands.
+    pub fn with_recovery(self, recovery: StuckRecovery) -> Self {
+        Self {
+            recovery: Some(recovery),
+            ..self
+        }
+    }
 }
 
 impl<D: LearnedDriver> ControllerFactory<Observation> for LearnedFactory<D> {
@@ -207,6 +222,8 @@ impl<D: LearnedDriver> ControllerFactory<Observation> for LearnedFactory<D> {
             driver: self.prototype.clone(),
             route: self.route.clone(),
             shim: self.shim,
+            recovery: self.recovery,
+            recovering: RecoveryState::default(),
             turning: false,
             steered: None,
         })
@@ -218,6 +235,9 @@ struct LearnedController<D> {
     driver: D,
     route: Option<RouteSource>,
     shim: Option<RotationShim>,
+    recovery: Option<StuckRecovery>,
+    /// The run's recovery state (unused without `recovery`).
+    recovering: RecoveryState,
     /// The last step turned in place.
     turning: bool,
     /// The observation with its goal replaced by the route's point, when following routes.
@@ -229,6 +249,7 @@ impl<D: LearnedDriver> Controller<Observation> for LearnedController<D> {
         // The deployed policies are deterministic: nothing to seed.
         self.driver.reset();
         self.turning = false;
+        self.recovering.reset();
         if let Some(source) = &mut self.route {
             source.reset(route);
         }
@@ -253,7 +274,13 @@ impl<D: LearnedDriver> Controller<Observation> for LearnedController<D> {
         let [v, w] = self.driver.act(seen)?;
         let shim = self.route.as_ref().and(self.shim.as_ref());
         let turn = shim.and_then(|s| s.command(seen.goal[1], &seen.scan.ranges, &mut self.turning));
-        let [v, w] = turn.unwrap_or([v, w]);
+        let mut command = turn.unwrap_or([v, w]);
+        if let Some(recovery) = &self.recovery {
+            command = self
+                .recovering
+                .command(recovery, pose, &seen.scan.ranges, command);
+        }
+        let [v, w] = command;
         Ok(Action { v, w })
     }
 
@@ -324,5 +351,56 @@ mod tests {
                 "{start} {stop}"
             );
         }
+    }
+
+    /// A policy that always drives straight on.
+    #[derive(Clone)]
+    struct StraightOn;
+
+    impl LearnedDriver for StraightOn {
+        fn reset(&mut self) {}
+
+        fn act(&mut self, _observation: &Observation) -> Result<[f32; 2], HrlError> {
+            Ok([0.5, 0.0])
+        }
+
+        fn skill_weights(&self) -> Option<[f32; 5]> {
+            None
+        }
+    }
+
+    #[test]
+    fn a_controller_with_recovery_tries_another_motion_once_the_robot_stays_put() {
+        let config = EnvConfig::default();
+        let recovery = StuckRecovery::for_robot(&config, 2, 5).expect("valid settings");
+        let observation = Observation {
+            scan: nav_sim::lidar::LaserScan {
+                angle_min: -std::f32::consts::PI,
+                angle_increment: std::f32::consts::TAU / 8.0,
+                range_max: 25.0,
+                ranges: vec![3.0; 8],
+            },
+            velocity: [0.0, 0.0],
+            goal: [5.0, 0.0],
+        };
+        let factory = LearnedFactory::new(StraightOn);
+        let commands = |factory: &dyn ControllerFactory<Observation>| -> Vec<[f32; 2]> {
+            let mut controller = factory.make();
+            controller.reset(0, None);
+            (0..4)
+                .map(|_| {
+                    let a = controller.act(&observation, [1.0, 1.0, 0.0]).unwrap();
+                    [a.v, a.w]
+                })
+                .collect()
+        };
+        // Without recovery the policy pushes on for ever.
+        assert_eq!(commands(&factory), vec![[0.5, 0.0]; 4]);
+        // With it, after two steps without motion (the second and third) a turn in place.
+        let with = factory.with_recovery(recovery);
+        let got = commands(&with);
+        assert_eq!(got[..2], [[0.5, 0.0]; 2]);
+        assert_eq!(got[2][0], 0.0);
+        assert_eq!(got[2][1].abs(), config.robot.w_max);
     }
 }

@@ -17,6 +17,7 @@ pub mod learned;
 pub mod mcnemar;
 pub mod navsim;
 pub mod protocol;
+pub mod recovery;
 pub mod runner;
 pub mod scenario;
 pub mod social;

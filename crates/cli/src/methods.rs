@@ -5,7 +5,8 @@
 
 use bench::dwa::{DwaConfig, DwaConfigError};
 use bench::dwa_controller::DwaFactory;
-use bench::learned::{LearnedFactory, RotationShim, RotationShimError};
+use bench::learned::{LearnedDriver, LearnedFactory, RotationShim, RotationShimError};
+use bench::recovery::StuckRecovery;
 use bench::runner::ControllerFactory;
 use clap::ValueEnum;
 use hrl::config::Stage;
@@ -85,6 +86,9 @@ pub const LEARNED_ROUTE_LOOKAHEAD_M: f32 = 2.0;
 /// degrees off their heading, by default (chosen on the validation suite, docs/RESULTS.md).
 pub const TURN_ABOVE_DEG: f32 = 45.0;
 
+/// Steps (1 s) a recovery holds the escape that moved a stuck robot (`--stuck-recovery`).
+pub const RECOVERY_HOLD_STEPS: u32 = 5;
+
 /// A turn in place ends once the route's point lies within this many degrees of the heading.
 pub const TURN_STOP_DEG: f32 = 20.0;
 
@@ -102,6 +106,9 @@ pub struct MethodOptions {
     pub memory: ExplorerConfig,
     /// The fixed skill weights of the `low-level*` methods.
     pub low_level_weights: SkillWeights,
+    /// How the learned methods get their robot moving again once it is stuck (`None`: they
+    /// do not).
+    pub recovery: Option<StuckRecovery>,
 }
 
 impl Default for MethodOptions {
@@ -111,6 +118,7 @@ impl Default for MethodOptions {
             turn_above_deg: Some(TURN_ABOVE_DEG),
             memory: ExplorerConfig::default(),
             low_level_weights: SkillWeights(FIXED_WEIGHTS),
+            recovery: None,
         }
     }
 }
@@ -378,6 +386,7 @@ impl Method {
             guide,
             turn_above,
             options.low_level_weights,
+            options.recovery,
         )
     }
 
@@ -395,7 +404,8 @@ impl Method {
     /// A factory of this learned method's controllers from the policy at `path` (with the
     /// low level at `low` under a high level, or alone under `weights`), steering along the
     /// routes of `guide`, and then turning in place while the route's point lies more than
-    /// `turn_above_deg` degrees off the heading, when given.
+    /// `turn_above_deg` degrees off the heading, and recovering as `recovery` says, when
+    /// given.
     pub fn learned_factory(
         self,
         path: &Path,
@@ -403,6 +413,7 @@ impl Method {
         guide: RouteGuide,
         turn_above_deg: Option<f32>,
         weights: SkillWeights,
+        recovery: Option<StuckRecovery>,
     ) -> Result<Box<dyn ControllerFactory<Observation>>, MethodError> {
         let model_error = |e: &dyn std::fmt::Display| MethodError::Model {
             method: self.label(),
@@ -430,7 +441,7 @@ impl Method {
                 };
                 let factory =
                     match guide {
-                        RouteGuide::None => return Ok(Box::new(LearnedFactory::new(navigator))),
+                        RouteGuide::None => LearnedFactory::new(navigator),
                         RouteGuide::Map(m) => LearnedFactory::following_routes(navigator, m)
                             .map_err(|cause| MethodError::Lookahead {
                                 method: self.label(),
@@ -445,25 +456,40 @@ impl Method {
                             })?
                         }
                     };
-                let Some(start) = turn_above_deg else {
-                    return Ok(Box::new(factory));
+                let factory = match turn_above_deg {
+                    None => factory,
+                    Some(start) => {
+                        let shim =
+                            RotationShim::for_robot(&EnvConfig::default(), start, TURN_STOP_DEG)
+                                .map_err(|cause| MethodError::TurnInPlace {
+                                    method: self.label(),
+                                    cause,
+                                })?;
+                        factory.with_rotation_shim(shim)
+                    }
                 };
-                let shim = RotationShim::for_robot(&EnvConfig::default(), start, TURN_STOP_DEG)
-                    .map_err(|cause| MethodError::TurnInPlace {
-                        method: self.label(),
-                        cause,
-                    })?;
-                Ok(Box::new(factory.with_rotation_shim(shim)))
+                Ok(boxed(factory, recovery))
             }
             Method::Long | Method::Gring => {
                 let controller =
                     BaselineController::load(path, &device).map_err(|e| model_error(&e))?;
-                Ok(Box::new(LearnedFactory::new(controller)))
+                Ok(boxed(LearnedFactory::new(controller), recovery))
             }
             Method::Dwa | Method::DwaRoute => {
                 Err(model_error(&"a model-free method has no policy"))
             }
         }
+    }
+}
+
+/// `factory`, recovering as `recovery` says when given, as a factory of controllers.
+fn boxed<D: LearnedDriver>(
+    factory: LearnedFactory<D>,
+    recovery: Option<StuckRecovery>,
+) -> Box<dyn ControllerFactory<Observation>> {
+    match recovery {
+        Some(recovery) => Box::new(factory.with_recovery(recovery)),
+        None => Box::new(factory),
     }
 }
 

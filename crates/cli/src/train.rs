@@ -219,6 +219,7 @@ impl SuiteValidator {
                 guide,
                 None,
                 SkillWeights(FIXED_WEIGHTS),
+                None,
             )
             .map_err(|e| e.to_string())?;
         let records = evaluate_suite(&self.suite, factory.as_ref(), &self.eval, &|| {})

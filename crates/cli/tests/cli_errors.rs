@@ -84,6 +84,15 @@ fn bad_low_level_weights_are_rejected_with_the_reason() {
 }
 
 #[test]
+fn a_stuck_recovery_of_no_steps_is_rejected() {
+    for bad in ["0", "soon", "2.5"] {
+        let o = nav_eval(&["--method", "low-level", "--stuck-recovery", bad]);
+        assert!(!o.status.success(), "--stuck-recovery {bad} accepted");
+        assert!(stderr(&o).contains("--stuck-recovery"), "{}", stderr(&o));
+    }
+}
+
+#[test]
 fn a_named_method_without_its_model_is_an_error_naming_the_file() {
     let o = nav_eval(&[
         "--method",

@@ -5,6 +5,7 @@ use anyhow::{Context, Result, bail};
 use bench::mcnemar::{self, PairedTest};
 use bench::navsim::NavScenario;
 use bench::protocol::Protocol;
+use bench::recovery::StuckRecovery;
 use bench::social::{self, MethodMetrics};
 use bench::stats::Summary;
 use bench::suite::{Suite, SuiteRow};
@@ -13,7 +14,9 @@ use clap::{Parser, ValueEnum};
 use fileio::write_atomic;
 use hrl::weights::{SkillWeights, WEIGHT_COUNT, WEIGHT_MAX, WEIGHT_NAMES};
 use nav_cli::eval::{EvalPlan, SuiteResults, evaluate_scenario, evaluate_suite_methods};
-use nav_cli::methods::{FIXED_WEIGHTS, Method, MethodOptions, Selected, select};
+use nav_cli::methods::{
+    FIXED_WEIGHTS, Method, MethodOptions, RECOVERY_HOLD_STEPS, Selected, select,
+};
 use nav_sim::config::EnvConfig;
 use nav_sim::explored::ExplorerConfig;
 use nav_sim::planner::PlannerConfig;
@@ -108,6 +111,11 @@ struct Args {
     /// [0, 0.2]) of the low level alone (low-level, low-level-route, low-level-memory).
     #[arg(long, value_name = "W,W,W,W,W", value_parser = skill_weights)]
     low_level_weights: Option<SkillWeights>,
+    /// The learned methods try other motions (turns in place, arcs, straight on) once their
+    /// robot has not moved for STEPS steps under their commands, and hold the first that
+    /// moves it for 1 s (off by default).
+    #[arg(long, value_name = "STEPS", value_parser = clap::value_parser!(u32).range(1..))]
+    stuck_recovery: Option<u32>,
 }
 
 /// Parses `--low-level-weights`: five comma-separated numbers, each in [0, 0.2].
@@ -211,6 +219,12 @@ fn run(args: Args) -> Result<()> {
         low_level_weights: args
             .low_level_weights
             .unwrap_or(SkillWeights(FIXED_WEIGHTS)),
+        recovery: args
+            .stuck_recovery
+            .map(|steps| {
+                StuckRecovery::for_robot(&EnvConfig::default(), steps, RECOVERY_HOLD_STEPS)
+            })
+            .transpose()?,
     };
     let (methods, skipped) = select(&args.method, &args.models, &options)?;
     for reason in &skipped {
