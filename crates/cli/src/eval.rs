@@ -127,7 +127,7 @@ where
         let mut protocol_outcomes: Vec<(&str, Vec<RunOutcome>)> = Vec::new();
         let config = eval_config(plan.runs, plan.seed, protocol);
         for (index, selected) in methods.iter().enumerate() {
-            let label = format!("{} {name} {protocol}", &selected.label);
+            let label = format!("{} {name} {protocol}", selected.label);
             let records = records
                 .remove(&(index, protocol))
                 .context("a method's records are missing")?;
@@ -196,9 +196,9 @@ where
     let names: Vec<&str> = protocols.iter().map(|p| p.name()).collect();
     let mut records = HashMap::new();
     for (index, selected) in methods.iter().enumerate() {
-        let label = format!("{} {name} {}", &selected.label, names.join("+"));
+        let label = format!("{} {name} {}", selected.label, names.join("+"));
         let progress = RunProgress::start(&label, plan.runs);
-        let context = || format!("evaluating {} on {name} ({label})", &selected.label);
+        let context = || format!("evaluating {} on {name} ({label})", selected.label);
         let tick = || progress.tick();
         let evaluated: Vec<(Protocol, Vec<RunRecord>)> = if both {
             let config = eval_config(plan.runs, plan.seed, Protocol::Paper);
@@ -294,7 +294,7 @@ pub fn evaluate_suite_methods(
     for &protocol in plan.protocols {
         let config = eval_config(plan.runs, plan.seed, protocol);
         for selected in methods {
-            let label = format!("{} {} {protocol}", &selected.label, suite.name);
+            let label = format!("{} {} {protocol}", selected.label, suite.name);
             let progress = RunProgress::start(&label, runs);
             let records = evaluate_suite(suite, selected.factory.as_ref(), &config, &|| {
                 progress.tick()
@@ -338,7 +338,7 @@ pub fn evaluate_suite_methods(
                     suite.name,
                     selected.method.slug()
                 );
-                let mut title = format!("{} {name} {protocol}", &selected.label);
+                let mut title = format!("{} {name} {protocol}", selected.label);
                 if let [only] = shown
                     && !only.outcome.success
                 {

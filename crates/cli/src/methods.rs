@@ -92,8 +92,8 @@ pub const RECOVERY_HOLD_STEPS: u32 = 5;
 /// A turn in place ends once the route's point lies within this many degrees of the heading.
 pub const TURN_STOP_DEG: f32 = 20.0;
 
-/// How the methods are set up: how those that follow routes follow them, and the skill
-/// weights of the low level alone.
+/// How the methods are set up: how those that follow routes follow them, the skill weights
+/// of the low level alone, and whether the learned ones recover when stuck.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MethodOptions {
     /// Metres ahead on the route to steer for, in place of each method's default.
