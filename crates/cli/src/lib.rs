@@ -7,4 +7,5 @@
 pub mod eval;
 pub mod methods;
 pub mod progress;
+pub mod provenance;
 pub mod train;

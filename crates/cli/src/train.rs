@@ -18,6 +18,7 @@ use nav_sim::config::EnvConfig;
 
 use crate::eval::eval_config;
 use crate::methods::{FIXED_WEIGHTS, Method, RouteGuide};
+use crate::provenance::source_commit;
 use indicatif::{ProgressBar, ProgressStyle};
 use sac::DeviceChoice;
 
@@ -231,25 +232,6 @@ impl SuiteValidator {
             success: all.summary.success_rate,
             collision: all.summary.collision_rate,
         })
-    }
-}
-
-/// The commit this binary's source tree is at, or "unknown".
-fn source_commit() -> String {
-    let out = std::process::Command::new("git")
-        .args(["rev-parse", "--short=12", "HEAD"])
-        .output();
-    match out {
-        Ok(o) if o.status.success() => {
-            let dirty = std::process::Command::new("git")
-                .args(["status", "--porcelain", "--untracked-files=no"])
-                .output()
-                .map(|s| !s.stdout.is_empty())
-                .unwrap_or(false);
-            let hash = String::from_utf8_lossy(&o.stdout).trim().to_string();
-            if dirty { format!("{hash}-dirty") } else { hash }
-        }
-        _ => "unknown".into(),
     }
 }
 

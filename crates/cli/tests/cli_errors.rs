@@ -123,6 +123,14 @@ fn a_tiny_evaluation_writes_tables_and_figures() {
         "{line}"
     );
     assert!(out.join("summary.csv").is_file());
+    let command = std::fs::read_to_string(out.join("command.json")).unwrap();
+    assert!(
+        command.contains("\"--method\"")
+            && command.contains("\"dwa,dwa-route\"")
+            && command.contains("\"commit\"")
+            && command.contains("nav-eval"),
+        "{command}"
+    );
     let report = std::fs::read_to_string(out.join("summary.md")).unwrap();
     assert!(
         report.starts_with("### corridor, strict protocol") && report.contains("| DWA |"),

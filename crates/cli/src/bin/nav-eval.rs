@@ -17,6 +17,7 @@ use nav_cli::eval::{EvalPlan, SuiteResults, evaluate_scenario, evaluate_suite_me
 use nav_cli::methods::{
     FIXED_WEIGHTS, Method, MethodOptions, RECOVERY_HOLD_STEPS, Selected, select,
 };
+use nav_cli::provenance::Invocation;
 use nav_sim::config::EnvConfig;
 use nav_sim::explored::ExplorerConfig;
 use nav_sim::planner::PlannerConfig;
@@ -234,6 +235,10 @@ fn run(args: Args) -> Result<()> {
         bail!("no method can be evaluated");
     }
     check_writable(&args.out)?;
+    fileio::write_json(
+        &args.out.join("command.json"),
+        &Invocation::of_this_process("nav-eval"),
+    )?;
     let default_runs = if args.suite.is_some() {
         SUITE_RUNS
     } else {
