@@ -1,29 +1,33 @@
 #!/usr/bin/env python3
 """Compares nav-eval evaluations of the same runs, run by run.
 
-Reads the runs.csv of several nav-eval folders (the same suite or scenario, runs and seed),
-and prints, for every method in them, its success rate, and then the rate of runs that at
-least one of them reached the goal in: the success of a chooser that knew, before each run,
-which of these methods would reach the goal. Standard library only.
+Reads the runs.csv of several nav-eval folders (the same suite or scenario and runs) and
+prints, for every method of every folder, its success rate, and then the rate of runs that
+at least one of them reached the goal in: the success of a chooser that knew, before each
+run, which of them would reach the goal. Folders of the same method under other `--seed`s
+measure how much of that comes from chance alone. Standard library only.
 
 Usage: best-of-runs.py RUNS.csv [RUNS.csv ...] [--protocol paper]
 """
 
 import argparse
 import csv
+import os
 import sys
 
 
 def read(paths, protocol):
-    """{method: {(scenario, run): success}} for the rows of `protocol`."""
+    """{"method [folder]": {(scenario, run): success}} for the rows of `protocol`."""
     methods = {}
     for path in paths:
+        folder = os.path.basename(os.path.dirname(os.path.abspath(path)))
         with open(path, newline="") as f:
             for row in csv.DictReader(f):
                 if row["protocol"] != protocol:
                     continue
                 key = (row["scenario"], int(row["run"]))
-                runs = methods.setdefault(row["method"], {})
+                name = f"{row['method']} [{folder}]"
+                runs = methods.setdefault(name, {})
                 if key in runs:
                     sys.exit(f"{path}: {row['method']} has run {key} twice")
                 runs[key] = row["success"] == "true"
