@@ -154,6 +154,7 @@ fn move_cost(dx: i64, dy: i64) -> u32 {
         STRAIGHT
     }
 }
+
 /// The entry cost of a cell that costs its length, in thousandths.
 const UNIT_ENTRY_COST: u16 = 1000;
 /// Entry costs are capped at this many times a cell's length.

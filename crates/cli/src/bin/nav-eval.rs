@@ -14,9 +14,7 @@ use clap::{Parser, ValueEnum};
 use fileio::write_atomic;
 use hrl::weights::{SkillWeights, WEIGHT_COUNT, WEIGHT_MAX, WEIGHT_NAMES};
 use nav_cli::eval::{EvalPlan, SuiteResults, evaluate_scenario, evaluate_suite_methods};
-use nav_cli::methods::{
-    FIXED_WEIGHTS, Method, MethodOptions, RECOVERY_HOLD_STEPS, Selected, select,
-};
+use nav_cli::methods::{Method, MethodOptions, RECOVERY_HOLD_STEPS, Selected, select};
 use nav_cli::provenance::Invocation;
 use nav_sim::config::EnvConfig;
 use nav_sim::explored::ExplorerConfig;
@@ -219,7 +217,7 @@ fn run(args: Args) -> Result<()> {
         },
         low_level_weights: args
             .low_level_weights
-            .unwrap_or(SkillWeights(FIXED_WEIGHTS)),
+            .unwrap_or(MethodOptions::default().low_level_weights),
         recovery: args
             .stuck_recovery
             .map(|steps| {
