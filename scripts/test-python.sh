@@ -14,9 +14,9 @@ fi
 "$venv/bin/python" -m pip install --quiet -r python/requirements-test.txt
 wheels="$(mktemp -d)"
 trap 'rm -rf "$wheels"' EXIT
-# The dev profile shares its compiled dependencies with `cargo test --workspace`; the wheel
-# for benchmarks and deployment is the release build of README.md.
-(cd python && "$venv/bin/maturin" build --profile dev --quiet --out "$wheels")
+# The release profile (pyproject.toml) shares its compiled dependencies with the release
+# binaries and `cargo test --workspace --release` (crates/workspace-hack).
+(cd python && "$venv/bin/maturin" build --release --quiet --out "$wheels")
 "$venv/bin/python" -m pip install --quiet --force-reinstall --no-deps "$wheels"/*.whl
 export RAY_USAGE_STATS_ENABLED=0
 # Run from outside the source folder so that the installed package, not python/ec_hrl_nav,

@@ -20,11 +20,12 @@ def cargo(*args, stdin=None):
     return done.stdout
 
 
-def debug_build():
-    """The folder of the workspace's debug build (``cargo build --workspace --bins
-    --examples``, a no-op after ``cargo test --workspace``, whose feature set it shares)."""
-    cargo("build", "-q", "--workspace", "--bins", "--examples")
-    return Path(os.environ.get("CARGO_TARGET_DIR", str(ROOT / "target"))) / "debug"
+def release_build():
+    """The folder of the workspace's release build (``cargo build --release --workspace
+    --bins --examples``, a no-op after ``cargo test --workspace --release``, whose
+    compiled dependencies it shares)."""
+    cargo("build", "-q", "--release", "--workspace", "--bins", "--examples")
+    return Path(os.environ.get("CARGO_TARGET_DIR", str(ROOT / "target"))) / "release"
 
 
 @pytest.fixture(scope="session")

@@ -10,7 +10,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import ec_hrl_nav
-from conftest import CORRIDOR, ROOT, debug_build
+from conftest import CORRIDOR, ROOT, release_build
 from ec_hrl_nav import NavEnv, TERM_NAMES, WEIGHT_NAMES
 
 
@@ -36,7 +36,7 @@ def test_registered_id_makes_the_default_env():
 
 
 def rust_trajectory(seed, acts, scenario=None, config=None):
-    args = [str(debug_build() / "examples" / "dump_observations"), "--seed", str(seed)]
+    args = [str(release_build() / "examples" / "dump_observations"), "--seed", str(seed)]
     if scenario is not None:
         args += ["--scenario", str(scenario)]
     if config is not None:

@@ -9,7 +9,7 @@ import time
 
 import pytest
 
-from conftest import ROOT, debug_build
+from conftest import ROOT, release_build
 
 os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
 import ec_hrl_nav.sweep as sweep_module  # noqa: E402 (after the Ray setting)
@@ -17,7 +17,7 @@ import ec_hrl_nav.sweep as sweep_module  # noqa: E402 (after the Ray setting)
 
 @pytest.fixture(scope="module")
 def binaries():
-    return str(debug_build())
+    return str(release_build())
 
 
 def test_sweep_trains_resumes_skips_and_tabulates(binaries, tmp_path):

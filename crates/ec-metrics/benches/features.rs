@@ -1,4 +1,5 @@
-//! Speed of the 72 EC features (36 directions, neighbourhood 7) of 512-beam scans.
+//! Speed of the 72 EC features (36 directions, neighbourhood 7) of 512-beam scans, and of
+//! the 72 temporal features of two consecutive such scans.
 //!
 //! Run with `cargo bench -p ec-metrics --bench features`. The scans are the same kind the
 //! numpy reference times in `scripts/ec_reference.py --bench`: uniform ranges in
@@ -13,7 +14,9 @@ use std::hint::black_box;
 use std::time::Instant;
 
 use criterion::{Criterion, Throughput, criterion_group};
-use ec_metrics::{EcConfig, ScanView, features_from_scan};
+use ec_metrics::{
+    EcConfig, EgoMotion, ScanView, TemporalConfig, features_from_scan, temporal_features,
+};
 
 /// Beams per scan.
 const BEAMS: usize = 512;
@@ -59,6 +62,39 @@ fn features(c: &mut Criterion) {
     group.finish();
 }
 
+fn temporal(c: &mut Criterion) {
+    let scans = scans();
+    let config = TemporalConfig::paper();
+    let motion = EgoMotion {
+        dx: 0.1,
+        dy: 0.01,
+        dtheta: 0.05,
+        dt: 0.2,
+    };
+    let (mut predicted, mut out) = ([0.0_f32; BEAMS], [0.0_f32; 72]);
+    let mut group = c.benchmark_group("ec_temporal_512_beams");
+    group.throughput(Throughput::Elements(1));
+    let mut index = 0;
+    group.bench_function("temporal_features", |b| {
+        b.iter(|| {
+            let previous = &scans[index];
+            index = (index + 1) % SCANS;
+            let scan = ScanView::full_turn(black_box(&scans[index]), 25.0);
+            temporal_features(
+                black_box(previous),
+                &scan,
+                &motion,
+                &config,
+                &mut predicted,
+                &mut out,
+            )
+            .expect("valid scans");
+            black_box(&out);
+        })
+    });
+    group.finish();
+}
+
 /// Passes over all the scans timed by [`fastest_pass`].
 const PASSES: usize = 400;
 
@@ -86,7 +122,7 @@ fn fastest_pass() {
     );
 }
 
-criterion_group!(benches, features);
+criterion_group!(benches, features, temporal);
 
 fn main() {
     benches();

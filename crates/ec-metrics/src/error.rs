@@ -68,6 +68,35 @@ pub enum EcError {
         /// Index of the point.
         index: usize,
     },
+    /// The previous and the current scan of a temporal metric have different beam counts.
+    ScanLengthMismatch {
+        /// Beams of the previous scan.
+        previous: usize,
+        /// Beams of the current scan.
+        current: usize,
+    },
+    /// The time between two scans is not a finite number above zero.
+    InvalidTimeStep {
+        /// The value given.
+        value: f32,
+    },
+    /// A component of the robot's motion between two scans is NaN or infinite.
+    NonFiniteMotion {
+        /// Which component (`dx`, `dy` or `dtheta`).
+        component: &'static str,
+        /// The value given.
+        value: f32,
+    },
+    /// The speed cap of the motion rate is not a finite number above zero.
+    InvalidMaxSpeed {
+        /// The value given.
+        value: f32,
+    },
+    /// The range change that marks a beam as moving is negative or not finite.
+    InvalidMovingThreshold {
+        /// The value given.
+        value: f32,
+    },
 }
 
 impl fmt::Display for EcError {
@@ -113,6 +142,25 @@ impl fmt::Display for EcError {
             Self::NonFinitePoint { index } => {
                 write!(f, "points: point {index} has a NaN or infinite coordinate")
             }
+            Self::ScanLengthMismatch { previous, current } => write!(
+                f,
+                "previous_ranges: the previous scan has {previous} beams, the current one {current}"
+            ),
+            Self::InvalidTimeStep { value } => write!(
+                f,
+                "dt: {value} is not allowed, it must be finite and above zero"
+            ),
+            Self::NonFiniteMotion { component, value } => {
+                write!(f, "{component}: {value} is not allowed, it must be finite")
+            }
+            Self::InvalidMaxSpeed { value } => write!(
+                f,
+                "max_speed: {value} is not allowed, it must be finite and above zero"
+            ),
+            Self::InvalidMovingThreshold { value } => write!(
+                f,
+                "moving_threshold: {value} is not allowed, it must be finite and at least zero"
+            ),
         }
     }
 }

@@ -41,6 +41,9 @@
 //!   the sequence closes on itself. Points carry no `range_max`, so a NaN or infinite
 //!   coordinate is an error; a point at the origin has a defined answer
 //!   (see [`point_metrics`]).
+//! * Two consecutive scans: [`temporal_features`], the motion rate and the moving share
+//!   of each direction once the robot's own [`EgoMotion`] is taken out (a temporal metric
+//!   beside the paper's, see the crate's README), with settings in [`TemporalConfig`].
 //!
 //! Settings live in [`EcConfig`] ([`EcConfig::paper`]: 36 directions, neighbourhood 7,
 //! Table I of the paper); impossible settings are an [`EcError`], never a panic.
@@ -89,6 +92,7 @@ mod scan;
 mod scan_features;
 mod scan_kernel;
 mod step_angles;
+mod temporal;
 mod window;
 
 pub use config::{EcConfig, Neighbourhood};
@@ -97,4 +101,5 @@ pub use metrics::{BeamMetrics, WindowMetrics};
 pub use points::{features_from_points, point_metrics};
 pub use scan::ScanView;
 pub use scan_features::{beam_metrics, features_from_scan, metrics_per_beam};
+pub use temporal::{EgoMotion, TemporalConfig, temporal_features};
 pub use window::Topology;

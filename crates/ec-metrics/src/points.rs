@@ -108,10 +108,7 @@ fn window_metrics<const D: usize>(
     let mut count = 1_usize;
     let mut sum = centre_norm;
     let mut sum_norm_log2 = norm_log2(centre_norm);
-    for offset in (1..=half_width as isize).flat_map(|step| [step, -step]) {
-        let Some(neighbour) = window.neighbour(index, offset) else {
-            continue;
-        };
+    for neighbour in window.neighbours(index, half_width) {
         let point = finite_point(points, neighbour)?;
         for (total, (c, p)) in difference.iter_mut().zip(centre.iter().zip(point.iter())) {
             *total += c - p;

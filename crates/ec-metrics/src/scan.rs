@@ -69,6 +69,7 @@ impl<'a> ScanView<'a> {
         }
         Ok(ValidScan {
             ranges: self.ranges,
+            range_max: self.range_max,
             inverse_range_max: 1.0 / self.range_max,
             angle_min: self.angle_min,
             angle_increment: self.angle_increment,
@@ -81,6 +82,7 @@ impl<'a> ScanView<'a> {
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct ValidScan<'a> {
     pub(crate) ranges: &'a [f32],
+    pub(crate) range_max: f32,
     inverse_range_max: f32,
     pub(crate) angle_min: f32,
     pub(crate) angle_increment: f32,
@@ -103,6 +105,45 @@ impl ValidScan<'_> {
             rho.max(f32::MIN_POSITIVE)
         } else {
             1.0
+        }
+    }
+
+    /// `raw` where it is a valid return (finite, above zero, at most `range_max`).
+    pub(crate) fn valid_range(&self, raw: f32) -> Option<f32> {
+        (raw > 0.0 && raw <= self.range_max).then_some(raw)
+    }
+
+    /// The beam that the direction `angle` (radians, in the scan's frame) falls on:
+    /// b = floor(((angle - `angle_min`) / `angle_increment` + 1/2) mod T), where
+    /// T = 2 pi / |`angle_increment`| is the number of beams in a full turn, so that b is
+    /// the nearest beam. On a full turn b = B is beam 0; on a partial field of view
+    /// b >= B is `None` (the direction lies more than half a beam outside the scan).
+    pub(crate) fn beam_at(&self, angle: f64) -> Option<usize> {
+        let step = f64::from(self.angle_increment);
+        let turn = core::f64::consts::TAU / step.abs();
+        let position = (angle - f64::from(self.angle_min)) / step + 0.5;
+        // Within a turn of [0, T), one addition or subtraction gives what fmod gives, for
+        // less.
+        let position = if (0.0..turn).contains(&position) {
+            position
+        } else if (-turn..0.0).contains(&position) {
+            position + turn
+        } else if (turn..2.0 * turn).contains(&position) {
+            position - turn
+        } else {
+            let reduced = libm::fmod(position, turn);
+            if reduced < 0.0 {
+                reduced + turn
+            } else {
+                reduced
+            }
+        };
+        // Finite and at least zero, so the cast rounds down (and saturates at worst).
+        let beam = position as usize;
+        match (beam < self.ranges.len(), self.window.topology()) {
+            (true, _) => Some(beam),
+            (false, Topology::Closed) => Some(0),
+            (false, Topology::Open) => None,
         }
     }
 }
@@ -152,9 +193,45 @@ mod tests {
         let valid = scan(&ranges, 8.0).validate().unwrap();
         for raw in &ranges[..6] {
             assert_eq!(valid.relative(*raw), 1.0, "range {raw}");
+            assert_eq!(valid.valid_range(*raw), None, "range {raw}");
         }
+        assert_eq!(valid.valid_range(ranges[7]), Some(8.0));
         assert_eq!(valid.relative(ranges[6]), 0.25);
         assert_eq!(valid.relative(ranges[7]), 1.0);
+    }
+
+    #[test]
+    fn directions_fall_on_the_nearest_beam() {
+        let ranges = [1.0_f32; 8];
+        let quarter = core::f64::consts::FRAC_PI_4;
+        let full = scan(&ranges, 5.0).validate().unwrap();
+        assert_eq!(full.beam_at(0.0), Some(0));
+        assert_eq!(full.beam_at(1.4 * quarter), Some(1));
+        assert_eq!(full.beam_at(1.6 * quarter), Some(2));
+        assert_eq!(full.beam_at(-0.4 * quarter), Some(0));
+        assert_eq!(full.beam_at(-0.6 * quarter), Some(7));
+        assert_eq!(full.beam_at(7.6 * quarter), Some(0));
+        assert_eq!(
+            full.beam_at(9.0 * quarter + 1e3 * core::f64::consts::TAU),
+            Some(1)
+        );
+        // Eight beams 10 degrees apart, clockwise from 20 degrees: 20, 10, .., -50.
+        let degree = core::f64::consts::PI / 180.0;
+        let partial = ScanView {
+            ranges: &ranges,
+            angle_min: (20.0 * degree) as f32,
+            angle_increment: (-10.0 * degree) as f32,
+            range_max: 5.0,
+        }
+        .validate()
+        .unwrap();
+        assert_eq!(partial.beam_at(24.0 * degree), Some(0));
+        assert_eq!(partial.beam_at(26.0 * degree), None);
+        assert_eq!(partial.beam_at(-14.0 * degree), Some(3));
+        assert_eq!(partial.beam_at(-54.0 * degree), Some(7));
+        assert_eq!(partial.beam_at(-56.0 * degree), None);
+        assert_eq!(partial.beam_at(180.0 * degree), None);
+        assert_eq!(partial.beam_at((24.0 - 360.0) * degree), Some(0));
     }
 
     #[test]

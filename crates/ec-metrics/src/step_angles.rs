@@ -69,7 +69,7 @@ impl StepAngles {
     }
 
     /// The angle `angle` (radians), given in `f64`.
-    fn of(angle: f64) -> Self {
+    pub(crate) fn of(angle: f64) -> Self {
         let (sin_half, cos_half) = libm::sincos(0.5 * angle);
         Self {
             sin_half,
@@ -93,6 +93,11 @@ impl StepAngles {
     pub(crate) fn versine(self) -> f64 {
         2.0 * self.sin_half * self.sin_half
     }
+
+    /// Cosine of the angle.
+    pub(crate) fn cos(self) -> f64 {
+        self.cos_half * self.cos_half - self.sin_half * self.sin_half
+    }
 }
 
 #[cfg(test)]
@@ -112,6 +117,10 @@ mod tests {
                 assert!(
                     (angle.versine() - versine).abs() <= 1e-13 * versine.max(1e-3),
                     "1 - cos({exact})"
+                );
+                assert!(
+                    (angle.cos() - libm::cos(exact)).abs() < 1e-13,
+                    "cos({exact})"
                 );
             }
         }

@@ -31,7 +31,7 @@ impl Window {
     }
 
     /// The beam `offset` places from `centre` (counter-clockwise for positive offsets), or
-    /// `None` where an open sequence ends. `|offset|` must be below `len`.
+    /// `None` where an open sequence ends. `|offset|` must be at most `len`.
     #[inline(always)]
     pub(crate) fn neighbour(self, centre: usize, offset: isize) -> Option<usize> {
         let step = offset.unsigned_abs();
@@ -52,6 +52,19 @@ impl Window {
             (Topology::Open, true) => Some(centre + step).filter(|&beam| beam < self.len),
             (Topology::Open, false) => centre.checked_sub(step),
         }
+    }
+
+    /// The neighbours of `centre` in N_i, at offsets +1, -1, +2, -2, .. up to
+    /// +-`half_width`, without those an open sequence lacks; `half_width` must be at most
+    /// `len`.
+    pub(crate) fn neighbours(
+        self,
+        centre: usize,
+        half_width: usize,
+    ) -> impl Iterator<Item = usize> {
+        (1..=half_width as isize)
+            .flat_map(|step| [step, -step])
+            .filter_map(move |offset| self.neighbour(centre, offset))
     }
 }
 
@@ -77,5 +90,14 @@ mod tests {
         assert_eq!(window.neighbour(3, -3), Some(0));
         assert_eq!(window.neighbour(9, 1), None);
         assert_eq!(window.neighbour(6, 3), Some(9));
+    }
+
+    #[test]
+    fn neighbours_come_in_pairs_and_skip_missing_beams() {
+        let closed = Window::new(10, Topology::Closed);
+        assert!(closed.neighbours(0, 2).eq([1, 9, 2, 8]));
+        let open = Window::new(10, Topology::Open);
+        assert!(open.neighbours(0, 2).eq([1, 2]));
+        assert!(open.neighbours(5, 0).eq([]));
     }
 }
