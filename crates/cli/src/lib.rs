@@ -8,4 +8,6 @@ pub mod eval;
 pub mod methods;
 pub mod progress;
 pub mod provenance;
+pub mod report;
 pub mod train;
+pub mod tuning;

@@ -1,7 +1,13 @@
-//! The registry of navigation methods `nav-eval` knows, and how each one is loaded.
+//! The navigation methods `nav-eval` knows, and how each one is loaded.
 //!
-//! To add a learned method, give its loader in [`Method::load`]; the model file name is
-//! [`Method::model_file`] inside the models folder.
+//! A method is a [`Driver`] (what turns observations into commands: EC-HRL, HRL, the low
+//! level alone, LONG, GRING, DWA) under a [`Guide`] (what it steers for: the goal, the A*
+//! route on the map, or routes on its memory of its own scans). Each has one table here,
+//! [`DRIVERS`] and [`GUIDES`]; the names of every method are derived from them. To add a
+//! driver, add its variant and its row; [`Driver::factory`] says how its policy is loaded.
+
+use std::path::{Path, PathBuf};
+use std::sync::LazyLock;
 
 use bench::dwa::{DwaConfig, DwaConfigError};
 use bench::dwa_controller::DwaFactory;
@@ -9,6 +15,7 @@ use bench::learned::{LearnedDriver, LearnedFactory, RotationShim, RotationShimEr
 use bench::recovery::StuckRecovery;
 use bench::runner::ControllerFactory;
 use clap::ValueEnum;
+use clap::builder::PossibleValue;
 use hrl::config::Stage;
 use hrl::controller::{BaselineController, LowLevelController, Navigator};
 use hrl::model::ModelCard;
@@ -17,126 +24,487 @@ use nav_sim::config::EnvConfig;
 use nav_sim::env::Observation;
 use nav_sim::explored::{ExplorerConfig, ExplorerError};
 use nav_sim::route::LookaheadError;
-use std::path::{Path, PathBuf};
+
+use crate::tuning::MethodOptions;
 
 /// The low-level policy file that the hierarchical methods drive, inside the models folder.
 pub const LOW_LEVEL_FILE: &str = "low_level.policy";
 
-/// A navigation method of the paper's comparison.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, ValueEnum)]
-pub enum Method {
-    /// EC-HRL, the paper's method (needs a trained model).
-    #[value(name = "ec-hrl")]
-    EcHrl,
-    /// HRL (Lee et al. 2023), the hierarchical baseline (needs a trained model).
-    #[value(name = "hrl")]
-    Hrl,
-    /// The dynamic window approach (no model).
-    #[value(name = "dwa")]
-    Dwa,
-    /// DWA steering along a route that A* found on the map at the start (no model; uses the
-    /// map and the robot's pose, as a global and a local planner with localisation do).
-    #[value(name = "dwa-route")]
-    DwaRoute,
-    /// LONG (Long et al. 2018), a learned end-to-end baseline (needs a trained model).
-    #[value(name = "long")]
-    Long,
-    /// GRING (Guldenring et al.), a learned end-to-end baseline (needs a trained model).
-    #[value(name = "gring")]
+/// What turns a method's observations into commands.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Driver {
+    /// GRING (Guldenring et al.), a learned end-to-end baseline.
     Gring,
-    /// The low level alone with every skill weight at 0.1, the middle of its range: what
-    /// the hierarchy would do without a high level (evaluated only when named).
-    #[value(name = "low-level")]
+    /// LONG (Long et al. 2018), a learned end-to-end baseline.
+    Long,
+    /// The dynamic window approach (no model).
+    Dwa,
+    /// HRL (Lee et al. 2023): the high level without EC features over the low level.
+    Hrl,
+    /// EC-HRL, the paper's method: the high level with EC features over the low level.
+    EcHrl,
+    /// The low level alone under fixed skill weights: the hierarchy without a high level.
     LowLevel,
-    /// HRL as the local controller under the A* route: its goal input is the point
-    /// [`LEARNED_ROUTE_LOOKAHEAD_M`] ahead on the route, as `dwa-route` (evaluated only when
-    /// named).
-    #[value(name = "hrl-route")]
-    HrlRoute,
-    /// EC-HRL as the local controller under the A* route (evaluated only when named).
-    #[value(name = "ec-hrl-route")]
-    EcHrlRoute,
-    /// The low level alone (every skill weight at 0.1) as the local controller under the A*
-    /// route (evaluated only when named).
-    #[value(name = "low-level-route")]
-    LowLevelRoute,
-    /// HRL as the local controller under routes planned on the robot's memory of its own
-    /// scans: no map, unknown space taken as free, a new route every second
-    /// ([`nav_sim::explored`]; evaluated only when named).
-    #[value(name = "hrl-memory")]
-    HrlMemory,
-    /// EC-HRL under routes planned on the robot's memory of its own scans (evaluated only
-    /// when named).
-    #[value(name = "ec-hrl-memory")]
-    EcHrlMemory,
-    /// The low level alone (every skill weight at 0.1) under routes planned on the robot's
-    /// memory of its own scans (evaluated only when named).
-    #[value(name = "low-level-memory")]
-    LowLevelMemory,
 }
 
-/// How far ahead on its route [`Method::DwaRoute`] steers, in metres.
-pub const ROUTE_LOOKAHEAD_M: f32 = 1.5;
-
-/// How far ahead on its route [`Method::EcHrlRoute`] and [`Method::HrlRoute`] steer, in
-/// metres (chosen on the validation suite, docs/RESULTS.md).
-pub const LEARNED_ROUTE_LOOKAHEAD_M: f32 = 2.0;
-
-/// The learned route methods turn in place once the route's point lies more than this many
-/// degrees off their heading, by default (chosen on the validation suite, docs/RESULTS.md).
-pub const TURN_ABOVE_DEG: f32 = 45.0;
-
-/// Steps (1 s) a recovery holds the escape that moved a stuck robot (`--stuck-recovery`).
-pub const RECOVERY_HOLD_STEPS: u32 = 5;
-
-/// A turn in place ends once the route's point lies within this many degrees of the heading.
-pub const TURN_STOP_DEG: f32 = 20.0;
-
-/// How the methods are set up: how those that follow routes follow them, the skill weights
-/// of the low level alone, and whether the learned ones recover when stuck.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct MethodOptions {
-    /// Metres ahead on the route to steer for, in place of each method's default.
-    pub lookahead_m: Option<f32>,
-    /// The learned route methods (`hrl-route`, `ec-hrl-route`, `low-level-route`) turn in
-    /// place while the route's point lies more than this many degrees off their heading
-    /// (until within [`TURN_STOP_DEG`]; [`RotationShim`]); `None`: they never do.
-    pub turn_above_deg: Option<f32>,
-    /// The scan memory and its routes, for the `*-memory` methods.
-    pub memory: ExplorerConfig,
-    /// The fixed skill weights of the `low-level*` methods.
-    pub low_level_weights: SkillWeights,
-    /// How the learned methods get their robot moving again once it is stuck (`None`: they
-    /// do not).
-    pub recovery: Option<StuckRecovery>,
+/// How a driver is named and what it loads.
+#[derive(Debug)]
+pub struct DriverSpec {
+    /// The driver.
+    pub driver: Driver,
+    /// Its name on the command line, and the start of its methods' names.
+    pub name: &'static str,
+    /// Its name in tables.
+    pub label: &'static str,
+    /// Its policy file inside the models folder and the training stage that writes it
+    /// (`None`: a model-free driver).
+    pub model: Option<(&'static str, Stage)>,
+    /// Whether it reads the low level's policy as well (a high level).
+    pub over_low_level: bool,
 }
 
-impl Default for MethodOptions {
-    fn default() -> Self {
-        Self {
-            lookahead_m: None,
-            turn_above_deg: Some(TURN_ABOVE_DEG),
-            memory: ExplorerConfig::default(),
-            low_level_weights: SkillWeights(FIXED_WEIGHTS),
-            recovery: None,
+/// Every driver, in the order of the tables.
+pub const DRIVERS: [DriverSpec; 6] = [
+    DriverSpec {
+        driver: Driver::Gring,
+        name: "gring",
+        label: "GRING",
+        model: Some(("gring.policy", Stage::Gring)),
+        over_low_level: false,
+    },
+    DriverSpec {
+        driver: Driver::Long,
+        name: "long",
+        label: "LONG",
+        model: Some(("long.policy", Stage::Long)),
+        over_low_level: false,
+    },
+    DriverSpec {
+        driver: Driver::Dwa,
+        name: "dwa",
+        label: "DWA",
+        model: None,
+        over_low_level: false,
+    },
+    DriverSpec {
+        driver: Driver::Hrl,
+        name: "hrl",
+        label: "HRL",
+        model: Some(("hrl.policy", Stage::Hrl)),
+        over_low_level: true,
+    },
+    DriverSpec {
+        driver: Driver::EcHrl,
+        name: "ec-hrl",
+        label: "EC-HRL",
+        model: Some(("ec_hrl.policy", Stage::EcHrl)),
+        over_low_level: true,
+    },
+    DriverSpec {
+        driver: Driver::LowLevel,
+        name: "low-level",
+        label: "Low level",
+        model: Some((LOW_LEVEL_FILE, Stage::LowLevel)),
+        over_low_level: false,
+    },
+];
+
+/// What a method's driver steers for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Guide {
+    /// The goal itself (the paper's mapless methods).
+    Goal,
+    /// A point ahead on the route A* found on the map at the start (a global planner with
+    /// localisation).
+    Route,
+    /// A point ahead on routes planned on the robot's memory of its own scans: no map,
+    /// unknown space taken as free ([`nav_sim::explored`]).
+    Memory,
+}
+
+/// How a guide is named.
+#[derive(Debug)]
+pub struct GuideSpec {
+    /// The guide.
+    pub guide: Guide,
+    /// Appended to the driver's name on the command line.
+    pub suffix: &'static str,
+    /// Appended to the driver's label in tables.
+    pub label: &'static str,
+}
+
+/// Every guide, in the order of the tables.
+pub const GUIDES: [GuideSpec; 3] = [
+    GuideSpec {
+        guide: Guide::Goal,
+        suffix: "",
+        label: "",
+    },
+    GuideSpec {
+        guide: Guide::Route,
+        suffix: "-route",
+        label: " + A* route",
+    },
+    GuideSpec {
+        guide: Guide::Memory,
+        suffix: "-memory",
+        label: " + scan memory",
+    },
+];
+
+/// How far ahead on its route DWA steers by default, in metres.
+pub const DWA_LOOKAHEAD_M: f32 = 1.5;
+
+/// How far ahead on their routes the learned drivers steer by default, in metres (chosen on
+/// the validation suite, docs/RESULTS.md).
+pub const LEARNED_LOOKAHEAD_M: f32 = 2.0;
+
+/// The skill weights of the low level alone unless set otherwise: every weight at 0.1, the
+/// middle of its range.
+pub const FIXED_WEIGHTS: [f32; 5] = [0.1; 5];
+
+impl Driver {
+    /// Its row of [`DRIVERS`].
+    pub fn spec(self) -> &'static DriverSpec {
+        &DRIVERS[self as usize]
+    }
+
+    /// Whether it is a trained policy (every driver but DWA).
+    pub fn is_learned(self) -> bool {
+        self.spec().model.is_some()
+    }
+
+    /// The driver whose policy a training stage writes.
+    pub fn of_stage(stage: Stage) -> Self {
+        match stage {
+            Stage::EcHrl => Driver::EcHrl,
+            Stage::Hrl => Driver::Hrl,
+            Stage::LowLevel => Driver::LowLevel,
+            Stage::Long => Driver::Long,
+            Stage::Gring => Driver::Gring,
+        }
+    }
+
+    /// How far ahead on a route it steers by default, in metres.
+    pub fn default_lookahead_m(self) -> f32 {
+        if self.is_learned() {
+            LEARNED_LOOKAHEAD_M
+        } else {
+            DWA_LOOKAHEAD_M
+        }
+    }
+
+    /// A factory of this learned driver's controllers from the policy at `path` (with the
+    /// low level at `low` under a high level, or alone under `weights`), steering for what
+    /// `guide` gives, turning in place with `shim` and recovering as `recovery` says, when
+    /// given. `label` names the method in errors.
+    #[allow(clippy::too_many_arguments)]
+    pub fn factory(
+        self,
+        label: &str,
+        path: &Path,
+        low: &Path,
+        guide: GuideSetup,
+        shim: Option<RotationShim>,
+        weights: SkillWeights,
+        recovery: Option<StuckRecovery>,
+    ) -> Result<Box<dyn ControllerFactory<Observation>>, MethodError> {
+        let model_error = |e: &dyn std::fmt::Display| MethodError::Model {
+            method: label.to_string(),
+            problem: e.to_string(),
+        };
+        let device = sac::DeviceChoice::Flex
+            .device()
+            .map_err(|e| model_error(&e))?;
+        let setup = Setup {
+            label,
+            guide,
+            shim,
+            recovery,
+        };
+        match self {
+            Driver::Hrl | Driver::EcHrl => {
+                let navigator =
+                    Navigator::load_hierarchy(path, low, &device).map_err(|e| model_error(&e))?;
+                setup.factory(navigator)
+            }
+            Driver::LowLevel => {
+                let low = LowLevelController::load(path, &device).map_err(|e| model_error(&e))?;
+                setup.factory(Navigator::with_fixed_weights(low, weights))
+            }
+            Driver::Long | Driver::Gring => {
+                let controller =
+                    BaselineController::load(path, &device).map_err(|e| model_error(&e))?;
+                setup.factory(controller)
+            }
+            Driver::Dwa => Err(model_error(&"a model-free method has no policy")),
         }
     }
 }
 
-/// Which routes a learned controller steers along.
+/// What a learned controller steers for, with the settings of its guide.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub enum RouteGuide {
-    /// None: it steers for the goal (the paper's mapless methods).
-    None,
+pub enum GuideSetup {
+    /// The goal (the paper's mapless methods).
+    Goal,
     /// The route planned on the map, steering this many metres ahead on it.
-    Map(f32),
+    Route(f32),
     /// Routes planned on its memory of its own scans, this many metres ahead, with these
     /// settings.
     Memory(f32, ExplorerConfig),
 }
 
-/// The skill weights of [`Method::LowLevel`] and its route variants unless set otherwise.
-pub const FIXED_WEIGHTS: [f32; 5] = [0.1; 5];
+/// How a loaded learned driver is wrapped into a factory of controllers.
+struct Setup<'a> {
+    label: &'a str,
+    guide: GuideSetup,
+    shim: Option<RotationShim>,
+    recovery: Option<StuckRecovery>,
+}
+
+impl Setup<'_> {
+    fn factory<D: LearnedDriver>(
+        self,
+        driver: D,
+    ) -> Result<Box<dyn ControllerFactory<Observation>>, MethodError> {
+        let method = || self.label.to_string();
+        let mut factory =
+            match self.guide {
+                GuideSetup::Goal => LearnedFactory::new(driver),
+                GuideSetup::Route(m) => {
+                    LearnedFactory::following_routes(driver, m).map_err(|cause| {
+                        MethodError::Lookahead {
+                            method: method(),
+                            cause,
+                        }
+                    })?
+                }
+                GuideSetup::Memory(m, memory) => LearnedFactory::exploring(driver, m, memory)
+                    .map_err(|cause| MethodError::Memory {
+                        method: method(),
+                        cause,
+                    })?,
+            };
+        if let Some(shim) = self.shim {
+            factory = factory.with_rotation_shim(shim);
+        }
+        Ok(match self.recovery {
+            Some(recovery) => Box::new(factory.with_recovery(recovery)),
+            None => Box::new(factory),
+        })
+    }
+}
+
+/// A navigation method: a driver under a guide.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct Method {
+    /// What turns observations into commands.
+    pub driver: Driver,
+    /// What it steers for.
+    pub guide: Guide,
+}
+
+/// The methods `nav-eval` evaluates when none is named: the paper's comparison, and DWA
+/// along the A* route.
+pub const DEFAULT_METHODS: [Method; 6] = [
+    Method::of(Driver::Gring, Guide::Goal),
+    Method::of(Driver::Long, Guide::Goal),
+    Method::of(Driver::Dwa, Guide::Goal),
+    Method::of(Driver::Dwa, Guide::Route),
+    Method::of(Driver::Hrl, Guide::Goal),
+    Method::of(Driver::EcHrl, Guide::Goal),
+];
+
+/// Number of methods: every driver under every guide but DWA under the scan memory.
+const METHOD_COUNT: usize = DRIVERS.len() * GUIDES.len() - 1;
+
+/// The names of [`Method::ALL`] on the command line, derived once.
+static NAMES: LazyLock<Vec<String>> = LazyLock::new(|| {
+    Method::ALL
+        .iter()
+        .map(|m| format!("{}{}", m.driver.spec().name, m.guide.spec().suffix))
+        .collect()
+});
+
+impl Guide {
+    /// Its row of [`GUIDES`].
+    pub fn spec(self) -> &'static GuideSpec {
+        &GUIDES[self as usize]
+    }
+
+    /// Whether it steers along routes (from the map or from memory).
+    pub fn follows_routes(self) -> bool {
+        self != Guide::Goal
+    }
+}
+
+impl Method {
+    /// `driver` under `guide`.
+    pub const fn of(driver: Driver, guide: Guide) -> Self {
+        Self { driver, guide }
+    }
+
+    /// Every method, in the order of the tables: the flat drivers (GRING, LONG, DWA) each
+    /// under every guide, then the hierarchy's drivers under one guide after another.
+    pub const ALL: [Method; METHOD_COUNT] = {
+        let drivers = [
+            Driver::Gring,
+            Driver::Long,
+            Driver::Dwa,
+            Driver::Hrl,
+            Driver::EcHrl,
+            Driver::LowLevel,
+        ];
+        let guides = [Guide::Goal, Guide::Route, Guide::Memory];
+        let mut all = [Method::of(Driver::Dwa, Guide::Goal); METHOD_COUNT];
+        let mut n = 0;
+        // Flat drivers, driver by driver.
+        let mut d = 0;
+        while d < 3 {
+            let mut g = 0;
+            while g < guides.len() {
+                let m = Method::of(drivers[d], guides[g]);
+                if m.is_supported() {
+                    all[n] = m;
+                    n += 1;
+                }
+                g += 1;
+            }
+            d += 1;
+        }
+        // The hierarchy's drivers, guide by guide.
+        let mut g = 0;
+        while g < guides.len() {
+            let mut d = 3;
+            while d < drivers.len() {
+                all[n] = Method::of(drivers[d], guides[g]);
+                n += 1;
+                d += 1;
+            }
+            g += 1;
+        }
+        all
+    };
+
+    /// Whether the pair exists: DWA has no scan-memory guide.
+    const fn is_supported(self) -> bool {
+        !matches!((self.driver, self.guide), (Driver::Dwa, Guide::Memory))
+    }
+
+    /// Its position in [`Method::ALL`] (the table order).
+    pub fn position(self) -> usize {
+        Method::ALL
+            .iter()
+            .position(|&m| m == self)
+            .expect("every method is in ALL")
+    }
+
+    /// Its name on the command line and in file names (`ec-hrl-route`).
+    pub fn name(self) -> &'static str {
+        &NAMES[self.position()]
+    }
+
+    /// Its name in tables, with the skill weights of the low level alone (`Low level (w =
+    /// 0.1) + A* route`).
+    pub fn label(self, weights: &SkillWeights) -> String {
+        let driver = self.driver.spec().label;
+        let guide = self.guide.spec().label;
+        if self.driver != Driver::LowLevel {
+            return format!("{driver}{guide}");
+        }
+        let [first, ..] = weights.0;
+        let w = if weights.0.iter().all(|&x| x == first) {
+            format!("{first}")
+        } else {
+            let listed: Vec<String> = weights.0.iter().map(|w| format!("{w}")).collect();
+            format!("[{}]", listed.join(", "))
+        };
+        format!("{driver} (w = {w}){guide}")
+    }
+
+    /// Its name in tables under the default weights.
+    pub fn default_label(self) -> String {
+        self.label(&SkillWeights(FIXED_WEIGHTS))
+    }
+
+    /// A factory of this method's controllers, reading its model from `models` if it has one,
+    /// set up as `options` say.
+    pub fn load(
+        self,
+        models: &Path,
+        options: &MethodOptions,
+    ) -> Result<Box<dyn ControllerFactory<Observation>>, MethodError> {
+        let label = self.label(&options.low_level_weights);
+        let lookahead = options
+            .lookahead_m
+            .unwrap_or(self.driver.default_lookahead_m());
+        let Some((file, stage)) = self.driver.spec().model else {
+            let factory = match self.guide {
+                Guide::Goal => DwaFactory::new(DwaConfig::default()),
+                Guide::Route => DwaFactory::following_routes(DwaConfig::default(), lookahead),
+                Guide::Memory => return Err(MethodError::Unsupported { method: label }),
+            };
+            return factory
+                .map(|f| Box::new(f) as Box<dyn ControllerFactory<Observation>>)
+                .map_err(|cause| MethodError::Settings {
+                    method: label,
+                    cause,
+                });
+        };
+        let path = models.join(file);
+        if !path.is_file() {
+            return Err(MethodError::ModelMissing {
+                method: label,
+                path,
+            });
+        }
+        // A policy copied over another method's file must not run under that name.
+        let card = ModelCard::load_beside(&path).map_err(|e| MethodError::Model {
+            method: label.clone(),
+            problem: e.to_string(),
+        })?;
+        if card.stage != stage {
+            return Err(MethodError::Model {
+                method: label,
+                problem: format!("{} holds a {} policy", path.display(), card.stage),
+            });
+        }
+        let guide = match self.guide {
+            Guide::Goal => GuideSetup::Goal,
+            Guide::Route => GuideSetup::Route(lookahead),
+            Guide::Memory => GuideSetup::Memory(lookahead, options.memory),
+        };
+        let shim = match options.turn_in_place {
+            Some(turn) if self.guide.follows_routes() => Some(
+                RotationShim::for_robot(&EnvConfig::default(), turn.above_deg, turn.below_deg)
+                    .map_err(|cause| MethodError::TurnInPlace {
+                        method: label.clone(),
+                        cause,
+                    })?,
+            ),
+            _ => None,
+        };
+        self.driver.factory(
+            &label,
+            &path,
+            &models.join(LOW_LEVEL_FILE),
+            guide,
+            shim,
+            options.low_level_weights,
+            options.recovery,
+        )
+    }
+}
+
+impl ValueEnum for Method {
+    fn value_variants<'a>() -> &'a [Self] {
+        &Method::ALL
+    }
+
+    fn to_possible_value(&self) -> Option<PossibleValue> {
+        Some(PossibleValue::new(self.name()))
+    }
+}
 
 /// Why a method cannot be evaluated.
 #[derive(Debug, thiserror::Error)]
@@ -144,360 +512,64 @@ pub enum MethodError {
     /// Its model file does not exist.
     #[error("{method}: model file {} not found", path.display())]
     ModelMissing {
-        /// Display name of the method.
-        method: &'static str,
+        /// Name of the method in tables.
+        method: String,
         /// Where the model was looked for.
         path: PathBuf,
     },
     /// The method's settings are unusable.
     #[error("{method}: {cause}")]
     Settings {
-        /// Display name of the method.
-        method: &'static str,
+        /// Name of the method in tables.
+        method: String,
         /// What is wrong.
         cause: DwaConfigError,
     },
     /// Its route lookahead is unusable.
     #[error("{method}: {cause}")]
     Lookahead {
-        /// Display name of the method.
-        method: &'static str,
+        /// Name of the method in tables.
+        method: String,
         /// What is wrong.
         cause: LookaheadError,
     },
     /// Its scan memory is unusable.
     #[error("{method}: {cause}")]
     Memory {
-        /// Display name of the method.
-        method: &'static str,
+        /// Name of the method in tables.
+        method: String,
         /// What is wrong.
         cause: ExplorerError,
     },
     /// Its turn in place is unusable.
     #[error("{method}: {cause}")]
     TurnInPlace {
-        /// Display name of the method.
-        method: &'static str,
+        /// Name of the method in tables.
+        method: String,
         /// What is wrong.
         cause: RotationShimError,
+    },
+    /// The driver has no such guide.
+    #[error("{method}: no such method (DWA has no scan-memory guide)")]
+    Unsupported {
+        /// Name of the method in tables.
+        method: String,
     },
     /// The model files exist but cannot be used.
     #[error("{method}: {problem}")]
     Model {
-        /// Display name of the method.
-        method: &'static str,
+        /// Name of the method in tables.
+        method: String,
         /// What is wrong (names the file).
         problem: String,
     },
-}
-
-impl Method {
-    /// Every method, in the order of the tables (the paper's, then the ablation).
-    pub const ALL: [Method; 13] = [
-        Method::Gring,
-        Method::Long,
-        Method::Dwa,
-        Method::DwaRoute,
-        Method::Hrl,
-        Method::EcHrl,
-        Method::LowLevel,
-        Method::HrlRoute,
-        Method::EcHrlRoute,
-        Method::LowLevelRoute,
-        Method::HrlMemory,
-        Method::EcHrlMemory,
-        Method::LowLevelMemory,
-    ];
-
-    /// Whether `nav-eval` evaluates the method when no method is named (the paper's).
-    pub fn by_default(self) -> bool {
-        !matches!(
-            self,
-            Method::LowLevel
-                | Method::HrlRoute
-                | Method::EcHrlRoute
-                | Method::LowLevelRoute
-                | Method::HrlMemory
-                | Method::EcHrlMemory
-                | Method::LowLevelMemory
-        )
-    }
-
-    /// How far ahead on the run's route the method steers by default, for the methods that
-    /// follow routes.
-    pub fn route_lookahead_m(self) -> Option<f32> {
-        match self {
-            Method::DwaRoute => Some(ROUTE_LOOKAHEAD_M),
-            Method::HrlRoute
-            | Method::EcHrlRoute
-            | Method::LowLevelRoute
-            | Method::HrlMemory
-            | Method::EcHrlMemory
-            | Method::LowLevelMemory => Some(LEARNED_ROUTE_LOOKAHEAD_M),
-            _ => None,
-        }
-    }
-
-    /// Whether the method plans its routes on its memory of its own scans (no map).
-    pub fn plans_on_memory(self) -> bool {
-        matches!(
-            self,
-            Method::HrlMemory | Method::EcHrlMemory | Method::LowLevelMemory
-        )
-    }
-
-    /// The name used in tables.
-    pub fn label(self) -> &'static str {
-        match self {
-            Method::EcHrl => "EC-HRL",
-            Method::Hrl => "HRL",
-            Method::Dwa => "DWA",
-            Method::DwaRoute => "DWA + A* route",
-            Method::Long => "LONG",
-            Method::Gring => "GRING",
-            Method::LowLevel => "Low level (w = 0.1)",
-            Method::HrlRoute => "HRL + A* route",
-            Method::EcHrlRoute => "EC-HRL + A* route",
-            Method::LowLevelRoute => "Low level (w = 0.1) + A* route",
-            Method::HrlMemory => "HRL + scan memory",
-            Method::EcHrlMemory => "EC-HRL + scan memory",
-            Method::LowLevelMemory => "Low level (w = 0.1) + scan memory",
-        }
-    }
-
-    /// The name used in tables when the `low-level*` methods run with `weights`: the
-    /// [`Method::label`], with the weights in place of `w = 0.1` when they are not
-    /// [`FIXED_WEIGHTS`].
-    pub fn label_with(self, weights: &SkillWeights) -> String {
-        let label = self.label();
-        if !self.has_fixed_weights() || weights.0 == FIXED_WEIGHTS {
-            return label.to_string();
-        }
-        let listed: Vec<String> = weights.0.iter().map(|w| format!("{w}")).collect();
-        label.replace("w = 0.1", &format!("w = [{}]", listed.join(", ")))
-    }
-
-    /// Whether the method is the low level alone under fixed skill weights.
-    fn has_fixed_weights(self) -> bool {
-        matches!(
-            self,
-            Method::LowLevel | Method::LowLevelRoute | Method::LowLevelMemory
-        )
-    }
-
-    /// Its name on the command line and in file names.
-    pub fn slug(self) -> &'static str {
-        match self {
-            Method::EcHrl => "ec-hrl",
-            Method::Hrl => "hrl",
-            Method::Dwa => "dwa",
-            Method::DwaRoute => "dwa-route",
-            Method::Long => "long",
-            Method::Gring => "gring",
-            Method::LowLevel => "low-level",
-            Method::HrlRoute => "hrl-route",
-            Method::EcHrlRoute => "ec-hrl-route",
-            Method::LowLevelRoute => "low-level-route",
-            Method::HrlMemory => "hrl-memory",
-            Method::EcHrlMemory => "ec-hrl-memory",
-            Method::LowLevelMemory => "low-level-memory",
-        }
-    }
-
-    /// The file name of its trained model inside the models folder, if it needs one.
-    pub fn model_file(self) -> Option<&'static str> {
-        match self {
-            Method::EcHrl | Method::EcHrlRoute | Method::EcHrlMemory => Some("ec_hrl.policy"),
-            Method::Hrl | Method::HrlRoute | Method::HrlMemory => Some("hrl.policy"),
-            Method::Long => Some("long.policy"),
-            Method::Gring => Some("gring.policy"),
-            Method::LowLevel | Method::LowLevelRoute | Method::LowLevelMemory => {
-                Some(LOW_LEVEL_FILE)
-            }
-            Method::Dwa | Method::DwaRoute => None,
-        }
-    }
-
-    /// The stage whose policy its model file must hold, if it needs one.
-    pub fn stage(self) -> Option<Stage> {
-        match self {
-            Method::EcHrl | Method::EcHrlRoute | Method::EcHrlMemory => Some(Stage::EcHrl),
-            Method::Hrl | Method::HrlRoute | Method::HrlMemory => Some(Stage::Hrl),
-            Method::Long => Some(Stage::Long),
-            Method::Gring => Some(Stage::Gring),
-            Method::LowLevel | Method::LowLevelRoute | Method::LowLevelMemory => {
-                Some(Stage::LowLevel)
-            }
-            Method::Dwa | Method::DwaRoute => None,
-        }
-    }
-
-    /// A factory of this method's controllers, reading its model from `models` if it has one,
-    /// set up as `options` says (a route method's lookahead, when not given there, is its
-    /// [`Method::route_lookahead_m`]).
-    pub fn load(
-        self,
-        models: &Path,
-        options: &MethodOptions,
-    ) -> Result<Box<dyn ControllerFactory<Observation>>, MethodError> {
-        let lookahead = self
-            .route_lookahead_m()
-            .map(|m| options.lookahead_m.unwrap_or(m));
-        let Some(file) = self.model_file() else {
-            let factory = match lookahead {
-                Some(m) => DwaFactory::following_routes(DwaConfig::default(), m),
-                None => DwaFactory::new(DwaConfig::default()),
-            };
-            let factory = factory.map_err(|cause| MethodError::Settings {
-                method: self.label(),
-                cause,
-            })?;
-            return Ok(Box::new(factory));
-        };
-        let path = models.join(file);
-        if !path.is_file() {
-            return Err(MethodError::ModelMissing {
-                method: self.label(),
-                path,
-            });
-        }
-        let model_error = |e: &dyn std::fmt::Display| MethodError::Model {
-            method: self.label(),
-            problem: e.to_string(),
-        };
-        // A policy copied over another method's file must not run under that name.
-        let card = ModelCard::load_beside(&path).map_err(|e| model_error(&e))?;
-        if Some(card.stage) != self.stage() {
-            return Err(model_error(&format!(
-                "{} holds a {} policy",
-                path.display(),
-                card.stage
-            )));
-        }
-        let turn_above = lookahead.and(options.turn_above_deg);
-        let guide = match lookahead {
-            None => RouteGuide::None,
-            Some(m) if self.plans_on_memory() => RouteGuide::Memory(m, options.memory),
-            Some(m) => RouteGuide::Map(m),
-        };
-        self.learned_factory(
-            &path,
-            &models.join(LOW_LEVEL_FILE),
-            guide,
-            turn_above,
-            options.low_level_weights,
-            options.recovery,
-        )
-    }
-
-    /// The mapless method whose policy a training stage writes.
-    pub fn of_stage(stage: Stage) -> Self {
-        match stage {
-            Stage::EcHrl => Method::EcHrl,
-            Stage::Hrl => Method::Hrl,
-            Stage::LowLevel => Method::LowLevel,
-            Stage::Long => Method::Long,
-            Stage::Gring => Method::Gring,
-        }
-    }
-
-    /// A factory of this learned method's controllers from the policy at `path` (with the
-    /// low level at `low` under a high level, or alone under `weights`), steering along the
-    /// routes of `guide`, and then turning in place while the route's point lies more than
-    /// `turn_above_deg` degrees off the heading, and recovering as `recovery` says, when
-    /// given.
-    pub fn learned_factory(
-        self,
-        path: &Path,
-        low: &Path,
-        guide: RouteGuide,
-        turn_above_deg: Option<f32>,
-        weights: SkillWeights,
-        recovery: Option<StuckRecovery>,
-    ) -> Result<Box<dyn ControllerFactory<Observation>>, MethodError> {
-        let model_error = |e: &dyn std::fmt::Display| MethodError::Model {
-            method: self.label(),
-            problem: e.to_string(),
-        };
-        let device = sac::DeviceChoice::Flex
-            .device()
-            .map_err(|e| model_error(&e))?;
-        match self {
-            Method::EcHrl
-            | Method::Hrl
-            | Method::LowLevel
-            | Method::EcHrlRoute
-            | Method::HrlRoute
-            | Method::LowLevelRoute
-            | Method::EcHrlMemory
-            | Method::HrlMemory
-            | Method::LowLevelMemory => {
-                let navigator = if self.has_fixed_weights() {
-                    let low =
-                        LowLevelController::load(path, &device).map_err(|e| model_error(&e))?;
-                    Navigator::with_fixed_weights(low, weights)
-                } else {
-                    Navigator::load_hierarchy(path, low, &device).map_err(|e| model_error(&e))?
-                };
-                let factory =
-                    match guide {
-                        RouteGuide::None => LearnedFactory::new(navigator),
-                        RouteGuide::Map(m) => LearnedFactory::following_routes(navigator, m)
-                            .map_err(|cause| MethodError::Lookahead {
-                                method: self.label(),
-                                cause,
-                            })?,
-                        RouteGuide::Memory(m, memory) => {
-                            LearnedFactory::exploring(navigator, m, memory).map_err(|cause| {
-                                MethodError::Memory {
-                                    method: self.label(),
-                                    cause,
-                                }
-                            })?
-                        }
-                    };
-                let factory = match turn_above_deg {
-                    None => factory,
-                    Some(start) => {
-                        let shim =
-                            RotationShim::for_robot(&EnvConfig::default(), start, TURN_STOP_DEG)
-                                .map_err(|cause| MethodError::TurnInPlace {
-                                    method: self.label(),
-                                    cause,
-                                })?;
-                        factory.with_rotation_shim(shim)
-                    }
-                };
-                Ok(boxed(factory, recovery))
-            }
-            Method::Long | Method::Gring => {
-                let controller =
-                    BaselineController::load(path, &device).map_err(|e| model_error(&e))?;
-                Ok(boxed(LearnedFactory::new(controller), recovery))
-            }
-            Method::Dwa | Method::DwaRoute => {
-                Err(model_error(&"a model-free method has no policy"))
-            }
-        }
-    }
-}
-
-/// `factory`, recovering as `recovery` says when given, as a factory of controllers.
-fn boxed<D: LearnedDriver>(
-    factory: LearnedFactory<D>,
-    recovery: Option<StuckRecovery>,
-) -> Box<dyn ControllerFactory<Observation>> {
-    match recovery {
-        Some(recovery) => Box::new(factory.with_recovery(recovery)),
-        None => Box::new(factory),
-    }
 }
 
 /// A method chosen for an evaluation, with its name in tables and its controllers.
 pub struct SelectedMethod {
     /// The method.
     pub method: Method,
-    /// Its name in tables ([`Method::label_with`] its options' weights).
+    /// Its name in tables ([`Method::label`] under its options' weights).
     pub label: String,
     /// Its controllers.
     pub factory: Box<dyn ControllerFactory<Observation>>,
@@ -508,7 +580,7 @@ impl SelectedMethod {
     fn load(method: Method, models: &Path, options: &MethodOptions) -> Result<Self, MethodError> {
         Ok(Self {
             method,
-            label: method.label_with(&options.low_level_weights),
+            label: method.label(&options.low_level_weights),
             factory: method.load(models, options)?,
         })
     }
@@ -517,9 +589,21 @@ impl SelectedMethod {
 /// The methods chosen for an evaluation, in table order.
 pub type Selected = Vec<SelectedMethod>;
 
+/// The methods an evaluation asks for: those named, once each, in table order, or
+/// [`DEFAULT_METHODS`] when none is named.
+pub fn requested(named: &[Method]) -> Vec<Method> {
+    if named.is_empty() {
+        return DEFAULT_METHODS.to_vec();
+    }
+    let mut unique = named.to_vec();
+    unique.sort_by_key(|m| m.position());
+    unique.dedup();
+    unique
+}
+
 /// The methods to evaluate: those named, each of which must load, or, when none is named,
-/// every method that loads; the others are returned as warnings. The methods are set up as
-/// `options` say.
+/// every default method that loads; the others are returned as warnings. The methods are
+/// set up as `options` say.
 pub fn select(
     named: &[Method],
     models: &Path,
@@ -527,19 +611,11 @@ pub fn select(
 ) -> Result<(Selected, Vec<MethodError>), MethodError> {
     let mut chosen = Vec::new();
     let mut skipped = Vec::new();
-    if named.is_empty() {
-        for m in Method::ALL.into_iter().filter(|m| m.by_default()) {
-            match SelectedMethod::load(m, models, options) {
-                Ok(selected) => chosen.push(selected),
-                Err(e) => skipped.push(e),
-            }
-        }
-    } else {
-        let mut unique = named.to_vec();
-        unique.sort_by_key(|m| Method::ALL.iter().position(|a| a == m));
-        unique.dedup();
-        for m in unique {
-            chosen.push(SelectedMethod::load(m, models, options)?);
+    for m in requested(named) {
+        match SelectedMethod::load(m, models, options) {
+            Ok(selected) => chosen.push(selected),
+            Err(e) if named.is_empty() => skipped.push(e),
+            Err(e) => return Err(e),
         }
     }
     Ok((chosen, skipped))
@@ -548,16 +624,82 @@ pub fn select(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::tuning::TurnInPlace;
+
+    fn method(name: &str) -> Method {
+        Method::from_str(name, false).unwrap()
+    }
+
+    #[test]
+    fn the_tables_are_indexed_by_their_enums() {
+        for (i, spec) in DRIVERS.iter().enumerate() {
+            assert_eq!(spec.driver as usize, i);
+        }
+        for (i, spec) in GUIDES.iter().enumerate() {
+            assert_eq!(spec.guide as usize, i);
+        }
+    }
+
+    #[test]
+    fn names_and_labels_are_derived_from_driver_and_guide() {
+        let cases = [
+            ("ec-hrl", "EC-HRL"),
+            ("dwa-route", "DWA + A* route"),
+            ("low-level", "Low level (w = 0.1)"),
+            ("hrl-memory", "HRL + scan memory"),
+            ("low-level-route", "Low level (w = 0.1) + A* route"),
+            ("long-memory", "LONG + scan memory"),
+        ];
+        for (name, label) in cases {
+            let m = method(name);
+            assert_eq!(m.name(), name);
+            assert_eq!(m.default_label(), label);
+        }
+        assert_eq!(Method::ALL.len(), 17);
+        assert!(Method::from_str("dwa-memory", false).is_err());
+        let mut names: Vec<&str> = Method::ALL.iter().map(|m| m.name()).collect();
+        names.sort();
+        names.dedup();
+        assert_eq!(names.len(), Method::ALL.len());
+    }
+
+    #[test]
+    fn the_table_order_puts_the_flat_drivers_first_then_the_hierarchy_guide_by_guide() {
+        let names: Vec<&str> = Method::ALL.iter().map(|m| m.name()).collect();
+        assert_eq!(
+            names,
+            [
+                "gring",
+                "gring-route",
+                "gring-memory",
+                "long",
+                "long-route",
+                "long-memory",
+                "dwa",
+                "dwa-route",
+                "hrl",
+                "ec-hrl",
+                "low-level",
+                "hrl-route",
+                "ec-hrl-route",
+                "low-level-route",
+                "hrl-memory",
+                "ec-hrl-memory",
+                "low-level-memory",
+            ]
+        );
+    }
 
     #[test]
     fn unnamed_methods_without_models_are_skipped_named_ones_fail() {
         let models = Path::new("no-such-models-folder");
         let (chosen, skipped) = select(&[], models, &MethodOptions::default()).unwrap();
-        let chosen: Vec<Method> = chosen.iter().map(|s| s.method).collect();
-        assert_eq!(chosen, [Method::Dwa, Method::DwaRoute]);
+        let chosen: Vec<&str> = chosen.iter().map(|s| s.method.name()).collect();
+        assert_eq!(chosen, ["dwa", "dwa-route"]);
         assert_eq!(skipped.len(), 4);
+        assert!(skipped.iter().all(|e| !e.to_string().contains("Low level")));
         let err = select(
-            &[Method::Dwa, Method::EcHrl],
+            &[method("dwa"), method("ec-hrl")],
             models,
             &MethodOptions::default(),
         )
@@ -568,22 +710,7 @@ mod tests {
             text.contains("EC-HRL") && text.contains("ec_hrl.policy"),
             "{text}"
         );
-    }
-
-    #[test]
-    fn slugs_are_the_command_line_names() {
-        for m in Method::ALL {
-            let value = m.to_possible_value().unwrap();
-            assert_eq!(value.get_name(), m.slug());
-        }
-    }
-
-    #[test]
-    fn the_low_level_ablation_runs_only_when_named() {
-        let models = Path::new("no-such-models-folder");
-        let (_, skipped) = select(&[], models, &MethodOptions::default()).unwrap();
-        assert!(skipped.iter().all(|e| !e.to_string().contains("Low level")));
-        let err = select(&[Method::LowLevel], models, &MethodOptions::default())
+        let err = select(&[method("low-level")], models, &MethodOptions::default())
             .err()
             .unwrap();
         assert!(err.to_string().contains("low_level.policy"), "{err}");
@@ -594,24 +721,24 @@ mod tests {
         let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models");
         let dir = std::env::temp_dir().join(format!("nav-eval-swap-{}", std::process::id()));
         let swaps = [
-            (Method::Long, "gring", "gring"),
-            (Method::Gring, "long", "long"),
-            (Method::EcHrl, "hrl", "hrl"),
-            (Method::Hrl, "ec_hrl", "ec_hrl"),
-            (Method::LowLevel, "hrl", "hrl"),
-            (Method::EcHrlRoute, "hrl", "hrl"),
-            (Method::HrlRoute, "ec_hrl", "ec_hrl"),
+            ("long", "gring"),
+            ("gring", "long"),
+            ("ec-hrl", "hrl"),
+            ("hrl", "ec_hrl"),
+            ("low-level", "hrl"),
+            ("ec-hrl-route", "hrl"),
+            ("hrl-route", "ec_hrl"),
         ];
-        for (method, from, stage) in swaps {
+        for (name, from) in swaps {
+            let m = method(name);
             let _ = std::fs::remove_dir_all(&dir);
             std::fs::create_dir_all(&dir).unwrap();
-            std::fs::copy(shipped.join(LOW_LEVEL_FILE), dir.join(LOW_LEVEL_FILE)).unwrap();
-            std::fs::copy(
-                shipped.join("low_level.card.json"),
-                dir.join("low_level.card.json"),
-            )
-            .unwrap();
-            let file = method.model_file().unwrap().trim_end_matches(".policy");
+            for ext in ["policy", "card.json"] {
+                let low = format!("low_level.{ext}");
+                std::fs::copy(shipped.join(&low), dir.join(&low)).unwrap();
+            }
+            let (file, _) = m.driver.spec().model.unwrap();
+            let file = file.trim_end_matches(".policy");
             for ext in ["policy", "card.json"] {
                 std::fs::copy(
                     shipped.join(format!("{from}.{ext}")),
@@ -619,83 +746,80 @@ mod tests {
                 )
                 .unwrap();
             }
-            let err = method
+            let err = m
                 .load(&dir, &MethodOptions::default())
                 .err()
                 .unwrap()
                 .to_string();
             assert!(
-                err.contains(&format!("{file}.policy")) && err.contains(stage),
-                "{method:?}: {err}"
+                err.contains(&format!("{file}.policy")) && err.contains(from),
+                "{name}: {err}"
             );
             assert!(
-                method.load(&shipped, &MethodOptions::default()).is_ok(),
-                "{method:?}"
+                m.load(&shipped, &MethodOptions::default()).is_ok(),
+                "{name}"
             );
         }
         std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]
-    fn route_methods_load_the_hierarchy_and_check_their_lookahead_and_turn() {
+    fn guided_methods_load_and_check_their_lookahead_and_turn() {
         let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models");
-        let options = |lookahead_m, turn_above_deg| MethodOptions {
+        let options = |lookahead_m, turn_in_place| MethodOptions {
             lookahead_m,
-            turn_above_deg,
+            turn_in_place,
             ..MethodOptions::default()
         };
         let load_error =
-            |m: Method, route: &MethodOptions| m.load(&shipped, route).err().unwrap().to_string();
-        for m in [
-            Method::EcHrlRoute,
-            Method::HrlRoute,
-            Method::LowLevelRoute,
-            Method::EcHrlMemory,
-            Method::HrlMemory,
-            Method::LowLevelMemory,
-        ] {
-            assert!(!m.by_default());
-            assert!(m.load(&shipped, &MethodOptions::default()).is_ok());
-            assert!(m.load(&shipped, &options(None, None)).is_ok());
-            let err = load_error(m, &options(Some(-1.0), None));
+            |m: Method, o: &MethodOptions| m.load(&shipped, o).err().unwrap().to_string();
+        let turn = |above_deg| {
+            Some(TurnInPlace {
+                above_deg,
+                ..TurnInPlace::default()
+            })
+        };
+        for m in Method::ALL.into_iter().filter(|m| m.guide.follows_routes()) {
+            let label = m.default_label();
             assert!(
-                err.contains(m.label()) && err.contains("lookahead"),
-                "{err}"
+                m.load(&shipped, &MethodOptions::default()).is_ok(),
+                "{label}"
             );
-            for bad in [TURN_STOP_DEG, 181.0, f32::NAN] {
-                let err = load_error(m, &options(None, Some(bad)));
-                assert!(
-                    err.contains(m.label()) && err.contains("turning in place"),
-                    "{err}"
-                );
+            assert!(m.load(&shipped, &options(None, None)).is_ok(), "{label}");
+            let err = load_error(m, &options(Some(-1.0), None));
+            assert!(err.contains(&label) && err.contains("lookahead"), "{err}");
+            if m.driver.is_learned() {
+                for bad in [20.0, 181.0, f32::NAN] {
+                    let err = load_error(m, &options(None, turn(bad)));
+                    assert!(
+                        err.contains(&label) && err.contains("turning in place"),
+                        "{err}"
+                    );
+                }
             }
         }
         // The memory methods check their memory's settings.
         let mut bad_memory = MethodOptions::default();
         bad_memory.memory.replan_every = 0;
-        let err = load_error(Method::EcHrlMemory, &bad_memory);
+        let err = load_error(method("ec-hrl-memory"), &bad_memory);
         assert!(
             err.contains("EC-HRL") && err.contains("replan_every"),
             "{err}"
         );
-        assert!(Method::EcHrlRoute.load(&shipped, &bad_memory).is_ok());
+        assert!(method("ec-hrl-route").load(&shipped, &bad_memory).is_ok());
         // Mapless methods follow no route: the route options do not concern them.
         assert!(
-            Method::EcHrl
-                .load(&shipped, &options(Some(-1.0), Some(f32::NAN)))
+            method("ec-hrl")
+                .load(&shipped, &options(Some(-1.0), turn(f32::NAN)))
                 .is_ok()
         );
     }
 
     #[test]
     fn named_methods_come_in_table_order_once() {
-        let (chosen, _) = select(
-            &[Method::Dwa, Method::Dwa],
-            Path::new("."),
-            &MethodOptions::default(),
-        )
-        .unwrap();
-        assert_eq!(chosen.len(), 1);
+        let named = [method("ec-hrl-route"), method("dwa"), method("dwa")];
+        let order: Vec<&str> = requested(&named).iter().map(|m| m.name()).collect();
+        assert_eq!(order, ["dwa", "ec-hrl-route"]);
     }
 
     #[test]
@@ -706,32 +830,17 @@ mod tests {
             low_level_weights: weights,
             ..MethodOptions::default()
         };
-        for method in [
-            Method::LowLevel,
-            Method::LowLevelRoute,
-            Method::LowLevelMemory,
-        ] {
-            let [chosen] = select(&[method], &shipped, &options)
-                .unwrap()
-                .0
-                .try_into()
-                .ok()
-                .unwrap();
+        for name in ["low-level", "low-level-route", "low-level-memory"] {
+            let (chosen, _) = select(&[method(name)], &shipped, &options).unwrap();
+            let [chosen] = chosen.try_into().ok().unwrap();
             assert_eq!(chosen.factory.make().skill_weights(), Some(weights.0));
             assert!(
                 chosen.label.contains("w = [0, 0.2, 0.1, 0.1, 0.05]"),
                 "{}",
                 chosen.label
             );
-            let default = method.label_with(&SkillWeights(FIXED_WEIGHTS));
-            assert_eq!(default, method.label());
         }
-        let [ec_hrl] = select(&[Method::EcHrl], &shipped, &options)
-            .unwrap()
-            .0
-            .try_into()
-            .ok()
-            .unwrap();
-        assert_eq!(ec_hrl.label, "EC-HRL");
+        let (chosen, _) = select(&[method("ec-hrl")], &shipped, &options).unwrap();
+        assert_eq!(chosen[0].label, "EC-HRL");
     }
 }

@@ -17,7 +17,7 @@ use hrl::weights::SkillWeights;
 use nav_sim::config::EnvConfig;
 
 use crate::eval::eval_config;
-use crate::methods::{FIXED_WEIGHTS, Method, RouteGuide};
+use crate::methods::{Driver, FIXED_WEIGHTS, Guide, GuideSetup, Method};
 use crate::provenance::source_commit;
 use indicatif::{ProgressBar, ProgressStyle};
 use sac::DeviceChoice;
@@ -184,7 +184,7 @@ pub fn run(args: TrainArgs) -> Result<Finish> {
 /// same episodes at every validation and in every run, so that scores compare).
 struct SuiteValidator {
     suite: Suite,
-    method: Method,
+    driver: Driver,
     low_level: PathBuf,
     lookahead_m: Option<f32>,
     eval: EvalConfig,
@@ -202,7 +202,7 @@ impl SuiteValidator {
         let suite = Suite::load(&config.validation.suite, &EnvConfig::default())?;
         Ok(Some(Self {
             suite,
-            method: Method::of_stage(config.stage),
+            driver: Driver::of_stage(config.stage),
             low_level: config.high_level.low_level_policy.clone(),
             lookahead_m: config.env.route_goal.map(|r| r.lookahead_m),
             eval: eval_config(config.validation.runs, VALIDATION_SEED, Protocol::Paper),
@@ -211,10 +211,13 @@ impl SuiteValidator {
 
     /// Success and collision rates of the policy at `policy` over the whole suite.
     fn score(&mut self, policy: &Path) -> Result<ValidationScore, String> {
-        let guide = self.lookahead_m.map_or(RouteGuide::None, RouteGuide::Map);
+        let guide = self.lookahead_m.map_or(GuideSetup::Goal, GuideSetup::Route);
+        let label = Method::of(self.driver, Guide::Goal).default_label();
+        let label = label.as_str();
         let factory = self
-            .method
-            .learned_factory(
+            .driver
+            .factory(
+                label,
                 policy,
                 &self.low_level,
                 guide,
@@ -225,7 +228,7 @@ impl SuiteValidator {
             .map_err(|e| e.to_string())?;
         let records = evaluate_suite(&self.suite, factory.as_ref(), &self.eval, &|| {})
             .map_err(|e| e.to_string())?;
-        let rows = summarize_suite(self.method.label(), &self.suite, Protocol::Paper, &records)
+        let rows = summarize_suite(label, &self.suite, Protocol::Paper, &records)
             .map_err(|e| e.to_string())?;
         let all = rows.last().ok_or("the suite has no layouts")?;
         Ok(ValidationScore {

@@ -165,3 +165,65 @@ fn the_shipped_flat_baselines_evaluate() {
     assert_eq!(methods, ["GRING", "LONG"], "{stdout}");
     std::fs::remove_dir_all(&out).unwrap();
 }
+
+#[test]
+fn a_tuning_flag_or_table_no_chosen_method_uses_is_an_error_naming_its_users() {
+    let out = std::env::temp_dir().join(format!("nav-eval-unused-{}", std::process::id()));
+    let out_arg = out.to_string_lossy().into_owned();
+    // The default methods follow no route under a learned driver: nothing turns in place.
+    let o = nav_eval(&["--turn-in-place", "30", "--out", &out_arg]);
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(
+        e.contains("--turn-in-place") && e.contains("ec-hrl-route") && e.contains("gring"),
+        "{e}"
+    );
+    let config = out.with_extension("toml");
+    std::fs::write(&config, "[memory]\nmargin_m = 10.0\n").unwrap();
+    let o = tiny_eval(
+        "ec-hrl-route",
+        &["--config", &config.to_string_lossy(), "--out", &out_arg],
+    );
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(e.contains("[memory]") && e.contains("*-memory"), "{e}");
+    std::fs::write(&config, "[memory]\n\nmargin = 10.0\n").unwrap();
+    let o = tiny_eval(
+        "ec-hrl-memory",
+        &["--config", &config.to_string_lossy(), "--out", &out_arg],
+    );
+    let e = stderr(&o);
+    assert!(
+        !o.status.success() && e.contains("margin") && e.contains("line 3"),
+        "{e}"
+    );
+    assert!(!out.exists(), "nothing is written for a refused evaluation");
+    std::fs::remove_file(config).unwrap();
+}
+
+#[test]
+fn every_scenario_loads_before_any_runs_and_none_is_named_twice() {
+    let out = std::env::temp_dir().join(format!("nav-eval-scenarios-{}", std::process::id()));
+    let out_arg = out.to_string_lossy().into_owned();
+    let o = nav_eval(&["--scenario", "corridor,atlantis", "--out", &out_arg]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("atlantis"), "{}", stderr(&o));
+    let o = nav_eval(&["--scenario", "corridor,corridor", "--out", &out_arg]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("named twice"), "{}", stderr(&o));
+    assert!(
+        !out.exists(),
+        "nothing is written before every scenario loads"
+    );
+}
+
+#[test]
+fn dwa_has_no_scan_memory_guide() {
+    let o = nav_eval(&["--method", "dwa-memory"]);
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(
+        e.contains("dwa-memory") && e.contains("ec-hrl-memory"),
+        "{e}"
+    );
+}

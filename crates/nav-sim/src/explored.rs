@@ -11,13 +11,18 @@
 
 use std::sync::Arc;
 
+use serde::{Deserialize, Deserializer, Serialize};
+
 use crate::grid::OccupancyGrid;
 use crate::lidar::LaserScan;
 use crate::planner::{CoarsePlanner, MAX_ENTRY_COST, PlannerConfig, PlannerError, path_length};
 use crate::route::{LookaheadError, PlannedRoute, RouteFollower};
 
-/// Settings of the scan memory and of the routes planned on it.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// Settings of the scan memory and of the routes planned on it. Read from TOML, missing fields
+/// take [`ExplorerConfig::default`]'s values (those of a `planner` table too) and unknown keys
+/// are rejected.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
 pub struct ExplorerConfig {
     /// Side of a memory cell (m).
     pub resolution_m: f32,
@@ -29,6 +34,7 @@ pub struct ExplorerConfig {
     /// a wall does not erase the wall's cells.
     pub clear_short_m: f32,
     /// The route planner on the memory; its inflation is the clearance routes keep.
+    #[serde(deserialize_with = "planner_over_memory_default")]
     pub planner: PlannerConfig,
     /// A route through a cell no scan has seen costs this many times its length (1: unseen
     /// space is as good as space seen free, the plain free-space assumption; at most
@@ -64,6 +70,30 @@ impl Default for ExplorerConfig {
             unseen_cost: 1.0,
         }
     }
+}
+
+/// Reads a `planner` table of the memory over the memory's own default planner, not over
+/// [`PlannerConfig::default`] (the map planner's).
+fn planner_over_memory_default<'de, D: Deserializer<'de>>(
+    deserializer: D,
+) -> Result<PlannerConfig, D::Error> {
+    /// The fields of [`PlannerConfig`], each optional.
+    #[derive(Deserialize)]
+    #[serde(deny_unknown_fields)]
+    struct Given {
+        cell: Option<f32>,
+        inflation: Option<f32>,
+        waypoint_every: Option<usize>,
+        heuristic_weight: Option<f32>,
+    }
+    let given = Given::deserialize(deserializer)?;
+    let base = ExplorerConfig::default().planner;
+    Ok(PlannerConfig {
+        cell: given.cell.unwrap_or(base.cell),
+        inflation: given.inflation.unwrap_or(base.inflation),
+        waypoint_every: given.waypoint_every.unwrap_or(base.waypoint_every),
+        heuristic_weight: given.heuristic_weight.unwrap_or(base.heuristic_weight),
+    })
 }
 
 /// Explorer settings that cannot be used.
@@ -360,6 +390,28 @@ fn plan(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_partial_toml_table_keeps_the_memory_defaults_and_unknown_keys_are_rejected() {
+        let cfg: ExplorerConfig =
+            toml::from_str("margin_m = 12.0\n[planner]\ncell = 0.5\n").expect("valid");
+        let default = ExplorerConfig::default();
+        assert_eq!(cfg.margin_m, 12.0);
+        assert_eq!(cfg.planner.cell, 0.5);
+        // The memory's own inflation and A* weight, not the map planner's.
+        assert_eq!(cfg.planner.inflation, default.planner.inflation);
+        assert_eq!(
+            cfg.planner.heuristic_weight,
+            default.planner.heuristic_weight
+        );
+        assert_eq!(cfg.detour_patience, default.detour_patience);
+        for bad in ["margin = 1.0", "[planner]\ninflate = 0.3"] {
+            let err = toml::from_str::<ExplorerConfig>(bad)
+                .unwrap_err()
+                .to_string();
+            assert!(err.contains("unknown field"), "{err}");
+        }
+    }
 
     fn scan_of(ranges: Vec<f32>, range_max: f32) -> LaserScan {
         let mut scan = LaserScan::empty(ranges.len(), range_max);
