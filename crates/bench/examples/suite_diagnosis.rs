@@ -18,9 +18,9 @@ use bench::suite::Suite;
 use hrl::controller::{LowLevelController, Navigator};
 use hrl::observation::{Level, ObservationConfig, ObservationEncoder};
 use hrl::weights::{SkillWeights, WEIGHT_COUNT, WEIGHT_NAMES};
+use nav_plan::planner::path_length;
 use nav_sim::config::EnvConfig;
 use nav_sim::layouts::LayoutFamily;
-use nav_sim::planner::path_length;
 use rayon::prelude::*;
 use std::path::PathBuf;
 

@@ -3,7 +3,7 @@
 
 use crate::dwa::{Dwa, DwaConfig, DwaConfigError, DwaInput};
 use crate::runner::{Action, Controller, ControllerError, ControllerFactory};
-use nav_sim::route::{LookaheadError, PlannedRoute, RouteFollower};
+use nav_plan::route::{LookaheadError, PlannedRoute, RouteFollower};
 
 /// An observation DWA can read.
 pub trait ScanObservation {
@@ -130,7 +130,7 @@ mod tests {
         let route = PlannedRoute {
             start: [0.0, 0.0],
             waypoints: vec![[0.0, 1.0], [0.0, 2.0], [0.0, 3.0], [6.0, 0.0]],
-            map: std::sync::Arc::new(nav_sim::route::OpenFloor),
+            map: std::sync::Arc::new(nav_plan::route::OpenFloor),
         };
         let mut follower =
             DwaController::new(DwaConfig::default(), Some(1.5)).expect("valid settings");

@@ -8,8 +8,8 @@ use nav_sim::env::Observation;
 
 use crate::recovery::{RecoveryState, StuckRecovery};
 use crate::runner::{Action, Controller, ControllerError, ControllerFactory};
-use nav_sim::explored::{Explorer, ExplorerConfig, ExplorerError};
-use nav_sim::route::{LookaheadError, PlannedRoute, RouteFollower};
+use nav_plan::explored::{Explorer, ExplorerConfig, ExplorerError};
+use nav_plan::route::{LookaheadError, PlannedRoute, RouteFollower};
 
 /// A loaded policy that drives the robot from observations alone: [`Navigator`] (the
 /// hierarchy, or the low level under fixed weights) or [`BaselineController`] (LONG, GRING).

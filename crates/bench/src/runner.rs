@@ -7,7 +7,7 @@
 
 use crate::protocol::Protocol;
 use crate::stats::RunOutcome;
-use nav_sim::route::PlannedRoute;
+use nav_plan::route::PlannedRoute;
 use rayon::prelude::*;
 
 /// A velocity command: linear speed `v` (m/s) and angular speed `w` (rad/s).

@@ -513,8 +513,8 @@ mod tests {
     use crate::methods::{Driver, Guide, Method, SelectedMethod};
     use bench::navsim::NavScenario;
     use bench::runner::{Action, Controller, ControllerError, ControllerFactory};
+    use nav_plan::route::PlannedRoute;
     use nav_sim::config::EnvConfig;
-    use nav_sim::route::PlannedRoute;
 
     /// A policy that breaks at its first command.
     struct Broken;

@@ -20,10 +20,10 @@ use hrl::config::Stage;
 use hrl::controller::{BaselineController, LowLevelController, Navigator};
 use hrl::model::ModelCard;
 use hrl::weights::SkillWeights;
+use nav_plan::explored::{ExplorerConfig, ExplorerError};
+use nav_plan::route::LookaheadError;
 use nav_sim::config::EnvConfig;
 use nav_sim::env::Observation;
-use nav_sim::explored::{ExplorerConfig, ExplorerError};
-use nav_sim::route::LookaheadError;
 
 use crate::tuning::MethodOptions;
 
@@ -118,7 +118,7 @@ pub enum Guide {
     /// localisation).
     Route,
     /// A point ahead on routes planned on the robot's memory of its own scans: no map,
-    /// unknown space taken as free ([`nav_sim::explored`]).
+    /// unknown space taken as free ([`nav_plan::explored`]).
     Memory,
 }
 

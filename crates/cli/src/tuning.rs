@@ -7,8 +7,8 @@ use std::path::Path;
 
 use bench::recovery::StuckRecovery;
 use hrl::weights::{SkillWeights, WEIGHT_COUNT, WEIGHT_MAX, WEIGHT_NAMES};
+use nav_plan::explored::ExplorerConfig;
 use nav_sim::config::EnvConfig;
-use nav_sim::explored::ExplorerConfig;
 use serde::Deserialize;
 
 use crate::methods::{FIXED_WEIGHTS, Guide, Method};

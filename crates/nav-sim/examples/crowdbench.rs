@@ -9,9 +9,9 @@
 use std::hint::black_box;
 use std::time::Instant;
 
+use nav_plan::planner::{CoarsePlanner, PlannerConfig};
 use nav_sim::crowd::{Crowd, CrowdConfig};
 use nav_sim::mapgen::{TrainingMap, TrainingMapConfig, generate};
-use nav_sim::planner::{CoarsePlanner, PlannerConfig};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 

@@ -149,7 +149,7 @@ fn lidar(args: &[String]) -> Result<(), String> {
 /// that leave the map: they report the maximum range, where our caster (which treats the
 /// outside as occupied) reports the distance to the map's edge.
 fn mean_range_exit_as_max(
-    grid: &nav_sim::grid::OccupancyGrid,
+    grid: &nav_plan::grid::OccupancyGrid,
     poses: &[[f32; 3]],
     dirs: &[[f32; 2]],
     range_max: f32,

@@ -10,8 +10,8 @@ use rapier2d::prelude::{
 };
 
 use crate::footprint::Footprint;
-use crate::grid::OccupancyGrid;
 use crate::walls::merge_wall_boxes;
+use nav_plan::grid::OccupancyGrid;
 
 /// Thickness of the wall boxes put around the grid (outside the grid counts as occupied).
 const BORDER: f32 = 1.0;

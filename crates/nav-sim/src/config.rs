@@ -7,7 +7,7 @@ use crate::footprint::Footprint;
 use crate::layouts::TrainingBuildings;
 use crate::lidar::LidarConfig;
 use crate::mapgen::TrainingMapConfig;
-use crate::planner::PlannerConfig;
+use nav_plan::planner::PlannerConfig;
 
 /// What a crash does to the episode.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -99,7 +99,7 @@ pub struct EnvConfig {
     pub route_goal: Option<RouteGoal>,
 }
 
-/// The goal input of a local controller under a global planner ([`crate::route`]).
+/// The goal input of a local controller under a global planner ([`nav_plan::route`]).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RouteGoal {

@@ -41,9 +41,9 @@ use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::grid::OccupancyGrid;
 use crate::lidar::Disc;
-use crate::planner::{CoarsePlanner, disc_clear, dist};
+use nav_plan::grid::OccupancyGrid;
+use nav_plan::planner::{CoarsePlanner, disc_clear, dist};
 
 /// Pedestrian model settings; `Default` gives the reference values and Helbing's force constants.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -769,7 +769,7 @@ fn integrate(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::planner::PlannerConfig;
+    use nav_plan::planner::PlannerConfig;
     use rand::SeedableRng;
 
     fn open_map() -> (OccupancyGrid, CoarsePlanner) {

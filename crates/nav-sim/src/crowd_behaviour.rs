@@ -21,8 +21,8 @@
 use serde::Deserialize;
 
 use crate::crowd::CrowdConfig;
-use crate::planner::CoarsePlanner;
 use crate::scenario::MAX_SCENARIO_PEDESTRIANS;
+use nav_plan::planner::CoarsePlanner;
 
 /// A pedestrian's route: start and goal, in metres.
 pub type Route = ([f32; 2], [f32; 2]);

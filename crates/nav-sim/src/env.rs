@@ -19,9 +19,9 @@ use crate::lidar::{Disc, LaserScan, add_discs, add_noise, beam_directions};
 use crate::mapgen::{MapGenError, TrainingMap, generate};
 use crate::reward::{RewardTerms, StepOutcome, reward_terms};
 use crate::robot::{goal_in_robot_frame, unicycle_step};
-use crate::route::{PlannedRoute, RouteFollower};
 use crate::scenario::Scenario;
 use crate::world::StaticWorld;
+use nav_plan::route::{PlannedRoute, RouteFollower};
 
 /// Where episodes come from.
 #[derive(Debug, Clone)]

@@ -37,10 +37,10 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::grid::GridError;
 use crate::mapgen::{Canvas, MapKind, TrainingMap, TrainingMapConfig};
-use crate::planner::{CoarsePlanner, PlannerConfig, disc_clear, dist, path_length};
 use crate::world::StaticWorld;
+use nav_plan::grid::GridError;
+use nav_plan::planner::{CoarsePlanner, PlannerConfig, disc_clear, dist, path_length};
 
 /// Longest straight start-goal distance a difficulty may ask for, in metres.
 pub const MAX_DISTANCE_M: f32 = 40.0;
@@ -501,7 +501,7 @@ fn place(
 fn goal_for(
     family: LayoutFamily,
     difficulty: &Difficulty,
-    grid: &crate::grid::OccupancyGrid,
+    grid: &nav_plan::grid::OccupancyGrid,
     planner: &CoarsePlanner,
     start: [f32; 2],
     rng: &mut ChaCha8Rng,
@@ -848,7 +848,7 @@ fn narrow(rng: &mut ChaCha8Rng, far: f32) -> Canvas {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::grid::OccupancyGrid;
+    use nav_plan::grid::OccupancyGrid;
 
     fn seed(set: LayoutSet, index: u64) -> LayoutSeed {
         LayoutSeed { set, index }

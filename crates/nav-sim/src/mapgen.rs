@@ -27,9 +27,9 @@ use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::grid::{GridError, OccupancyGrid};
 use crate::layouts::LayoutFamily;
-use crate::planner::{CoarsePlanner, PlannerConfig, disc_clear, dist, path_length};
+use nav_plan::grid::{GridError, OccupancyGrid};
+use nav_plan::planner::{CoarsePlanner, PlannerConfig, disc_clear, dist, path_length};
 
 /// Indoor (random-tree corridors) map settings.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

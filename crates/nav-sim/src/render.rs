@@ -7,9 +7,9 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use crate::footprint::Footprint;
-use crate::grid::OccupancyGrid;
 use crate::lidar::{Disc, LaserScan};
 use crate::walls::merge_wall_boxes;
+use nav_plan::grid::OccupancyGrid;
 
 /// A polyline drawn in one colour with a legend label.
 #[derive(Debug, Clone, Copy, PartialEq)]

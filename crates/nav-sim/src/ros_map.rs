@@ -16,7 +16,7 @@
 use std::io::Read;
 use std::path::{Path, PathBuf};
 
-use crate::grid::{GridError, OccupancyGrid};
+use nav_plan::grid::{GridError, OccupancyGrid};
 
 /// Most pixels a map image may have: 16 Mi (a 4096 x 4096 image, 205 m square at 0.05 m a
 /// pixel). Building the world of a grid at the limit peaks at about 300 MiB (18 bytes a

@@ -17,9 +17,9 @@ use serde::Deserialize;
 use crate::collision::MovingBodies;
 use crate::config::EnvConfig;
 use crate::crowd_behaviour::CrowdBehaviour;
-use crate::planner::PlannerError;
 use crate::ros_map::{MapError, MapFrame, load_ros_map, read_text_bounded};
 use crate::world::StaticWorld;
+use nav_plan::planner::PlannerError;
 
 /// Longest episode a scenario may ask for: the step limit of an evaluation run.
 pub const MAX_SCENARIO_STEPS: usize = 100_000;

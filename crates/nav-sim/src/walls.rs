@@ -1,6 +1,6 @@
 //! The static walls of a grid as merged boxes, and the greedy merge that makes them.
 
-use crate::grid::OccupancyGrid;
+use nav_plan::grid::OccupancyGrid;
 
 /// An axis-aligned box of wall cells, in metres.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -3,9 +3,10 @@
 //! planner).
 
 use crate::collision::StaticWalls;
-use crate::grid::OccupancyGrid;
 use crate::lidar::GridRayCaster;
-use crate::planner::{CoarsePlanner, PlannerConfig, PlannerError};
+use nav_plan::grid::OccupancyGrid;
+use nav_plan::planner::{CoarsePlanner, PlannerConfig, PlannerError};
+use nav_plan::route::RouteMap;
 
 /// One map, ready for episodes.
 #[derive(Debug)]
@@ -43,5 +44,16 @@ impl StaticWorld {
             planner,
             grid,
         }
+    }
+}
+
+/// A simulator map as a route follower uses it: the pedestrians' planner.
+impl RouteMap for StaticWorld {
+    fn line_free(&self, from: [f32; 2], to: [f32; 2]) -> bool {
+        self.planner.line_free(from, to)
+    }
+
+    fn plan(&self, from: [f32; 2], to: [f32; 2]) -> Option<Vec<[f32; 2]>> {
+        self.planner.plan(from, to)
     }
 }

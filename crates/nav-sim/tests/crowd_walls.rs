@@ -1,10 +1,10 @@
 //! Long runs: pedestrians never overlap a wall cell, in training maps and a narrow corridor,
 //! and the same seed gives bit-identical trajectories.
 
+use nav_plan::grid::OccupancyGrid;
+use nav_plan::planner::{CoarsePlanner, PlannerConfig, disc_clear};
 use nav_sim::crowd::{Crowd, CrowdConfig, RouteEnd};
-use nav_sim::grid::OccupancyGrid;
 use nav_sim::mapgen::{MapKind, TrainingMapConfig, generate};
-use nav_sim::planner::{CoarsePlanner, PlannerConfig, disc_clear};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 

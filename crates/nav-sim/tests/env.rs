@@ -4,14 +4,14 @@ use std::path::Path;
 use std::sync::Arc;
 use std::time::Duration;
 
+use nav_plan::grid::OccupancyGrid;
+use nav_plan::planner::disc_clear;
 use nav_sim::collision::{MovingBodies, StaticWalls};
 use nav_sim::config::{CrashProtocol, EnvConfig};
 use nav_sim::crowd::Pedestrian;
 use nav_sim::env::{EnvSource, NavEnv};
 use nav_sim::footprint::Footprint;
-use nav_sim::grid::OccupancyGrid;
 use nav_sim::lidar::{Disc, add_discs, beam_directions};
-use nav_sim::planner::disc_clear;
 use nav_sim::reward::{StepOutcome, reward_terms};
 use nav_sim::scenario::Scenario;
 use nav_sim::vec_env::VecEnv;

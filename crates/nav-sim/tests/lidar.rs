@@ -1,7 +1,7 @@
 //! The LiDAR against analytic geometry.
 
+use nav_plan::grid::OccupancyGrid;
 use nav_sim::collision::StaticWalls;
-use nav_sim::grid::OccupancyGrid;
 use nav_sim::lidar::{Disc, GridRayCaster, LaserScan, add_discs, add_noise, beam_directions};
 use rand::SeedableRng;
 

@@ -100,7 +100,10 @@ fn huge_resolution_factors_are_errors_not_panics_or_gigabytes() {
     assert!(
         msg.contains("field `resolution_factor`: 100 times the `resolution` of")
             && msg.contains("keti4floor.yaml")
-            && msg.contains(&format!("limit of {}", nav_sim::planner::MAX_PLANNER_CELLS)),
+            && msg.contains(&format!(
+                "limit of {}",
+                nav_plan::planner::MAX_PLANNER_CELLS
+            )),
         "{msg}"
     );
 }

@@ -1,9 +1,9 @@
 //! `render_mode="rgb_array"` frames: the occupancy grid and the moving parts rasterised into
 //! an RGB image, north up.
 
+use nav_plan::grid::OccupancyGrid;
 use nav_sim::crowd::Pedestrian;
 use nav_sim::footprint::Footprint;
-use nav_sim::grid::OccupancyGrid;
 
 /// What a frame shows.
 #[derive(Debug, Clone, Copy)]

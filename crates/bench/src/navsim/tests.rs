@@ -3,7 +3,7 @@ use crate::dwa::DwaConfig;
 use crate::dwa_controller::DwaFactory;
 use crate::runner::{Controller, ControllerFactory, EvalConfig, episode_seed, evaluate, outcomes};
 use crate::stats::summarize;
-use nav_sim::route::PlannedRoute;
+use nav_plan::route::PlannedRoute;
 use std::path::PathBuf;
 use std::sync::{Mutex, OnceLock};
 

@@ -1,5 +1,5 @@
 use super::*;
-use nav_sim::route::PlannedRoute;
+use nav_plan::route::PlannedRoute;
 use std::sync::Mutex;
 
 /// The first observation of a run: what pairing must keep equal across methods.

@@ -12,7 +12,6 @@ use std::fmt;
 use std::sync::Arc;
 
 use crate::planner::CoarsePlanner;
-use crate::world::StaticWorld;
 
 /// The map a route was planned on, as its follower uses it.
 pub trait RouteMap: Send + Sync {
@@ -256,17 +255,6 @@ impl RouteMap for CoarsePlanner {
     fn plan(&self, from: [f32; 2], to: [f32; 2]) -> Option<Vec<[f32; 2]>> {
         let from = self.nearest_free_point(from, REPLAN_SNAP_M)?;
         self.path(from, to)
-    }
-}
-
-/// A nav-sim map as a route follower uses it: the pedestrians' planner.
-impl RouteMap for StaticWorld {
-    fn line_free(&self, from: [f32; 2], to: [f32; 2]) -> bool {
-        self.planner.line_free(from, to)
-    }
-
-    fn plan(&self, from: [f32; 2], to: [f32; 2]) -> Option<Vec<[f32; 2]>> {
-        self.planner.plan(from, to)
     }
 }
 

@@ -14,9 +14,9 @@ use std::sync::Arc;
 use serde::{Deserialize, Deserializer, Serialize};
 
 use crate::grid::OccupancyGrid;
-use crate::lidar::LaserScan;
 use crate::planner::{CoarsePlanner, MAX_ENTRY_COST, PlannerConfig, PlannerError, path_length};
 use crate::route::{LookaheadError, PlannedRoute, RouteFollower};
+use crate::scan::LaserScan;
 
 /// Settings of the scan memory and of the routes planned on it. Read from TOML, missing fields
 /// take [`ExplorerConfig::default`]'s values (those of a `planner` table too) and unknown keys

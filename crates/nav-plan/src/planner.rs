@@ -934,7 +934,7 @@ pub fn disc_clear(grid: &OccupancyGrid, centre: [f32; 2], radius: f32) -> bool {
 
 /// Euclidean distance between two points.
 #[inline]
-pub(crate) fn dist(a: [f32; 2], b: [f32; 2]) -> f32 {
+pub fn dist(a: [f32; 2], b: [f32; 2]) -> f32 {
     ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt()
 }
 
@@ -1116,6 +1116,34 @@ mod tests {
         g
     }
 
+    /// A 16 x 12 m room with walls around it and `seed`'s random boxes inside: a cluttered
+    /// map with corridors, dead ends and gaps of every width.
+    fn cluttered(seed: u64) -> OccupancyGrid {
+        let (w, h) = (320i64, 240i64);
+        let mut g = OccupancyGrid::new_free(w as usize, h as usize, 0.05, [0.0, 0.0]).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        for i in 0..w {
+            for j in [0, h - 1] {
+                g.set_occupied(i, j, true);
+            }
+        }
+        for j in 0..h {
+            for i in [0, w - 1] {
+                g.set_occupied(i, j, true);
+            }
+        }
+        for _ in 0..14 {
+            let (x, y) = (rng.random_range(0..w), rng.random_range(0..h));
+            let (bw, bh) = (rng.random_range(4..60), rng.random_range(4..60));
+            for i in x..(x + bw).min(w) {
+                for j in y..(y + bh).min(h) {
+                    g.set_occupied(i, j, true);
+                }
+            }
+        }
+        g
+    }
+
     /// The point a fraction `t` of the way from `a` to `b`.
     fn lerp(a: [f32; 2], b: [f32; 2], t: f32) -> [f32; 2] {
         [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])]
@@ -1150,19 +1178,14 @@ mod tests {
 
     #[test]
     fn astar_finds_the_same_cells_as_the_pathfinding_crate() {
-        use crate::mapgen::{TrainingMapConfig, generate};
         let mut queries = 0;
         for (seed, weight) in [(0, 1.0), (1, 2.0), (2, 2.0), (3, 1.0), (4, 3.5), (5, 2.0)] {
-            let map = generate(
-                &TrainingMapConfig::default(),
-                &mut ChaCha8Rng::seed_from_u64(seed),
-            )
-            .unwrap();
+            let grid = cluttered(seed);
             let cfg = PlannerConfig {
                 heuristic_weight: weight,
                 ..PlannerConfig::default()
             };
-            let p = CoarsePlanner::new(&map.grid, &cfg);
+            let p = CoarsePlanner::new(&grid, &cfg);
             let mut rng = ChaCha8Rng::seed_from_u64(seed + 100);
             for _ in 0..40 {
                 let a = p.random_free_point(&mut rng, None).unwrap();
@@ -1183,7 +1206,6 @@ mod tests {
 
     #[test]
     fn a_free_segment_touches_free_cells_only_and_a_wall_blocks_one() {
-        use crate::mapgen::{TrainingMapConfig, generate};
         let g = room_with_wall(Some((2.0, 4.0)));
         let p = CoarsePlanner::new(&g, &PlannerConfig::default());
         // Through the gap, straight and slanted; across the wall; to outside the map.
@@ -1194,12 +1216,7 @@ mod tests {
         assert!(!p.segment_free([3.0, 3.0], [f32::NAN, 3.0]));
         // Wherever it says free, points sampled densely along the segment are all free; and
         // it does not refuse many segments whose samples are all free (only corner grazes).
-        let map = generate(
-            &TrainingMapConfig::default(),
-            &mut ChaCha8Rng::seed_from_u64(7),
-        )
-        .unwrap();
-        let p = CoarsePlanner::new(&map.grid, &PlannerConfig::default());
+        let p = CoarsePlanner::new(&cluttered(7), &PlannerConfig::default());
         let mut rng = ChaCha8Rng::seed_from_u64(8);
         let (mut said_free, mut refused_sampled_free) = (0, 0);
         for _ in 0..2000 {
