@@ -179,12 +179,33 @@ pub enum PngError {
     Encode(String),
 }
 
-/// Rasterises SVG text (as [`trajectory_svg`] writes it) to PNG bytes at its own size. Text
-/// is left out: no fonts are bundled, so titles appear in the SVG only.
+/// The font the PNGs' text is drawn in: DejaVu Sans, bundled (licence in
+/// `crates/bench/fonts/LICENSE-DejaVu`) so that every machine draws the same pixels.
+const FONT: &[u8] = include_bytes!("../fonts/DejaVuSans.ttf");
+
+/// Its family name, which stands for every generic family the figures name.
+const FONT_FAMILY: &str = "DejaVu Sans";
+
+/// The SVG options of [`svg_to_png`]: the bundled font and nothing of the system's, made once.
+static OPTIONS: std::sync::LazyLock<resvg::usvg::Options<'static>> =
+    std::sync::LazyLock::new(|| {
+        let mut options = resvg::usvg::Options {
+            font_family: FONT_FAMILY.to_string(),
+            ..resvg::usvg::Options::default()
+        };
+        let fonts = options.fontdb_mut();
+        fonts.load_font_data(FONT.to_vec());
+        fonts.set_sans_serif_family(FONT_FAMILY);
+        fonts.set_serif_family(FONT_FAMILY);
+        fonts.set_monospace_family(FONT_FAMILY);
+        options
+    });
+
+/// Rasterises SVG text (as [`trajectory_svg`] writes it) to PNG bytes at its own size, its
+/// text (titles, axis labels, legends) in the bundled font.
 pub fn svg_to_png(svg: &str) -> Result<Vec<u8>, PngError> {
     use resvg::{tiny_skia, usvg};
-    let tree = usvg::Tree::from_str(svg, &usvg::Options::default())
-        .map_err(|e| PngError::Svg(e.to_string()))?;
+    let tree = usvg::Tree::from_str(svg, &OPTIONS).map_err(|e| PngError::Svg(e.to_string()))?;
     let size = tree.size().to_int_size();
     let mut pixmap = tiny_skia::Pixmap::new(size.width(), size.height())
         .ok_or(PngError::Size(size.width(), size.height()))?;
@@ -224,6 +245,28 @@ mod tests {
         assert!((width - attribute("width")).abs() <= 1.0, "{width}");
         assert!((height - attribute("height")).abs() <= 1.0, "{height}");
         assert!(matches!(svg_to_png("<svg"), Err(PngError::Svg(_))));
+    }
+
+    #[test]
+    fn png_text_is_drawn_in_the_bundled_font() {
+        let page = |text: &str| {
+            format!(
+                r#"<svg xmlns="http://www.w3.org/2000/svg" width="120" height="30" font-family="sans-serif"><rect width="100%" height="100%" fill="white"/><text x="4" y="20" font-size="16">{text}</text></svg>"#
+            )
+        };
+        let dark_pixels = |svg: &str| {
+            use resvg::{tiny_skia, usvg};
+            let tree = usvg::Tree::from_str(svg, &OPTIONS).unwrap();
+            let mut pixmap = tiny_skia::Pixmap::new(120, 30).unwrap();
+            resvg::render(&tree, tiny_skia::Transform::default(), &mut pixmap.as_mut());
+            pixmap.pixels().iter().filter(|p| p.red() < 128).count()
+        };
+        assert_eq!(dark_pixels(&page("")), 0);
+        let title = dark_pixels(&page("EC-HRL 95 %"));
+        assert!(title > 50, "{title} dark pixels");
+        // Serif and monospace requests fall back to the same bundled font.
+        let serif = page("EC-HRL 95 %").replace("sans-serif", "serif");
+        assert_eq!(dark_pixels(&serif), title);
     }
 
     #[test]

@@ -65,6 +65,10 @@ pub struct CrowdConfig {
     pub robot_strength: f32,
     /// Range of the repulsion from the robot, in metres.
     pub robot_range: f32,
+    /// Share in [0, 1] of the pedestrians that feel no force from the robot (robot-blind:
+    /// they walk into it as if it were not there), drawn per pedestrian per episode. 0 (the
+    /// default) draws nothing, so the episodes are those of a crowd without the option.
+    pub robot_blind_share: f32,
     /// Anisotropy `lambda` in [0, 1]: weight of what is behind relative to what is ahead.
     pub anisotropy: f32,
     /// Weight `k` of the sideways push that makes walkers pass on their right.
@@ -103,6 +107,7 @@ impl Default for CrowdConfig {
             pedestrian_range: 0.3,
             robot_strength: 3.0,
             robot_range: 0.3,
+            robot_blind_share: 0.0,
             anisotropy: 0.35,
             keep_right: 0.5,
             interaction_cutoff: 3.0,
@@ -162,6 +167,12 @@ impl CrowdConfig {
             if !(v.is_finite() && v >= 0.0) {
                 return bad(field, &format!("is {v}: it must be a finite number >= 0"));
             }
+        }
+        if !(0.0..=1.0).contains(&self.robot_blind_share) {
+            return bad(
+                "robot_blind_share",
+                &format!("is {}: it must lie in [0, 1]", self.robot_blind_share),
+            );
         }
         if !(0.0..=1.0).contains(&self.anisotropy) {
             return bad(
@@ -275,9 +286,16 @@ pub struct Pedestrian {
     wandering: bool,
     /// Seconds since the last waypoint was reached.
     since_progress: f32,
+    /// Feels no force from the robot ([`CrowdConfig::robot_blind_share`]).
+    robot_blind: bool,
 }
 
 impl Pedestrian {
+    /// Whether it feels no force from the robot ([`CrowdConfig::robot_blind_share`]).
+    pub fn is_robot_blind(&self) -> bool {
+        self.robot_blind
+    }
+
     /// The disc the LiDAR sees.
     pub fn disc(&self) -> Disc {
         Disc {
@@ -509,7 +527,7 @@ impl Crowd {
             a[0] += f[0];
             a[1] += f[1];
         }
-        if let Some((centre, radius)) = robot {
+        if let Some((centre, radius)) = robot.filter(|_| !ped.robot_blind) {
             let offset = [ped.position[0] - centre[0], ped.position[1] - centre[1]];
             if offset[0] * offset[0] + offset[1] * offset[1] <= cutoff2 {
                 let f = Repulsion {
@@ -539,6 +557,8 @@ fn new_pedestrian(
     } else {
         lo
     };
+    // Drawn only when asked for, so that crowds without robot-blind walkers keep their streams.
+    let robot_blind = cfg.robot_blind_share > 0.0 && rng.random::<f32>() < cfg.robot_blind_share;
     Pedestrian {
         position: route[0],
         velocity: [0.0; 2],
@@ -549,6 +569,7 @@ fn new_pedestrian(
         backwards: false,
         wandering,
         since_progress: 0.0,
+        robot_blind,
     }
 }
 
@@ -874,6 +895,53 @@ mod tests {
             closest > 0.5 + cfg.radius - 0.05,
             "walked into the robot: {closest}"
         );
+    }
+
+    #[test]
+    fn robot_blind_pedestrians_walk_into_the_robot() {
+        let (g, p) = open_map();
+        let run = |share: f32| {
+            let cfg = CrowdConfig {
+                robot_blind_share: share,
+                ..fixed_speed(0.6)
+            };
+            let mut rng = ChaCha8Rng::seed_from_u64(4);
+            let mut crowd = Crowd::on_routes(
+                &p,
+                &[([1.5, 5.0], [8.5, 5.0])],
+                &cfg,
+                RouteEnd::Stop,
+                &mut rng,
+            )
+            .unwrap();
+            let robot = ([5.0, 5.0], 0.5);
+            let mut closest = f32::INFINITY;
+            for _ in 0..200 {
+                crowd.step(0.2, &g, &p, robot, &mut rng);
+                closest = closest.min(dist(crowd.pedestrians()[0].position, robot.0));
+            }
+            (crowd.pedestrians()[0].is_robot_blind(), closest)
+        };
+        let (blind, closest) = run(1.0);
+        assert!(blind);
+        assert!(closest < 0.5 + 0.25 - 0.1, "kept away: {closest}");
+        let (blind, closest) = run(0.0);
+        assert!(!blind);
+        assert!(
+            closest > 0.5 + 0.25 - 0.05,
+            "walked into the robot: {closest}"
+        );
+        let bad = CrowdConfig {
+            robot_blind_share: 1.5,
+            ..CrowdConfig::default()
+        };
+        assert!(matches!(
+            bad.validate(),
+            Err(CrowdError::BadConfig {
+                field: "robot_blind_share",
+                ..
+            })
+        ));
     }
 
     #[test]

@@ -21,8 +21,11 @@
 use serde::Deserialize;
 
 use crate::crowd::CrowdConfig;
-use crate::scenario::MAX_SCENARIO_PEDESTRIANS;
 use nav_plan::planner::CoarsePlanner;
+
+/// Most pedestrian routes a scenario may have (the shipped ones have at most 9; a step's
+/// cost grows with the square of the count).
+pub const MAX_SCENARIO_PEDESTRIANS: usize = 1000;
 
 /// A pedestrian's route: start and goal, in metres.
 pub type Route = ([f32; 2], [f32; 2]);

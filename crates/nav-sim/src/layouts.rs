@@ -30,13 +30,13 @@
 //! validation or test), its family and its index, written into the ChaCha8 key itself, so
 //! no index of the training set can ever draw a validation or test layout.
 
-use std::fmt;
 use std::sync::Arc;
 
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
+pub use crate::family::LayoutFamily;
 use crate::mapgen::{Canvas, MapKind, TrainingMap, TrainingMapConfig};
 use crate::world::StaticWorld;
 use nav_plan::grid::GridError;
@@ -64,30 +64,6 @@ const SIDE: [f32; 2] = [20.0, 100.0];
 const AWAY_M: f32 = 2.0;
 /// Extra clearance at the start (m), so that the footprint is clear at every heading.
 const START_MARGIN: f32 = 0.2;
-
-/// A family of building layouts.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum LayoutFamily {
-    /// Rooms off parallel corridors, doors of 2 m.
-    Office,
-    /// Long parallel racks with aisles and cross aisles.
-    Warehouse,
-    /// A serpentine of lanes: the goal is reached only by first driving away from it.
-    DeadEnd,
-    /// An open hall with pillars and furniture.
-    Hall,
-    /// A maze of corridors.
-    Maze,
-    /// Chambers joined by narrow passages.
-    Narrow,
-}
-
-impl fmt::Display for LayoutFamily {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
 
 /// Which set a layout belongs to; part of its random key, so the sets never share a layout.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -242,29 +218,6 @@ impl LayoutWorld {
 }
 
 impl LayoutFamily {
-    /// Every family.
-    pub const ALL: [Self; 6] = [
-        Self::Office,
-        Self::Warehouse,
-        Self::DeadEnd,
-        Self::Hall,
-        Self::Maze,
-        Self::Narrow,
-    ];
-
-    /// Its name in files and tables (`office`, `warehouse`, `dead_end`, `hall`, `maze`,
-    /// `narrow`).
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::Office => "office",
-            Self::Warehouse => "warehouse",
-            Self::DeadEnd => "dead_end",
-            Self::Hall => "hall",
-            Self::Maze => "maze",
-            Self::Narrow => "narrow",
-        }
-    }
-
     /// The detours `[low, high]` the family can give: a difficulty's detour range must
     /// overlap it.
     pub fn detour_limits(self) -> [f32; 2] {

@@ -10,6 +10,7 @@ pub mod config;
 pub mod crowd;
 pub mod crowd_behaviour;
 pub mod env;
+pub mod family;
 pub mod footprint;
 pub mod layouts;
 pub mod lidar;

@@ -27,7 +27,7 @@ use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::layouts::LayoutFamily;
+use crate::family::LayoutFamily;
 use nav_plan::grid::{GridError, OccupancyGrid};
 use nav_plan::planner::{CoarsePlanner, PlannerConfig, disc_clear, dist, path_length};
 

@@ -17,16 +17,13 @@ use serde::Deserialize;
 use crate::collision::MovingBodies;
 use crate::config::EnvConfig;
 use crate::crowd_behaviour::CrowdBehaviour;
+pub use crate::crowd_behaviour::MAX_SCENARIO_PEDESTRIANS;
 use crate::ros_map::{MapError, MapFrame, load_ros_map, read_text_bounded};
 use crate::world::StaticWorld;
 use nav_plan::planner::PlannerError;
 
 /// Longest episode a scenario may ask for: the step limit of an evaluation run.
 pub const MAX_SCENARIO_STEPS: usize = 100_000;
-
-/// Most pedestrian routes a scenario may have (the shipped ones have at most 9; a step's
-/// cost grows with the square of the count).
-pub const MAX_SCENARIO_PEDESTRIANS: usize = 1000;
 
 /// A metric point `[x, y]`: exactly two numbers, so that `[x, y, z]` is an error rather than
 /// a silently dropped `z`.
