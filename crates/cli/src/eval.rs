@@ -3,14 +3,11 @@
 
 use crate::methods::Selected;
 use crate::progress::RunProgress;
-use crate::provenance::Invocation;
-use crate::report::{Format, ScenarioReport, write_suite};
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use bench::animate::{Animated, AnimationStyle, animation_gif};
 use bench::bars::bar_chart_svg;
 use bench::figure::{DrawnPath, TrajectoryFigure, svg_to_png, trajectory_svg};
 use bench::mcnemar::{PairedTest, paired_tests};
-use bench::navsim::NavScenario;
 use bench::protocol::Protocol;
 use bench::runner::{
     ControllerFactory, EvalConfig, EvalEnv, RunRecord, evaluate, evaluate_both, outcomes,
@@ -21,121 +18,9 @@ use bench::social::{MethodMetrics, RunMetrics, method_metrics};
 use bench::stats::{RunOutcome, Summary, summarize};
 use bench::suite::{Suite, SuiteRow, evaluate_suite, summarize_suite};
 use fileio::write_atomic;
-use nav_sim::config::EnvConfig;
 use nav_sim::env::Observation;
 use std::collections::HashMap;
-use std::path::{Path, PathBuf};
-
-/// What an evaluation runs on, loaded in full before any run starts.
-pub enum EvalTarget {
-    /// Named scenarios, in the order given.
-    Scenarios(Vec<(String, NavScenario)>),
-    /// A benchmark suite.
-    Suite(Box<Suite>),
-}
-
-impl EvalTarget {
-    /// The scenarios `given` (names of files in `dir`, or paths of `.toml` files), each once,
-    /// every one loaded.
-    pub fn scenarios(dir: &Path, given: &[String]) -> Result<Self> {
-        let mut loaded: Vec<(String, NavScenario)> = Vec::new();
-        for name in given {
-            let (name, file) = scenario_file(dir, name)?;
-            if loaded.iter().any(|(n, _)| *n == name) {
-                bail!("scenario `{name}` is named twice");
-            }
-            let scenario = NavScenario::load(&file, EnvConfig::default())?;
-            loaded.push((name, scenario));
-        }
-        Ok(Self::Scenarios(loaded))
-    }
-
-    /// The suite in `file`, loaded.
-    pub fn suite(file: &Path) -> Result<Self> {
-        Ok(Self::Suite(Box::new(Suite::load(
-            file,
-            &EnvConfig::default(),
-        )?)))
-    }
-
-    /// Evaluates `methods` as `plan` says, prints the tables in `format` and writes the
-    /// results, figures and `command.json` (`invocation`) into the plan's output folder.
-    pub fn evaluate(
-        &self,
-        methods: &Selected,
-        plan: &EvalPlan<'_>,
-        format: Format,
-        invocation: &Invocation,
-    ) -> Result<()> {
-        check_writable(plan.out)?;
-        fileio::write_json(&plan.out.join("command.json"), invocation)?;
-        match self {
-            EvalTarget::Scenarios(scenarios) => {
-                let mut report = ScenarioReport::new(format);
-                for (name, scenario) in scenarios {
-                    let results = evaluate_scenario(name, scenario, methods, plan)?;
-                    report.add(name, results, plan);
-                }
-                report.write(plan.out)
-            }
-            EvalTarget::Suite(suite) => {
-                let results = evaluate_suite_methods(suite, methods, plan)?;
-                write_suite(suite, &results, plan, format)
-            }
-        }
-    }
-}
-
-/// Fails now, not after the evaluation, when the output folder cannot be written.
-fn check_writable(out: &Path) -> Result<()> {
-    let probe = out.join(format!(".nav-eval-write-test-{}", std::process::id()));
-    write_atomic(&probe, b"")
-        .and_then(|()| std::fs::remove_file(&probe).map_err(|e| fileio::FileError::io(&probe, e)))
-        .with_context(|| format!("--out {} cannot be written", out.display()))
-}
-
-/// The name and file of a scenario given by name (looked up in `dir`) or by path.
-fn scenario_file(dir: &Path, given: &str) -> Result<(String, PathBuf)> {
-    if given.ends_with(".toml") {
-        let path = PathBuf::from(given);
-        let name = path
-            .file_stem()
-            .map(|s| s.to_string_lossy().into_owned())
-            .with_context(|| format!("scenario path {given} has no file name"))?;
-        if !path.is_file() {
-            bail!("scenario file {} not found", path.display());
-        }
-        return Ok((name, path));
-    }
-    let path = dir.join(format!("{given}.toml"));
-    if path.is_file() {
-        return Ok((given.to_string(), path));
-    }
-    let mut known: Vec<String> = std::fs::read_dir(dir)
-        .map(|entries| {
-            entries
-                .filter_map(|e| e.ok())
-                .filter_map(|e| {
-                    let p = e.path();
-                    if p.extension()? != "toml" {
-                        return None;
-                    }
-                    Some(p.file_stem()?.to_string_lossy().into_owned())
-                })
-                .collect()
-        })
-        .unwrap_or_default();
-    known.sort();
-    bail!(
-        "unknown scenario `{given}`: no file {} (known scenarios: {})",
-        path.display(),
-        if known.is_empty() {
-            "none".to_string()
-        } else {
-            known.join(", ")
-        }
-    )
-}
+use std::path::Path;
 
 /// How much to evaluate.
 #[derive(Debug, Clone)]
@@ -512,9 +397,9 @@ mod tests {
     use super::*;
     use crate::methods::{Driver, Guide, Method, SelectedMethod};
     use bench::navsim::NavScenario;
+    use nav_sim::config::EnvConfig;
     use bench::runner::{Action, Controller, ControllerError, ControllerFactory};
     use nav_plan::route::PlannedRoute;
-    use nav_sim::config::EnvConfig;
 
     /// A policy that breaks at its first command.
     struct Broken;

@@ -9,5 +9,6 @@ pub mod methods;
 pub mod progress;
 pub mod provenance;
 pub mod report;
+pub mod target;
 pub mod train;
 pub mod tuning;

@@ -24,8 +24,7 @@ use nav_plan::explored::{ExplorerConfig, ExplorerError};
 use nav_plan::route::LookaheadError;
 use nav_sim::config::EnvConfig;
 use nav_sim::env::Observation;
-
-use crate::tuning::MethodOptions;
+use serde::Deserialize;
 
 /// The low-level policy file that the hierarchical methods drive, inside the models folder.
 pub const LOW_LEVEL_FILE: &str = "low_level.policy";
@@ -506,6 +505,66 @@ impl ValueEnum for Method {
     }
 }
 
+/// The learned route methods turn in place once the route's point lies more than this many
+/// degrees off their heading, by default (chosen on the validation suite, docs/RESULTS.md).
+pub const TURN_ABOVE_DEG: f32 = 45.0;
+
+/// A turn in place ends once the route's point lies within this many degrees of the heading,
+/// by default.
+pub const TURN_BELOW_DEG: f32 = 20.0;
+
+/// Steps (1 s) a recovery holds the escape that moved a stuck robot, by default.
+pub const RECOVERY_HOLD_STEPS: u32 = 5;
+
+/// Turning in place toward a route point far off the heading ([`bench::learned::RotationShim`]).
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TurnInPlace {
+    /// Turning starts once the point lies more than this many degrees off the heading.
+    pub above_deg: f32,
+    /// It ends once the point lies within this many degrees.
+    pub below_deg: f32,
+}
+
+impl Default for TurnInPlace {
+    fn default() -> Self {
+        Self {
+            above_deg: TURN_ABOVE_DEG,
+            below_deg: TURN_BELOW_DEG,
+        }
+    }
+}
+
+/// How the methods are set up: how those that follow routes follow them, the skill weights
+/// of the low level alone, and whether the learned ones recover when stuck.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MethodOptions {
+    /// Metres ahead on the route to steer for, in place of each driver's default.
+    pub lookahead_m: Option<f32>,
+    /// How the learned methods that follow routes turn in place toward a route point far
+    /// off their heading (`None`: they never do).
+    pub turn_in_place: Option<TurnInPlace>,
+    /// The scan memory and its routes, for the `*-memory` methods.
+    pub memory: ExplorerConfig,
+    /// The fixed skill weights of the `low-level*` methods.
+    pub low_level_weights: SkillWeights,
+    /// How the learned methods get their robot moving again once it is stuck (`None`: they
+    /// do not).
+    pub recovery: Option<StuckRecovery>,
+}
+
+impl Default for MethodOptions {
+    fn default() -> Self {
+        Self {
+            lookahead_m: None,
+            turn_in_place: Some(TurnInPlace::default()),
+            memory: ExplorerConfig::default(),
+            low_level_weights: SkillWeights(FIXED_WEIGHTS),
+            recovery: None,
+        }
+    }
+}
+
 /// Why a method cannot be evaluated.
 #[derive(Debug, thiserror::Error)]
 pub enum MethodError {
@@ -624,7 +683,6 @@ pub fn select(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::tuning::TurnInPlace;
 
     fn method(name: &str) -> Method {
         Method::from_str(name, false).unwrap()

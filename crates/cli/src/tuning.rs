@@ -11,67 +11,7 @@ use nav_plan::explored::ExplorerConfig;
 use nav_sim::config::EnvConfig;
 use serde::Deserialize;
 
-use crate::methods::{FIXED_WEIGHTS, Guide, Method};
-
-/// The learned route methods turn in place once the route's point lies more than this many
-/// degrees off their heading, by default (chosen on the validation suite, docs/RESULTS.md).
-pub const TURN_ABOVE_DEG: f32 = 45.0;
-
-/// A turn in place ends once the route's point lies within this many degrees of the heading,
-/// by default.
-pub const TURN_BELOW_DEG: f32 = 20.0;
-
-/// Steps (1 s) a recovery holds the escape that moved a stuck robot, by default.
-pub const RECOVERY_HOLD_STEPS: u32 = 5;
-
-/// Turning in place toward a route point far off the heading ([`bench::learned::RotationShim`]).
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct TurnInPlace {
-    /// Turning starts once the point lies more than this many degrees off the heading.
-    pub above_deg: f32,
-    /// It ends once the point lies within this many degrees.
-    pub below_deg: f32,
-}
-
-impl Default for TurnInPlace {
-    fn default() -> Self {
-        Self {
-            above_deg: TURN_ABOVE_DEG,
-            below_deg: TURN_BELOW_DEG,
-        }
-    }
-}
-
-/// How the methods are set up: how those that follow routes follow them, the skill weights
-/// of the low level alone, and whether the learned ones recover when stuck.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct MethodOptions {
-    /// Metres ahead on the route to steer for, in place of each driver's default.
-    pub lookahead_m: Option<f32>,
-    /// How the learned methods that follow routes turn in place toward a route point far
-    /// off their heading (`None`: they never do).
-    pub turn_in_place: Option<TurnInPlace>,
-    /// The scan memory and its routes, for the `*-memory` methods.
-    pub memory: ExplorerConfig,
-    /// The fixed skill weights of the `low-level*` methods.
-    pub low_level_weights: SkillWeights,
-    /// How the learned methods get their robot moving again once it is stuck (`None`: they
-    /// do not).
-    pub recovery: Option<StuckRecovery>,
-}
-
-impl Default for MethodOptions {
-    fn default() -> Self {
-        Self {
-            lookahead_m: None,
-            turn_in_place: Some(TurnInPlace::default()),
-            memory: ExplorerConfig::default(),
-            low_level_weights: SkillWeights(FIXED_WEIGHTS),
-            recovery: None,
-        }
-    }
-}
+use crate::methods::{Driver, Guide, Method, MethodOptions, RECOVERY_HOLD_STEPS, TurnInPlace};
 
 /// The evaluation config file: every table optional, unknown keys rejected.
 #[derive(Debug, Clone, Default, Deserialize)]
@@ -177,7 +117,7 @@ impl Setting {
             Setting::TurnInPlace => learned && method.guide.follows_routes(),
             Setting::Memory => method.guide == Guide::Memory,
             Setting::Recovery => learned,
-            Setting::LowLevel => method.driver == crate::methods::Driver::LowLevel,
+            Setting::LowLevel => method.driver == Driver::LowLevel,
         }
     }
 
@@ -420,6 +360,7 @@ pub fn checked_weights(numbers: &[f32]) -> Result<SkillWeights, String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::methods::TURN_BELOW_DEG;
     use clap::ValueEnum;
 
     fn method(name: &str) -> Method {

@@ -1,5 +1,5 @@
 //! The families of generated building layouts, by name: what the training maps, the layouts
-//! ([`crate::layouts`], which draws them) and the benchmark suites refer to.
+//! (`layouts`, which draws them) and the benchmark suites refer to.
 
 use std::fmt;
 

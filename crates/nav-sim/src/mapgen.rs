@@ -133,7 +133,7 @@ pub enum MapKind {
     Indoor,
     /// A walled field with square obstacles.
     Outdoor,
-    /// A building of one of the layout families ([`crate::layouts`]).
+    /// A building of one of the layout families (`layouts`).
     Building(LayoutFamily),
 }
 
@@ -350,7 +350,7 @@ pub(crate) fn uniform(rng: &mut ChaCha8Rng, [lo, hi]: [f32; 2]) -> f32 {
 }
 
 /// Row-major cells of a rectangular map with its origin at (0, 0), and a way to set rectangles
-/// of them (shared with the layout families of [`crate::layouts`]).
+/// of them (shared with the layout families of `layouts`).
 pub(crate) struct Canvas {
     width: usize,
     height: usize,

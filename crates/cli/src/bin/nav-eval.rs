@@ -8,10 +8,11 @@ use anyhow::{Result, bail};
 use bench::protocol::Protocol;
 use clap::{Parser, ValueEnum};
 use hrl::weights::SkillWeights;
-use nav_cli::eval::{EvalPlan, EvalTarget};
+use nav_cli::eval::EvalPlan;
 use nav_cli::methods::{Method, requested, select};
 use nav_cli::provenance::Invocation;
 use nav_cli::report::Format;
+use nav_cli::target::EvalTarget;
 use nav_cli::tuning::{Tuning, TuningFlags, checked_weights};
 
 /// The learned policies allocate every tensor; mimalloc reuses freed blocks.
