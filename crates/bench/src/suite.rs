@@ -77,7 +77,9 @@ struct SuiteFile {
 struct EntryFile {
     family: String,
     seeds: Vec<u64>,
+    #[serde(deserialize_with = "nav_sim::arrays::exact")]
     distance_m: [f32; 2],
+    #[serde(deserialize_with = "nav_sim::arrays::exact")]
     detour: [f32; 2],
 }
 

@@ -397,9 +397,9 @@ mod tests {
     use super::*;
     use crate::methods::{Driver, Guide, Method, SelectedMethod};
     use bench::navsim::NavScenario;
-    use nav_sim::config::EnvConfig;
     use bench::runner::{Action, Controller, ControllerError, ControllerFactory};
     use nav_plan::route::PlannedRoute;
+    use nav_sim::config::EnvConfig;
 
     /// A policy that breaks at its first command.
     struct Broken;

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, bail};
 use bench::navsim::NavScenario;
 use bench::suite::Suite;
-use fileio::write_atomic;
+use fileio::FolderLock;
 use nav_sim::config::EnvConfig;
 
 use crate::eval::{EvalPlan, evaluate_scenario, evaluate_suite_methods};
@@ -49,6 +49,10 @@ impl EvalTarget {
 
     /// Evaluates `methods` as `plan` says, prints the tables in `format` and writes the
     /// results, figures and `command.json` (`invocation`) into the plan's output folder.
+    ///
+    /// The folder is locked against other evaluations while this one runs, and the results
+    /// are written into a staging sibling that replaces the folder whole at the end: a failed
+    /// or interrupted evaluation (Ctrl-C: exit status 130) leaves the old folder as it was.
     pub fn evaluate(
         &self,
         methods: &Selected,
@@ -56,7 +60,35 @@ impl EvalTarget {
         format: Format,
         invocation: &Invocation,
     ) -> Result<()> {
-        check_writable(plan.out)?;
+        let out = plan.out;
+        let _lock = FolderLock::acquire(out, &lock_file(out))
+            .with_context(|| format!("--out {}", out.display()))?;
+        fileio::recover_dir(out)?;
+        let staged = fileio::sibling(out, "tmp");
+        fileio::create_dir_all(&staged)
+            .with_context(|| format!("--out {} cannot be written", out.display()))?;
+        remove_on_interrupt(&staged, out);
+        let staged_plan = EvalPlan {
+            out: &staged,
+            ..plan.clone()
+        };
+        let evaluated = self.evaluate_into(methods, &staged_plan, format, invocation);
+        match evaluated {
+            Ok(()) => Ok(fileio::swap_in_dir(&staged, out)?),
+            Err(e) => {
+                let _ = std::fs::remove_dir_all(&staged);
+                Err(e)
+            }
+        }
+    }
+
+    fn evaluate_into(
+        &self,
+        methods: &Selected,
+        plan: &EvalPlan<'_>,
+        format: Format,
+        invocation: &Invocation,
+    ) -> Result<()> {
         fileio::write_json(&plan.out.join("command.json"), invocation)?;
         match self {
             EvalTarget::Scenarios(scenarios) => {
@@ -75,12 +107,29 @@ impl EvalTarget {
     }
 }
 
-/// Fails now, not after the evaluation, when the output folder cannot be written.
-fn check_writable(out: &Path) -> Result<()> {
-    let probe = out.join(format!(".nav-eval-write-test-{}", std::process::id()));
-    write_atomic(&probe, b"")
-        .and_then(|()| std::fs::remove_file(&probe).map_err(|e| fileio::FileError::io(&probe, e)))
-        .with_context(|| format!("--out {} cannot be written", out.display()))
+/// The lock file of the output folder `out`: a hidden sibling (`out/eval` -> `out/.eval.lock`),
+/// so that it survives the folder's replacement.
+fn lock_file(out: &Path) -> PathBuf {
+    let name = out
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "out".into());
+    out.with_file_name(format!(".{name}.lock"))
+}
+
+/// On Ctrl-C: removes the staging folder, says that `out` is as it was, exits with 130.
+fn remove_on_interrupt(staged: &Path, out: &Path) {
+    let staged = staged.to_path_buf();
+    let out = out.to_path_buf();
+    // Only the first evaluation of a process installs the handler (there is one).
+    let _ = ctrlc::set_handler(move || {
+        let _ = std::fs::remove_dir_all(&staged);
+        eprintln!(
+            "nav-eval: interrupted; {} is left as it was before this evaluation",
+            out.display()
+        );
+        std::process::exit(130);
+    });
 }
 
 /// The name and file of a scenario given by name (looked up in `dir`) or by path.

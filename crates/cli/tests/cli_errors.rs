@@ -227,3 +227,96 @@ fn dwa_has_no_scan_memory_guide() {
         "{e}"
     );
 }
+
+/// The names in `dir`, sorted.
+fn listing(dir: &Path) -> Vec<String> {
+    let mut names: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    names
+}
+
+#[test]
+fn rerunning_into_an_out_folder_replaces_its_results_whole() {
+    let dir = std::env::temp_dir().join(format!("nav-eval-rerun-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let out = dir.join("eval");
+    let out_arg = out.to_string_lossy().into_owned();
+    let o = tiny_eval("dwa", &["--figure-runs", "1", "--out", &out_arg]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(out.join("corridor-strict-dwa.svg").is_file());
+    let o = tiny_eval("dwa-route", &["--figure-runs", "1", "--out", &out_arg]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let names = listing(&out);
+    assert!(
+        names.contains(&"corridor-strict-dwa-route.svg".to_string()),
+        "{names:?}"
+    );
+    assert!(
+        !names.contains(&"corridor-strict-dwa.svg".to_string()),
+        "{names:?}"
+    );
+    // Beside the folder only its lock file: no staging or retired copy.
+    assert_eq!(listing(&dir), [".eval.lock", "eval"]);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_second_evaluation_into_a_folder_in_use_is_refused() {
+    let dir = std::env::temp_dir().join(format!("nav-eval-locked-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let out = dir.join("eval");
+    let held = fileio::FolderLock::acquire(&out, &dir.join(".eval.lock")).unwrap();
+    let o = tiny_eval("dwa", &["--out", &out.to_string_lossy()]);
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(
+        e.contains("in use by another process") && e.contains(&std::process::id().to_string()),
+        "{e}"
+    );
+    assert!(!out.exists());
+    drop(held);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn ctrl_c_exits_130_and_leaves_the_out_folder_as_it_was() {
+    let dir = std::env::temp_dir().join(format!("nav-eval-sigint-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let out = dir.join("eval");
+    std::fs::create_dir_all(&out).unwrap();
+    std::fs::write(out.join("summary.md"), "earlier results").unwrap();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let child = Command::new(env!("CARGO_BIN_EXE_nav-eval"))
+        .args(["--scenario", "mall", "--method", "dwa", "--runs", "2000"])
+        .args(["--out", &out.to_string_lossy()])
+        .current_dir(root)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Interrupt once the evaluation has started (its staging folder exists).
+    let started = std::time::Instant::now();
+    while !listing(&dir).iter().any(|n| n.starts_with(".eval.tmp-")) {
+        assert!(started.elapsed().as_secs() < 60, "the evaluation never started");
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    std::thread::sleep(std::time::Duration::from_millis(300));
+    let killed = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(killed.success());
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(130), "{}", stderr(&o));
+    assert!(stderr(&o).contains("interrupted"), "{}", stderr(&o));
+    assert_eq!(listing(&out), ["summary.md"]);
+    assert_eq!(
+        std::fs::read_to_string(out.join("summary.md")).unwrap(),
+        "earlier results"
+    );
+    assert_eq!(listing(&dir), [".eval.lock", "eval"]);
+    std::fs::remove_dir_all(&dir).unwrap();
+}

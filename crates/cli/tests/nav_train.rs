@@ -52,11 +52,13 @@ fn spawn(out: &Path, resume: bool, steps: u64) -> Child {
         .expect("nav-train starts")
 }
 
+/// The hidden temporary or retired files left in `out` (the run folder's lock file stays:
+/// it is the run's, and a killed process leaves it too).
 fn siblings_left(out: &Path) -> Vec<String> {
     std::fs::read_dir(out)
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .filter(|n| n.starts_with('.'))
+        .filter(|n| n.starts_with('.') && n != hrl::train::RUN_LOCK_FILE)
         .collect()
 }
 
@@ -328,5 +330,28 @@ fn validation_scores_the_policy_on_a_suite_and_keeps_the_best_one() {
     assert_eq!(o.status.code(), Some(1));
     assert!(stderr(&o).contains("gone.toml"), "{}", stderr(&o));
     assert!(!other.exists());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_second_training_into_a_running_folder_is_refused_naming_the_first() {
+    let dir = scratch("locked");
+    let out = dir.join("run");
+    std::fs::create_dir_all(&out).unwrap();
+    // Hold the run folder's lock as a running nav-train does.
+    let held = fileio::FolderLock::acquire(&out, &out.join(hrl::train::RUN_LOCK_FILE)).unwrap();
+    let o = run(&[
+        "--config",
+        &root().join("configs/smoke.toml").display().to_string(),
+        "--out",
+        &out.display().to_string(),
+    ]);
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(
+        e.contains("in use by another process") && e.contains(&std::process::id().to_string()),
+        "{e}"
+    );
+    drop(held);
     std::fs::remove_dir_all(&dir).unwrap();
 }

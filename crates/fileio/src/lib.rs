@@ -147,17 +147,83 @@ pub fn replace_dir(dir: &Path, files: &[(&str, &[u8])]) -> Result<()> {
         let _ = fs::remove_dir_all(&tmp);
         return Err(e);
     }
+    swap_in_dir(&tmp, dir)
+}
+
+/// Puts the complete folder `staged` in place of `dir` (replacing an old one whole): the old
+/// folder is retired to a sibling, `staged` renamed to `dir`, the parent synced and the old
+/// folder removed. A process killed between the two renames leaves the old folder as a
+/// retired sibling, which [`recover_dir`] puts back.
+pub fn swap_in_dir(staged: &Path, dir: &Path) -> Result<()> {
+    let parent = parent_of(dir);
     let old = sibling(dir, "old");
     let had_old = dir.exists();
     if had_old {
         fs::rename(dir, &old).map_err(|e| FileError::io(dir, e))?;
     }
-    fs::rename(&tmp, dir).map_err(|e| FileError::io(dir, e))?;
+    fs::rename(staged, dir).map_err(|e| FileError::io(dir, e))?;
     sync_dir(parent)?;
     if had_old {
         fs::remove_dir_all(&old).map_err(|e| FileError::io(&old, e))?;
     }
     Ok(())
+}
+
+/// An exclusive lock on a folder, held until it is dropped or the process ends in any way
+/// (the operating system releases it): a lock file whose lock a second process cannot take.
+#[derive(Debug)]
+pub struct FolderLock {
+    /// The locked file, kept open while the lock is held.
+    _file: fs::File,
+}
+
+/// Why a folder could not be locked.
+#[derive(Debug, thiserror::Error)]
+pub enum LockError {
+    /// Another process holds the lock.
+    #[error("{} is in use by another process{}", folder.display(), holder.map(|p| format!(" (process {p})")).unwrap_or_default())]
+    Held {
+        /// The folder.
+        folder: PathBuf,
+        /// The process that holds it, as it wrote itself into the lock file.
+        holder: Option<u32>,
+    },
+    /// The lock file could not be opened or locked.
+    #[error(transparent)]
+    File(#[from] FileError),
+}
+
+impl FolderLock {
+    /// Locks `folder` through the lock file `lock_file` (created, with its folder, if needed),
+    /// writing this process's id into it; fails at once when another process holds it.
+    pub fn acquire(folder: &Path, lock_file: &Path) -> Result<Self, LockError> {
+        use std::io::{Read, Seek};
+        create_dir_all(parent_of(lock_file))?;
+        let mut file = fs::OpenOptions::new()
+            .read(true)
+            .write(true)
+            .create(true)
+            .truncate(false)
+            .open(lock_file)
+            .map_err(|e| FileError::io(lock_file, e))?;
+        match file.try_lock() {
+            Ok(()) => {}
+            Err(fs::TryLockError::WouldBlock) => {
+                let mut text = String::new();
+                let _ = file.read_to_string(&mut text);
+                return Err(LockError::Held {
+                    folder: folder.to_path_buf(),
+                    holder: text.trim().parse().ok(),
+                });
+            }
+            Err(fs::TryLockError::Error(e)) => return Err(FileError::io(lock_file, e).into()),
+        }
+        file.set_len(0)
+            .and_then(|()| file.rewind())
+            .and_then(|()| write!(file, "{}", std::process::id()))
+            .map_err(|e| FileError::io(lock_file, e))?;
+        Ok(Self { _file: file })
+    }
 }
 
 /// Repairs what a process killed inside [`replace_dir`] or [`write_atomic`] left beside `dir`:

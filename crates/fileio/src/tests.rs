@@ -137,3 +137,36 @@ fn remove_temporaries_takes_only_temporary_names() {
     assert_eq!(remove_temporaries(&dir.join("absent")).unwrap(), 0);
     fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn a_locked_folder_is_refused_naming_the_holder_until_the_lock_is_dropped() {
+    let dir = scratch("lock");
+    let lock_file = dir.join(".lock");
+    let held = FolderLock::acquire(&dir, &lock_file).unwrap();
+    let err = FolderLock::acquire(&dir, &lock_file).unwrap_err();
+    let text = err.to_string();
+    assert!(
+        text.contains(&dir.display().to_string())
+            && text.contains(&format!("process {}", std::process::id())),
+        "{text}"
+    );
+    drop(held);
+    let again = FolderLock::acquire(&dir, &lock_file).unwrap();
+    drop(again);
+    fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_staged_folder_replaces_the_old_one_whole() {
+    let dir = scratch("swap");
+    let out = dir.join("out");
+    fs::create_dir_all(&out).unwrap();
+    fs::write(out.join("old.txt"), b"old").unwrap();
+    let staged = sibling(&out, "tmp");
+    fs::create_dir_all(&staged).unwrap();
+    fs::write(staged.join("new.txt"), b"new").unwrap();
+    swap_in_dir(&staged, &out).unwrap();
+    assert_eq!(names(&out), vec!["new.txt"]);
+    assert_eq!(names(&dir), vec!["out"]);
+    fs::remove_dir_all(&dir).unwrap();
+}

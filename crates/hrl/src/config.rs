@@ -99,6 +99,15 @@ impl std::str::FromStr for Stage {
 /// Largest `high_level.hindsight_goals`.
 const MAX_HINDSIGHT_GOALS: usize = 16;
 
+/// The most parallel training worlds a config may ask for.
+pub const MAX_ENVS: usize = 256;
+
+/// The most threads a config may ask for.
+pub const MAX_THREADS: usize = 64;
+
+/// The most LiDAR beams a training config may ask for.
+pub const MAX_BEAMS: usize = 8192;
+
 /// Largest `high_level.crash_cost`.
 const MAX_CRASH_COST: f32 = 1000.0;
 
@@ -303,11 +312,14 @@ impl TrainConfig {
         if self.steps == 0 {
             return bad("steps", "must be at least 1");
         }
-        if self.envs == 0 {
-            return bad("envs", "must be at least 1");
+        if !(1..=MAX_ENVS).contains(&self.envs) {
+            return bad("envs", &format!("must lie in 1..={MAX_ENVS}"));
         }
-        if self.threads == 0 {
-            return bad("threads", "must be at least 1");
+        if !(1..=MAX_THREADS).contains(&self.threads) {
+            return bad("threads", &format!("must lie in 1..={MAX_THREADS}"));
+        }
+        if self.env.lidar.beams > MAX_BEAMS {
+            return bad("env.lidar.beams", &format!("must be at most {MAX_BEAMS}"));
         }
         if self.log_every == 0 {
             return bad("log_every", "must be at least 1");

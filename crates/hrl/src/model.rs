@@ -12,13 +12,36 @@ use crate::baseline::BaselineEncoder;
 use crate::config::{Stage, StageKind};
 use crate::error::HrlError;
 use crate::observation::{Level, ObservationConfig, ObservationEncoder};
-use crate::weights::WEIGHT_COUNT;
+use crate::weights::{WEIGHT_COUNT, WEIGHT_MAX};
 
 /// Largest forward speed a card may give, in m/s (indoor mobile robots stay well below).
 pub const CARD_V_MAX_LIMIT: f32 = 3.0;
 
 /// Largest turn rate a card may give, in rad/s.
 pub const CARD_W_MAX_LIMIT: f32 = std::f32::consts::TAU;
+
+/// The most beams a model card may state.
+pub const CARD_MAX_BEAMS: usize = 8192;
+
+/// The most steps a card's high level may hold a decision (200 s at the reference's 0.2 s).
+pub const CARD_MAX_HOLD: usize = 1000;
+
+/// The longest scan clip a card may state (m): beyond any indoor LiDAR's range.
+pub const CARD_MAX_SCAN_CLIP_M: f32 = 100.0;
+
+/// The longest goal-distance clip a card may state (m).
+pub const CARD_MAX_GOAL_CLIP_M: f32 = 1000.0;
+
+/// The bounds of a robot command `(v, w)` for a robot with `limits`: what the low level and
+/// the flat baselines output.
+pub fn command_bounds(limits: &RobotLimits) -> (Vec<f32>, Vec<f32>) {
+    (vec![0.0, -limits.w_max], vec![limits.v_max, limits.w_max])
+}
+
+/// The bounds of the five skill weights: what the high levels output.
+pub fn weight_bounds() -> (Vec<f32>, Vec<f32>) {
+    (vec![0.0; WEIGHT_COUNT], vec![WEIGHT_MAX; WEIGHT_COUNT])
+}
 
 /// How a policy was trained.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -100,11 +123,36 @@ impl ModelCard {
                 "robot.w_max = {w_max}: must be above 0 and at most {CARD_W_MAX_LIMIT} rad/s"
             ));
         }
-        if self.beams == 0 {
-            return Err("beams = 0: a policy reads at least one beam".into());
+        if !(1..=CARD_MAX_BEAMS).contains(&self.beams) {
+            return Err(format!(
+                "beams = {}: a policy reads from 1 to {CARD_MAX_BEAMS} beams",
+                self.beams
+            ));
         }
-        if self.hold == 0 {
-            return Err("hold = 0: a decision is held for at least one step".into());
+        if !(1..=CARD_MAX_HOLD).contains(&self.hold) {
+            return Err(format!(
+                "hold = {}: a decision is held for 1 to {CARD_MAX_HOLD} steps",
+                self.hold
+            ));
+        }
+        let clips = [
+            (
+                "observation.scan_clip",
+                self.observation.scan_clip,
+                CARD_MAX_SCAN_CLIP_M,
+            ),
+            (
+                "observation.goal_distance_clip",
+                self.observation.goal_distance_clip,
+                CARD_MAX_GOAL_CLIP_M,
+            ),
+        ];
+        for (field, value, max) in clips {
+            if !(value > 0.0 && value <= max) {
+                return Err(format!(
+                    "{field} = {value}: must be above 0 and at most {max} m"
+                ));
+            }
         }
         if !self.stage.is_high_level() && self.hold != 1 {
             return Err(format!(
@@ -124,28 +172,64 @@ impl ModelCard {
             path: path.to_path_buf(),
             problem,
         };
-        let (layout, actions) = card.policy_shape().map_err(|e| mismatch(e.to_string()))?;
-        if policy.layout() != &layout || policy.bounds().dim() != actions {
+        let (layout, (low, high)) = card.policy_shape().map_err(|e| mismatch(e.to_string()))?;
+        let describe = |layout: &sac::ObsLayout| {
+            let parts: Vec<String> = layout
+                .segments
+                .iter()
+                .map(|s| {
+                    format!(
+                        "{} ({} values into {})",
+                        s.name,
+                        s.len,
+                        s.encoder.output_len(s.len)
+                    )
+                })
+                .collect();
+            parts.join(", ")
+        };
+        if policy.layout() != &layout {
             return Err(mismatch(format!(
-                "the policy does not match its model card (a {} policy reads {} inputs and \
-                 gives {actions} actions; this one reads {} and gives {})",
+                "the policy does not match its model card {}: a {} policy of that card reads {}; \
+                 this one reads {}",
+                Self::path_beside(path).display(),
                 card.stage,
-                layout.raw_dim(),
-                policy.layout().raw_dim(),
-                policy.bounds().dim()
+                describe(&layout),
+                describe(policy.layout())
+            )));
+        }
+        let bounds = policy.bounds();
+        if bounds.low != low || bounds.high != high {
+            return Err(mismatch(format!(
+                "the policy's action bounds {:?} to {:?} are not those of its model card {} \
+                 ({:?} to {:?} for a {} policy of that robot)",
+                bounds.low,
+                bounds.high,
+                Self::path_beside(path).display(),
+                low,
+                high,
+                card.stage
             )));
         }
         Ok((card, policy))
     }
 
-    /// The observation layout and action count of a policy of this card.
-    fn policy_shape(&self) -> Result<(sac::ObsLayout, usize), HrlError> {
+    /// The observation layout and action bounds of a policy of this card.
+    #[allow(clippy::type_complexity)]
+    fn policy_shape(&self) -> Result<(sac::ObsLayout, (Vec<f32>, Vec<f32>)), HrlError> {
         Ok(match self.stage.kind() {
             StageKind::Level(level) => {
-                let actions = if level == Level::Low { 2 } else { WEIGHT_COUNT };
-                (self.encoder(level)?.layout(), actions)
+                let bounds = if level == Level::Low {
+                    command_bounds(&self.robot)
+                } else {
+                    weight_bounds()
+                };
+                (self.encoder(level)?.layout(), bounds)
             }
-            StageKind::Baseline(_) => (self.baseline_encoder()?.layout(), 2),
+            StageKind::Baseline(_) => (
+                self.baseline_encoder()?.layout(),
+                command_bounds(&self.robot),
+            ),
         })
     }
 

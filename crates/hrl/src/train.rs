@@ -46,7 +46,7 @@ use crate::hindsight::{ClosedDecision, relabel_episode};
 use crate::model::{ModelCard, Provenance};
 use crate::observation::{Level, ObservationEncoder};
 use crate::run::{LOOP_STATE, MetricsRow, RunDir, RunMeta};
-use crate::weights::{SkillWeights, WEIGHT_COUNT, WEIGHT_MAX};
+use crate::weights::{SkillWeights, WEIGHT_COUNT};
 
 /// Salt of the per-episode skill-weight streams, so they differ from the simulator's.
 const WEIGHT_SALT: u64 = 0x005E_ED0F_5C11_u64;
@@ -201,10 +201,8 @@ impl TrainedLevel {
     /// The bounds of the trained agent's actions: robot commands, or skill weights.
     fn action_bounds(&self, limits: &RobotLimits) -> (Vec<f32>, Vec<f32>) {
         match self {
-            Self::Low { .. } | Self::Baseline { .. } => {
-                (vec![0.0, -limits.w_max], vec![limits.v_max, limits.w_max])
-            }
-            Self::High { .. } => (vec![0.0; WEIGHT_COUNT], vec![WEIGHT_MAX; WEIGHT_COUNT]),
+            Self::Low { .. } | Self::Baseline { .. } => crate::model::command_bounds(limits),
+            Self::High { .. } => crate::model::weight_bounds(),
         }
     }
 
@@ -348,6 +346,18 @@ pub fn train(
             problem: "validation needs an evaluator of the suite (nav-train has one)".into(),
         });
     }
+    let created = !resume && !run.root().exists();
+    // One process at a time on a run folder, until this one ends in any way.
+    let _lock =
+        fileio::FolderLock::acquire(run.root(), &run.root().join(RUN_LOCK_FILE)).map_err(|e| {
+            match e {
+                fileio::LockError::File(e) => HrlError::from(e),
+                held => HrlError::Run {
+                    path: run.root().to_path_buf(),
+                    problem: format!("cannot be trained into: {held}"),
+                },
+            }
+        })?;
     // A run killed at any moment leaves its last committed checkpoint and perhaps some
     // temporary files: put the one back in place and remove the others.
     fileio::recover_dir(&run.checkpoint_path())?;
@@ -358,7 +368,6 @@ pub fn train(
             problem: "already holds a run: resume it, or train into another folder".into(),
         });
     }
-    let created = !resume && !run.root().exists();
     let result = (|| {
         let mut training = TrainingLoop::start(config, run, resume, commit)?;
         while !training.budget_reached() {
@@ -387,6 +396,10 @@ pub fn train(
     }
     result
 }
+
+/// The lock file inside a run folder: a second process that trains into the folder while a
+/// first one holds it is refused.
+pub const RUN_LOCK_FILE: &str = ".lock";
 
 /// Everything one training run holds between loop steps.
 struct TrainingLoop<'a> {

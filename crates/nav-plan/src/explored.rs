@@ -96,6 +96,12 @@ fn planner_over_memory_default<'de, D: Deserializer<'de>>(
     })
 }
 
+/// The most steps between two plans of the memory.
+pub const MAX_REPLAN_EVERY: u32 = 10_000;
+
+/// The most plans in a row a detour may wait for.
+pub const MAX_DETOUR_PATIENCE: u32 = 1000;
+
 /// Explorer settings that cannot be used.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ExplorerError {
@@ -106,7 +112,9 @@ pub enum ExplorerError {
     #[error("scan memory: {0}")]
     Planner(#[from] PlannerError),
     /// A length that is not a finite number in its range.
-    #[error("scan memory field `{field}` is {value}: it must be a finite number {range}")]
+    #[error(
+        "scan memory field `{field}` is {value}: it must be a finite number {range} and at most {max} m"
+    )]
     Length {
         /// The field.
         field: &'static str,
@@ -114,10 +122,19 @@ pub enum ExplorerError {
         value: f32,
         /// What it must be.
         range: &'static str,
+        /// The largest value.
+        max: f32,
     },
-    /// `replan_every` is 0.
-    #[error("scan memory field `replan_every` is 0: it must be at least 1 step")]
-    ReplanEvery,
+    /// `replan_every` is not in 1..=MAX_REPLAN_EVERY.
+    #[error(
+        "scan memory field `replan_every` is {0}: it must be from 1 to {MAX_REPLAN_EVERY} steps"
+    )]
+    ReplanEvery(u32),
+    /// `detour_patience` is above MAX_DETOUR_PATIENCE.
+    #[error(
+        "scan memory field `detour_patience` is {0}: it must be at most {MAX_DETOUR_PATIENCE} plans"
+    )]
+    DetourPatience(u32),
     /// `unseen_cost` is not a number in [1, MAX_ENTRY_COST].
     #[error(
         "scan memory field `unseen_cost` is {0}: it must be a number from 1 to {MAX_ENTRY_COST}"
@@ -128,25 +145,30 @@ pub enum ExplorerError {
 impl ExplorerConfig {
     /// Checks every field.
     pub fn validate(&self) -> Result<(), ExplorerError> {
+        // Field, value, whether 0 is allowed, the largest value (m).
         let lengths = [
-            ("resolution_m", self.resolution_m, true),
-            ("margin_m", self.margin_m, false),
-            ("clear_reach_m", self.clear_reach_m, false),
-            ("clear_short_m", self.clear_short_m, false),
-            ("detour_m", self.detour_m, false),
+            ("resolution_m", self.resolution_m, false, 1.0),
+            ("margin_m", self.margin_m, true, 200.0),
+            ("clear_reach_m", self.clear_reach_m, true, 100.0),
+            ("clear_short_m", self.clear_short_m, true, 10.0),
+            ("detour_m", self.detour_m, true, 1000.0),
         ];
-        for (field, value, positive) in lengths {
-            let ok = value.is_finite() && if positive { value > 0.0 } else { value >= 0.0 };
-            if !ok {
+        for (field, value, zero, max) in lengths {
+            let low_ok = if zero { value >= 0.0 } else { value > 0.0 };
+            if !(value.is_finite() && low_ok && value <= max) {
                 return Err(ExplorerError::Length {
                     field,
                     value,
-                    range: if positive { "above 0" } else { ">= 0" },
+                    range: if zero { ">= 0" } else { "above 0" },
+                    max,
                 });
             }
         }
-        if self.replan_every == 0 {
-            return Err(ExplorerError::ReplanEvery);
+        if !(1..=MAX_REPLAN_EVERY).contains(&self.replan_every) {
+            return Err(ExplorerError::ReplanEvery(self.replan_every));
+        }
+        if self.detour_patience > MAX_DETOUR_PATIENCE {
+            return Err(ExplorerError::DetourPatience(self.detour_patience));
         }
         if !(1.0..=MAX_ENTRY_COST).contains(&self.unseen_cost) {
             return Err(ExplorerError::UnseenCost(self.unseen_cost));

@@ -52,6 +52,7 @@ pub struct CrowdConfig {
     /// Disc radius in metres.
     pub radius: f32,
     /// Range `[low, high]` of the preferred speed in m/s, drawn per pedestrian per episode.
+    #[serde(deserialize_with = "crate::arrays::exact")]
     pub speed_range: [f32; 2],
     /// Relaxation time `tau` of the driving force, in seconds.
     pub relaxation_time: f32,

@@ -117,9 +117,11 @@ impl LayoutSeed {
 pub struct Difficulty {
     /// Straight start-goal distance in metres, within
     /// [`MIN_DISTANCE_M`]..=[`MAX_DISTANCE_M`].
+    #[serde(deserialize_with = "crate::arrays::exact")]
     pub distance_m: [f32; 2],
     /// Route length over straight distance, within the family's
     /// [`LayoutFamily::detour_limits`].
+    #[serde(deserialize_with = "crate::arrays::exact")]
     pub detour: [f32; 2],
 }
 
@@ -318,8 +320,10 @@ pub struct TrainingBuildings {
     /// The families drawn from, uniformly.
     pub families: Vec<LayoutFamily>,
     /// Straight start-goal distance range in metres.
+    #[serde(deserialize_with = "crate::arrays::exact")]
     pub distance_m: [f32; 2],
     /// Detour range; each family uses its overlap with [`LayoutFamily::detour_limits`].
+    #[serde(deserialize_with = "crate::arrays::exact")]
     pub detour: [f32; 2],
 }
 

@@ -5,6 +5,7 @@
 //! [`vec_env::VecEnv`] for many worlds in parallel), plus SVG pictures of maps and runs.
 //! What it is not for: learning. It knows nothing about neural networks or replay buffers.
 
+pub mod arrays;
 pub mod collision;
 pub mod config;
 pub mod crowd;

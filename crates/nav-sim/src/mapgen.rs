@@ -38,8 +38,10 @@ pub struct IndoorConfig {
     /// Side of the square map in metres (reference: 50).
     pub size: f32,
     /// Range `[low, high]` of the corridor width in metres, drawn per map (reference: 3 to 4).
+    #[serde(deserialize_with = "crate::arrays::exact")]
     pub corridor_width: [f32; 2],
     /// Range `[low, high]` of tree growth iterations, drawn per map (reference: 80 to 150).
+    #[serde(deserialize_with = "crate::arrays::exact")]
     pub iterations: [usize; 2],
 }
 
@@ -64,6 +66,7 @@ pub struct OutdoorConfig {
     /// Number of square obstacles (reference: 10).
     pub obstacles: usize,
     /// Range `[low, high]` of the obstacle side in metres (reference: 0.3 to 1.0).
+    #[serde(deserialize_with = "crate::arrays::exact")]
     pub obstacle_side: [f32; 2],
 }
 
@@ -91,8 +94,10 @@ pub struct TrainingMapConfig {
     /// Outdoor map settings.
     pub outdoor: OutdoorConfig,
     /// Range `[low, high]` of the pedestrian count, inclusive (reference: 5 to 15).
+    #[serde(deserialize_with = "crate::arrays::exact")]
     pub pedestrians: [usize; 2],
     /// Range `[low, high]` of the straight start-goal distance in metres (reference: 10 to 20).
+    #[serde(deserialize_with = "crate::arrays::exact")]
     pub goal_distance: [f32; 2],
     /// Free radius in metres around start and goal, also the inflation of the connectivity grid
     /// (the robot's footprint fits in a circle of about 0.8 m around its centre of rotation).

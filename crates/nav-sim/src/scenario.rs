@@ -25,36 +25,6 @@ use nav_plan::planner::PlannerError;
 /// Longest episode a scenario may ask for: the step limit of an evaluation run.
 pub const MAX_SCENARIO_STEPS: usize = 100_000;
 
-/// A metric point `[x, y]`: exactly two numbers, so that `[x, y, z]` is an error rather than
-/// a silently dropped `z`.
-fn point<'de, D: serde::Deserializer<'de>>(d: D) -> Result<[f32; 2], D::Error> {
-    struct PointVisitor;
-    impl<'de> serde::de::Visitor<'de> for PointVisitor {
-        type Value = [f32; 2];
-        fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-            f.write_str("a point [x, y] of two numbers")
-        }
-        fn visit_seq<A: serde::de::SeqAccess<'de>>(self, mut seq: A) -> Result<[f32; 2], A::Error> {
-            use serde::de::Error;
-            let x = seq
-                .next_element()?
-                .ok_or_else(|| A::Error::invalid_length(0, &self))?;
-            let y = seq
-                .next_element()?
-                .ok_or_else(|| A::Error::invalid_length(1, &self))?;
-            let mut extra = 0;
-            while seq.next_element::<serde::de::IgnoredAny>()?.is_some() {
-                extra += 1;
-            }
-            if extra > 0 {
-                return Err(A::Error::invalid_length(2 + extra, &self));
-            }
-            Ok([x, y])
-        }
-    }
-    d.deserialize_seq(PointVisitor)
-}
-
 /// A step limit: a whole number in [1, [`MAX_SCENARIO_STEPS`]], so that neither a float nor
 /// a number beyond the limit passes (the evaluation would otherwise cut it off silently).
 fn step_limit<'de, D: serde::Deserializer<'de>>(d: D) -> Result<usize, D::Error> {
@@ -84,10 +54,10 @@ fn step_limit<'de, D: serde::Deserializer<'de>>(d: D) -> Result<usize, D::Error>
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RobotSpec {
-    #[serde(deserialize_with = "point")]
+    #[serde(deserialize_with = "crate::arrays::exact")]
     start: [f32; 2],
     heading: f32,
-    #[serde(deserialize_with = "point")]
+    #[serde(deserialize_with = "crate::arrays::exact")]
     goal: [f32; 2],
 }
 
@@ -95,9 +65,9 @@ struct RobotSpec {
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RouteSpec {
-    #[serde(deserialize_with = "point")]
+    #[serde(deserialize_with = "crate::arrays::exact")]
     start: [f32; 2],
-    #[serde(deserialize_with = "point")]
+    #[serde(deserialize_with = "crate::arrays::exact")]
     goal: [f32; 2],
 }
 

@@ -116,6 +116,12 @@ fn key_at(text: &str, span: std::ops::Range<usize>) -> String {
     }
 }
 
+/// The largest batch a config may ask for.
+pub const MAX_BATCH_SIZE: usize = 65_536;
+
+/// The largest replay buffer a config may ask for (transitions).
+pub const MAX_BUFFER_SIZE: usize = 50_000_000;
+
 impl SacConfig {
     /// Parse and validate a TOML document; `source_name` (a file name) goes into errors.
     pub fn from_toml_str(text: &str, source_name: &str) -> Result<Self> {
@@ -165,6 +171,30 @@ impl SacConfig {
         }
         if self.hidden.is_empty() || self.hidden.contains(&0) {
             return bad("hidden", "needs at least one layer, every width at least 1");
+        }
+        if self.hidden.len() > crate::policy::MAX_HIDDEN_LAYERS
+            || self
+                .hidden
+                .iter()
+                .any(|&w| w > crate::policy::MAX_HIDDEN_WIDTH)
+        {
+            return bad(
+                "hidden",
+                &format!(
+                    "at most {} layers of at most {} each",
+                    crate::policy::MAX_HIDDEN_LAYERS,
+                    crate::policy::MAX_HIDDEN_WIDTH
+                ),
+            );
+        }
+        if self.batch_size > MAX_BATCH_SIZE {
+            return bad("batch_size", &format!("must be at most {MAX_BATCH_SIZE}"));
+        }
+        if self.buffer_size > MAX_BUFFER_SIZE {
+            return bad("buffer_size", &format!("must be at most {MAX_BUFFER_SIZE}"));
+        }
+        if self.learning_rate > 1.0 {
+            return bad("learning_rate", "must be at most 1");
         }
         for (key, value) in [
             ("train_every", self.train_every),
