@@ -26,6 +26,7 @@ use std::sync::Arc;
 use nav_sim::config::EnvConfig;
 use nav_sim::env::{EnvError, EnvSource, Observation};
 use nav_sim::layouts::{Difficulty, Layout, LayoutFamily, LayoutSeed, LayoutSet, LayoutWorld};
+use nav_sim::scenario::MAX_SCENARIO_STEPS;
 use nav_sim::walls::{WallBox, merge_wall_boxes};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -54,6 +55,15 @@ fn default_steps_per_route_metre() -> f32 {
 fn default_min_steps() -> usize {
     300
 }
+
+/// The largest goal radius a suite may set (m): beyond it a goal is found, not reached.
+pub const MAX_GOAL_RADIUS_M: f32 = 5.0;
+
+/// The largest step budget per metre of route a suite may set.
+pub const MAX_STEPS_PER_ROUTE_METRE: f32 = 1000.0;
+
+/// The most layouts a suite may hold (each is drawn and kept in memory).
+pub const MAX_SUITE_LAYOUTS: usize = 1000;
 
 /// A suite file as written.
 #[derive(Debug, Deserialize)]
@@ -173,7 +183,7 @@ impl Suite {
             problem,
         };
         let spec: SuiteFile =
-            toml::from_str(text).map_err(|e| err(None, e.message().trim().to_string()))?;
+            toml::from_str(text).map_err(|e| err(None, e.to_string().trim().to_string()))?;
         if spec.name.trim().is_empty() {
             return Err(err(None, "field `name` is empty".into()));
         }
@@ -185,21 +195,35 @@ impl Suite {
             ));
         }
         let positive = [
-            ("goal_radius", spec.goal_radius),
-            ("steps_per_route_metre", spec.steps_per_route_metre),
+            ("goal_radius", spec.goal_radius, MAX_GOAL_RADIUS_M),
+            (
+                "steps_per_route_metre",
+                spec.steps_per_route_metre,
+                MAX_STEPS_PER_ROUTE_METRE,
+            ),
         ];
-        for (field, v) in positive {
-            if !(v.is_finite() && v > 0.0) {
+        for (field, v, max) in positive {
+            if !(v.is_finite() && v > 0.0 && v <= max) {
                 return Err(err(
                     None,
-                    format!("field `{field}` is {v}: it must be a positive number"),
+                    format!("field `{field}` is {v}: it must be above 0 and at most {max}"),
                 ));
             }
         }
-        if spec.min_steps == 0 {
+        if !(1..=MAX_SCENARIO_STEPS).contains(&spec.min_steps) {
             return Err(err(
                 None,
-                "field `min_steps` is 0: it must be at least 1".into(),
+                format!(
+                    "field `min_steps` is {}: it must be from 1 to {MAX_SCENARIO_STEPS}",
+                    spec.min_steps
+                ),
+            ));
+        }
+        let seeds: usize = spec.entry.iter().map(|e| e.seeds.len()).sum();
+        if seeds > MAX_SUITE_LAYOUTS {
+            return Err(err(
+                None,
+                format!("{seeds} layouts (seeds over all entries): at most {MAX_SUITE_LAYOUTS}"),
             ));
         }
         if spec.entry.is_empty() {

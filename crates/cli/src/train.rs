@@ -199,7 +199,8 @@ impl SuiteValidator {
         if config.validation.every == 0 {
             return Ok(None);
         }
-        let suite = Suite::load(&config.validation.suite, &EnvConfig::default())?;
+        let suite = Suite::load(&config.validation.suite, &EnvConfig::default())
+            .context("the validation suite of the config's [validation] table (`suite`)")?;
         Ok(Some(Self {
             suite,
             driver: Driver::of_stage(config.stage),

@@ -94,20 +94,20 @@ fn a_stuck_recovery_of_no_steps_is_rejected() {
 
 #[test]
 fn a_named_method_without_its_model_is_an_error_naming_the_file() {
-    let o = nav_eval(&[
-        "--method",
-        "ec-hrl",
-        "--models",
-        "no-such-folder",
-        "--runs",
-        "1",
-    ]);
+    let empty = std::env::temp_dir().join(format!("nav-eval-no-models-{}", std::process::id()));
+    std::fs::create_dir_all(&empty).unwrap();
+    let empty_arg = empty.to_string_lossy().into_owned();
+    let o = nav_eval(&["--method", "ec-hrl", "--models", &empty_arg, "--runs", "1"]);
     assert!(!o.status.success());
     let e = stderr(&o);
-    assert!(
-        e.contains("no-such-folder") && e.contains("ec_hrl.policy"),
-        "{e}"
-    );
+    assert!(e.contains(&empty_arg) && e.contains("ec_hrl.policy"), "{e}");
+    std::fs::remove_dir_all(&empty).unwrap();
+    // A models folder that does not exist is an error even for the default methods (which
+    // would otherwise fall back to DWA alone).
+    let o = nav_eval(&["--models", "no-such-folder", "--runs", "1"]);
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(e.contains("--models no-such-folder: no such folder"), "{e}");
 }
 
 #[test]
@@ -300,7 +300,10 @@ fn ctrl_c_exits_130_and_leaves_the_out_folder_as_it_was() {
     // Interrupt once the evaluation has started (its staging folder exists).
     let started = std::time::Instant::now();
     while !listing(&dir).iter().any(|n| n.starts_with(".eval.tmp-")) {
-        assert!(started.elapsed().as_secs() < 60, "the evaluation never started");
+        assert!(
+            started.elapsed().as_secs() < 60,
+            "the evaluation never started"
+        );
         std::thread::sleep(std::time::Duration::from_millis(50));
     }
     std::thread::sleep(std::time::Duration::from_millis(300));

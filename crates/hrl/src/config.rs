@@ -435,7 +435,20 @@ mod tests {
         let mut c = TrainConfig::from_toml_str("stage = \"ec_hrl\"\nsteps = 10\n").unwrap();
         c.envs = 0;
         assert!(c.validate().unwrap_err().to_string().contains("envs"));
+        c.envs = 100_000;
+        assert!(c.validate().unwrap_err().to_string().contains("envs"));
         c.envs = 2;
+        c.threads = 1000;
+        assert!(c.validate().unwrap_err().to_string().contains("threads"));
+        c.threads = 1;
+        c.env.lidar.beams = 100_000_000;
+        assert!(
+            c.validate()
+                .unwrap_err()
+                .to_string()
+                .contains("env.lidar.beams")
+        );
+        c.env.lidar.beams = 512;
         c.sac.tau = 2.0;
         assert!(c.validate().unwrap_err().to_string().contains("tau"));
         c.sac.tau = 0.005;

@@ -283,7 +283,7 @@ mod tests {
         std::fs::write(&policy, b"").unwrap();
         type Spoil = fn(&mut ModelCard);
         let card_path = ModelCard::path_beside(&policy);
-        let bad: [(&str, Spoil); 8] = [
+        let bad: [(&str, Spoil); 12] = [
             ("robot.v_max", |c| c.robot.v_max = 0.0),
             ("robot.v_max", |c| c.robot.v_max = -0.5),
             ("robot.v_max", |c| c.robot.v_max = 50.0),
@@ -295,6 +295,12 @@ mod tests {
                 c.hold = 4;
             }),
             ("robot.w_max", |c| c.robot.w_max = f32::NAN),
+            ("hold = 4294967295", |c| c.hold = 4_294_967_295),
+            ("beams = 100000", |c| c.beams = 100_000),
+            ("observation.scan_clip", |c| c.observation.scan_clip = 1e30),
+            ("observation.goal_distance_clip", |c| {
+                c.observation.goal_distance_clip = 1e9
+            }),
         ];
         for (field, spoil) in bad {
             let mut c = card();

@@ -556,6 +556,11 @@ mod tests {
         assert!(bad(|c| c.detour_m = -1.0).contains("detour_m"));
         assert!(bad(|c| c.unseen_cost = f32::NAN).contains("unseen_cost"));
         assert!(bad(|c| c.planner.inflation = -1.0).contains("inflation"));
+        // Bounds that keep a run's work proportional to what was asked.
+        assert!(bad(|c| c.margin_m = 1e9).contains("at most 200"));
+        assert!(bad(|c| c.resolution_m = 5.0).contains("resolution_m"));
+        assert!(bad(|c| c.replan_every = u32::MAX).contains("replan_every"));
+        assert!(bad(|c| c.detour_patience = u32::MAX).contains("detour_patience"));
         let err = Explorer::new(-1.0, ExplorerConfig::default()).unwrap_err();
         assert!(err.to_string().contains("lookahead"), "{err}");
     }

@@ -179,6 +179,9 @@ pub fn load_ros_map(yaml_path: &Path, frame: &MapFrame) -> Result<OccupancyGrid,
     })
 }
 
+/// The farthest a map's origin may lie from (0, 0), in metres along each axis.
+pub const MAX_ORIGIN_M: f32 = 1.0e6;
+
 /// Parses the map_server keys of a YAML file; unknown keys and bad values are errors.
 pub fn read_metadata(yaml_path: &Path) -> Result<MapMetadata, MapError> {
     let text = read_text_bounded(yaml_path).map_err(|cause| MapError::Io {
@@ -209,6 +212,12 @@ pub fn read_metadata(yaml_path: &Path) -> Result<MapMetadata, MapError> {
             ));
         };
         let (key, value) = (key.trim(), value.trim());
+        if key.is_empty() {
+            return Err(err(
+                &format!("line {}", n + 1),
+                "has no key before its `:`".into(),
+            ));
+        }
         if let Some(&(_, first)) = seen.iter().find(|&&(k, _)| k == key) {
             return Err(err(
                 key,
@@ -312,6 +321,12 @@ fn parse_origin(value: &str) -> Result<[f32; 3], String> {
     ];
     if origin[2] != 0.0 {
         return Err(format!("yaw {} is not supported (only 0)", origin[2]));
+    }
+    if origin[..2].iter().any(|v| v.abs() > MAX_ORIGIN_M) {
+        return Err(format!(
+            "({}, {}) is farther than {MAX_ORIGIN_M} m from (0, 0)",
+            origin[0], origin[1]
+        ));
     }
     Ok(origin)
 }

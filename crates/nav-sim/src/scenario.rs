@@ -22,6 +22,17 @@ use crate::ros_map::{MapError, MapFrame, load_ros_map, read_text_bounded};
 use crate::world::StaticWorld;
 use nav_plan::planner::PlannerError;
 
+/// The smallest and largest factors a scenario may apply to its map's resolution.
+pub const MIN_RESOLUTION_FACTOR: f32 = 0.01;
+/// See [`MIN_RESOLUTION_FACTOR`].
+pub const MAX_RESOLUTION_FACTOR: f32 = 100.0;
+
+/// The largest goal radius a scenario may set (m).
+pub const MAX_GOAL_RADIUS_M: f32 = 5.0;
+
+/// The largest start heading a scenario may give (rad): two turns either way.
+pub const MAX_HEADING_RAD: f32 = 4.0 * std::f32::consts::PI;
+
 /// Longest episode a scenario may ask for: the step limit of an evaluation run.
 pub const MAX_SCENARIO_STEPS: usize = 100_000;
 
@@ -196,16 +207,27 @@ impl Scenario {
         if spec.name.trim().is_empty() {
             return Err(err("name", "is empty".into()));
         }
-        if !(spec.resolution_factor.is_finite() && spec.resolution_factor > 0.0) {
+        if !(spec.resolution_factor.is_finite()
+            && (MIN_RESOLUTION_FACTOR..=MAX_RESOLUTION_FACTOR).contains(&spec.resolution_factor))
+        {
             return Err(err(
                 "resolution_factor",
-                format!("{} must be a positive number", spec.resolution_factor),
+                format!(
+                    "{} must lie in [{MIN_RESOLUTION_FACTOR}, {MAX_RESOLUTION_FACTOR}]",
+                    spec.resolution_factor
+                ),
             ));
         }
-        if !(spec.goal_radius.is_finite() && spec.goal_radius > 0.0) {
+        if !(spec.goal_radius.is_finite()
+            && spec.goal_radius > 0.0
+            && spec.goal_radius <= MAX_GOAL_RADIUS_M)
+        {
             return Err(err(
                 "goal_radius",
-                format!("{} must be a positive number", spec.goal_radius),
+                format!(
+                    "{} must be above 0 and at most {MAX_GOAL_RADIUS_M} m",
+                    spec.goal_radius
+                ),
             ));
         }
         if spec.pedestrians.len() > MAX_SCENARIO_PEDESTRIANS {
@@ -303,8 +325,24 @@ impl Scenario {
                 ))
             }
         };
-        if !self.start_heading.is_finite() {
-            return Err(err("robot.heading".into(), "is not finite".into()));
+        if !(self.start_heading.is_finite() && self.start_heading.abs() <= MAX_HEADING_RAD) {
+            return Err(err(
+                "robot.heading".into(),
+                format!(
+                    "{} must be a finite angle within +-{MAX_HEADING_RAD} rad",
+                    self.start_heading
+                ),
+            ));
+        }
+        let gap = (self.goal[0] - self.start[0]).hypot(self.goal[1] - self.start[1]);
+        if gap <= self.goal_radius {
+            return Err(err(
+                "robot.goal".into(),
+                format!(
+                    "({}, {}) is within the goal radius {} m of the start: the run would end at once",
+                    self.goal[0], self.goal[1], self.goal_radius
+                ),
+            ));
         }
         free("robot.start".into(), self.start)?;
         free("robot.goal".into(), self.goal)?;

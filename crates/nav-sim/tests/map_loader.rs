@@ -238,3 +238,18 @@ fn yaml_files_are_bounded_and_keys_given_once() {
         "{msg}"
     );
 }
+
+#[test]
+fn far_origins_and_lines_without_a_key_are_named() {
+    let good = b"P5 2 1 255\n\x00\xff".to_vec();
+    let far = YAML.replace("origin: [-1.0, 2.0, 0.0]", "origin: [1e38, 2.0, 0.0]");
+    let e = error_of("far-origin", &far, &good);
+    assert!(
+        e.contains("field `origin`") && e.contains("farther than"),
+        "{e}"
+    );
+    let keyless = format!("{YAML}: stray\n");
+    let e = error_of("keyless", &keyless, &good);
+    assert!(e.contains("line 7") && e.contains("no key"), "{e}");
+    assert!(!e.contains("field ``"), "{e}");
+}

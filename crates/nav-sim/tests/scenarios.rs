@@ -90,7 +90,7 @@ fn huge_resolution_factors_are_errors_not_panics_or_gigabytes() {
         t.replace("resolution_factor = 1.5", "resolution_factor = 1e37")
     });
     assert!(
-        msg.contains("field `resolution_factor`") && msg.contains("beyond"),
+        msg.contains("field `resolution_factor`") && msg.contains("must lie in [0.01, 100]"),
         "{msg}"
     );
     // Once 3 GB of planner cells: now refused from the size alone.
@@ -197,6 +197,29 @@ fn nothing_in_a_scenario_is_dropped_or_capped_silently() {
     });
     assert!(
         msg.contains("field `pedestrians`: 1004 routes, more than the limit of 1000"),
+        "{msg}"
+    );
+}
+
+#[test]
+fn out_of_bound_headings_goals_and_radii_are_refused_by_field() {
+    let msg = corridor_error("heading", |t| t.replace("heading = 0.0", "heading = 1e30"));
+    assert!(
+        msg.contains("field `robot.heading`") && msg.contains("within"),
+        "{msg}"
+    );
+    let msg = corridor_error("goal-radius", |t| {
+        t.replace("goal_radius = 1.0", "goal_radius = 1e6")
+    });
+    assert!(
+        msg.contains("field `goal_radius`") && msg.contains("at most"),
+        "{msg}"
+    );
+    let msg = corridor_error("goal-at-start", |t| {
+        t.replacen("goal = [16.2, 40.0]", "goal = [10.0, 23.4]", 1)
+    });
+    assert!(
+        msg.contains("field `robot.goal`") && msg.contains("at once"),
         "{msg}"
     );
 }

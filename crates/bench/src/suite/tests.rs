@@ -102,6 +102,35 @@ fn bad_suites_are_rejected_with_the_entry_and_the_problem() {
     assert!(e.contains("held-out"), "{e}");
     let e = problem("name = \"x\"\nset = \"test\"\n");
     assert!(e.contains("no [[entry]]"), "{e}");
+    // Arrays of a fixed length take no extra elements; TOML errors give the line.
+    let e = problem(&entry("maze", "[1]", "[10.0, 25.0, 999.0]", "[1, 2]"));
+    assert!(
+        e.contains("invalid length 3") && e.contains("line 6"),
+        "{e}"
+    );
+    let e = problem(&entry("maze", "[1]", "[6, 9]", "[1.1, 2.0, -5]"));
+    assert!(e.contains("invalid length 3"), "{e}");
+    // Every number has a bound that keeps the work proportional to what was asked.
+    let base = entry("maze", "[1]", "[6, 9]", "[1, 2]");
+    for (key, value, named) in [
+        ("goal_radius", "1e6", "goal_radius"),
+        ("steps_per_route_metre", "1e30", "steps_per_route_metre"),
+        ("min_steps", "18446744073709551615", "min_steps"),
+    ] {
+        let e = problem(&base.replace(
+            "set = \"test\"\n",
+            &format!("set = \"test\"\n{key} = {value}\n"),
+        ));
+        assert!(e.contains(named), "{key} = {value}: {e}");
+    }
+    let many: Vec<String> = (0..1001).map(|i| i.to_string()).collect();
+    let e = problem(&entry(
+        "maze",
+        &format!("[{}]", many.join(", ")),
+        "[6, 9]",
+        "[1, 2]",
+    ));
+    assert!(e.contains("1001 layouts"), "{e}");
 }
 
 #[test]

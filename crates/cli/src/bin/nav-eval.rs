@@ -179,6 +179,12 @@ fn run(args: Args) -> Result<()> {
     };
     let tuning = Tuning::resolve(args.config.as_deref(), &flags)?;
     tuning.check_used_by(&requested(&args.method))?;
+    if !args.models.is_dir() {
+        bail!(
+            "--models {}: no such folder (the trained models; `models` of a checkout by default)",
+            args.models.display()
+        );
+    }
     let (methods, skipped) = select(&args.method, &args.models, &tuning.options)?;
     for reason in &skipped {
         eprintln!("nav-eval: warning: skipping {reason}");
