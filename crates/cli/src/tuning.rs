@@ -540,6 +540,62 @@ mod tests {
     }
 
     #[test]
+    fn mutated_evaluation_configs_load_or_name_the_file_never_panic() {
+        use rand::{RngExt, SeedableRng};
+        let shipped = std::fs::read_to_string(
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/eval/defaults.toml"),
+        )
+        .unwrap();
+        let hostile = [
+            "0",
+            "-1",
+            "1e30",
+            "-1e30",
+            "nan",
+            "inf",
+            "4294967296",
+            "\"x\"",
+            "[]",
+            "[1, 2, 3, 4, 5, 6]",
+            "true",
+            "1e-30",
+        ];
+        let values: Vec<(usize, usize)> = shipped
+            .match_indices(" = ")
+            .map(|(i, _)| {
+                let start = i + 3;
+                let end = start + shipped[start..].find(['\n', '#']).unwrap_or(0);
+                (start, end)
+            })
+            .collect();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let (mut accepted, mut refused) = (0, 0);
+        for case in 0..200 {
+            let (start, end) = values[rng.random_range(0..values.len())];
+            let with = hostile[rng.random_range(0..hostile.len())];
+            let text = format!("{}{with} {}", &shipped[..start], &shipped[end..]);
+            let path = write(&format!("sweep-{case}"), &text);
+            match Tuning::resolve(Some(&path), &TuningFlags::default()) {
+                Ok(tuning) => {
+                    accepted += 1;
+                    let o = tuning.options;
+                    assert!(o.lookahead_m.is_none_or(|m| m.is_finite() && m > 0.0));
+                    assert!(o.memory.validate().is_ok());
+                }
+                Err(e) => {
+                    refused += 1;
+                    assert!(e.to_string().contains(&path.display().to_string()), "{e}");
+                }
+            }
+            std::fs::remove_file(path).unwrap();
+        }
+        assert!(
+            accepted > 0 && refused > 0,
+            "{accepted} accepted, {refused} refused"
+        );
+    }
+
+    #[test]
     fn weights_need_five_numbers_in_range() {
         assert!(checked_weights(&[0.1; 5]).is_ok());
         assert!(checked_weights(&[0.1; 4]).unwrap_err().contains("4 given"));
