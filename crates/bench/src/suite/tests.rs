@@ -163,3 +163,50 @@ fn suite_runs_are_paired_and_summarised_per_family_and_overall() {
         );
     }
 }
+
+#[test]
+fn mutated_suites_load_or_name_the_file_never_panic() {
+    use rand::{RngExt, SeedableRng};
+    let hostile = [
+        "0",
+        "-1",
+        "1e30",
+        "-1e30",
+        "nan",
+        "inf",
+        "18446744073709551615",
+        "\"x\"",
+        "[]",
+        "[1, 2, 3]",
+        "true",
+        "1e-30",
+    ];
+    let values: Vec<(usize, usize)> = TINY
+        .match_indices(" = ")
+        .map(|(i, _)| {
+            let start = i + 3;
+            (start, start + TINY[start..].find('\n').unwrap_or(0))
+        })
+        .collect();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+    let (mut accepted, mut refused) = (0, 0);
+    for _ in 0..150 {
+        let (start, end) = values[rng.random_range(0..values.len())];
+        let with = hostile[rng.random_range(0..hostile.len())];
+        let text = format!("{}{with}{}", &TINY[..start], &TINY[end..]);
+        match load(&text) {
+            Ok(suite) => {
+                accepted += 1;
+                assert!(!suite.layouts.is_empty() && suite.layouts.len() <= MAX_SUITE_LAYOUTS);
+            }
+            Err(e) => {
+                refused += 1;
+                assert!(e.to_string().starts_with("suites/x.toml: "), "{e}");
+            }
+        }
+    }
+    assert!(
+        accepted > 0 && refused > 0,
+        "{accepted} accepted, {refused} refused"
+    );
+}
