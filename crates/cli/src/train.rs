@@ -12,7 +12,7 @@ use bench::suite::{Suite, evaluate_suite, summarize_suite};
 use clap::Parser;
 use hrl::config::{Stage, TrainConfig};
 use hrl::run::{MetricsRow, RunDir};
-use hrl::train::{Finish, ValidateFn, ValidationScore, train};
+use hrl::train::{Finish, RunClaim, ValidateFn, ValidationScore, train_claimed};
 use hrl::weights::SkillWeights;
 use nav_sim::config::EnvConfig;
 
@@ -121,6 +121,9 @@ pub fn run(args: TrainArgs) -> Result<Finish> {
         })
         .context("cannot install the Ctrl-C handler")?;
     }
+    let mut validator = SuiteValidator::for_config(&config)?;
+    // Claimed (locked, repaired, checked) before anything is said about the run.
+    let claim = RunClaim::new(&run_dir, resume)?;
     let commit = source_commit();
     let display = Display::new(config.steps);
     eprintln!(
@@ -133,7 +136,6 @@ pub fn run(args: TrainArgs) -> Result<Finish> {
         config.threads,
         config.device
     );
-    let mut validator = SuiteValidator::for_config(&config)?;
     let threads = config.threads;
     let finish = sac::with_cpu_threads(threads, || {
         let mut on_row = |row: &MetricsRow, total: u64| display.show(row, total);
@@ -153,15 +155,7 @@ pub fn run(args: TrainArgs) -> Result<Finish> {
         } else {
             None
         };
-        train(
-            &config,
-            &run_dir,
-            resume,
-            &commit,
-            &stop,
-            &mut on_row,
-            validate,
-        )
+        train_claimed(&config, claim, &commit, &stop, &mut on_row, validate)
     })??;
     display.finish();
     plot_learning_curve(&run_dir)?;

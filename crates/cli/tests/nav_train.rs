@@ -352,6 +352,8 @@ fn a_second_training_into_a_running_folder_is_refused_naming_the_first() {
         e.contains("in use by another process") && e.contains(&std::process::id().to_string()),
         "{e}"
     );
+    // Refused before it says it trains.
+    assert!(!e.contains("training low_level"), "{e}");
     drop(held);
     std::fs::remove_dir_all(&dir).unwrap();
 }

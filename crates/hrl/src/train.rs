@@ -324,12 +324,53 @@ struct EpisodeTally {
     collided: bool,
 }
 
-/// Trains `config.stage` into `run`. With `resume`, continues the run's last checkpoint
-/// (its config is the run's, not `config`, except for `steps`). `commit` is recorded in the
-/// run's metadata; `stop` is polled every loop step; `progress` hears every log row and the
-/// step budget; `validate` scores a policy on the validation suite (needed when
-/// `config.validation.every` is above 0). A fresh run that fails before its first checkpoint
-/// removes the folder it created.
+/// A run folder claimed for one training process: locked until the claim is dropped (or
+/// the process ends), what a killed run left behind repaired, and checked to hold a run to
+/// resume or none to overwrite.
+#[derive(Debug)]
+pub struct RunClaim<'a> {
+    run: &'a RunDir,
+    resume: bool,
+    /// The folder did not exist before the claim.
+    created: bool,
+    _lock: fileio::FolderLock,
+}
+
+impl<'a> RunClaim<'a> {
+    /// Claims `run` for a fresh run, or, with `resume`, for continuing its last checkpoint;
+    /// refused while another process holds it (named by its process id).
+    pub fn new(run: &'a RunDir, resume: bool) -> Result<Self, HrlError> {
+        let created = !resume && !run.root().exists();
+        // One process at a time on a run folder, until this one ends in any way.
+        let lock = fileio::FolderLock::acquire(run.root(), &run.root().join(RUN_LOCK_FILE))
+            .map_err(|e| match e {
+                fileio::LockError::File(e) => HrlError::from(e),
+                held => HrlError::Run {
+                    path: run.root().to_path_buf(),
+                    problem: format!("cannot be trained into: {held}"),
+                },
+            })?;
+        let claim = Self {
+            run,
+            resume,
+            created,
+            _lock: lock,
+        };
+        // A run killed at any moment leaves its last committed checkpoint and perhaps some
+        // temporary files: put the one back in place and remove the others.
+        fileio::recover_dir(&run.checkpoint_path())?;
+        fileio::remove_temporaries(run.root())?;
+        if !resume && run.checkpoint_path().exists() {
+            return Err(HrlError::Run {
+                path: run.root().to_path_buf(),
+                problem: "already holds a run: resume it, or train into another folder".into(),
+            });
+        }
+        Ok(claim)
+    }
+}
+
+/// Trains `config.stage` into `run`: [`RunClaim::new`], then [`train_claimed`].
 pub fn train(
     config: &TrainConfig,
     run: &RunDir,
@@ -337,38 +378,36 @@ pub fn train(
     commit: &str,
     stop: &AtomicBool,
     progress: &mut ProgressFn<'_>,
-    mut validate: Option<&mut ValidateFn<'_>>,
+    validate: Option<&mut ValidateFn<'_>>,
 ) -> Result<Finish, HrlError> {
     config.validate()?;
-    if config.validation.every > 0 && validate.is_none() {
-        return Err(HrlError::Config {
-            field: "validation.every".into(),
-            problem: "validation needs an evaluator of the suite (nav-train has one)".into(),
-        });
-    }
-    let created = !resume && !run.root().exists();
-    // One process at a time on a run folder, until this one ends in any way.
-    let _lock =
-        fileio::FolderLock::acquire(run.root(), &run.root().join(RUN_LOCK_FILE)).map_err(|e| {
-            match e {
-                fileio::LockError::File(e) => HrlError::from(e),
-                held => HrlError::Run {
-                    path: run.root().to_path_buf(),
-                    problem: format!("cannot be trained into: {held}"),
-                },
-            }
-        })?;
-    // A run killed at any moment leaves its last committed checkpoint and perhaps some
-    // temporary files: put the one back in place and remove the others.
-    fileio::recover_dir(&run.checkpoint_path())?;
-    fileio::remove_temporaries(run.root())?;
-    if !resume && run.checkpoint_path().exists() {
-        return Err(HrlError::Run {
-            path: run.root().to_path_buf(),
-            problem: "already holds a run: resume it, or train into another folder".into(),
-        });
-    }
+    let claim = RunClaim::new(run, resume)?;
+    train_claimed(config, claim, commit, stop, progress, validate)
+}
+
+/// Trains `config.stage` into the claimed run folder. With a resume claim, continues the
+/// run's last checkpoint (its config is the run's, not `config`, except for `steps`).
+/// `commit` is recorded in the run's metadata; `stop` is polled every loop step; `progress`
+/// hears every log row and the step budget; `validate` scores a policy on the validation
+/// suite (needed when `config.validation.every` is above 0). A fresh run that fails before
+/// its first checkpoint removes the folder it created.
+pub fn train_claimed(
+    config: &TrainConfig,
+    claim: RunClaim<'_>,
+    commit: &str,
+    stop: &AtomicBool,
+    progress: &mut ProgressFn<'_>,
+    mut validate: Option<&mut ValidateFn<'_>>,
+) -> Result<Finish, HrlError> {
+    let (run, resume, created) = (claim.run, claim.resume, claim.created);
     let result = (|| {
+        config.validate()?;
+        if config.validation.every > 0 && validate.is_none() {
+            return Err(HrlError::Config {
+                field: "validation.every".into(),
+                problem: "validation needs an evaluator of the suite (nav-train has one)".into(),
+            });
+        }
         let mut training = TrainingLoop::start(config, run, resume, commit)?;
         while !training.budget_reached() {
             if stop.load(Ordering::Relaxed) {
