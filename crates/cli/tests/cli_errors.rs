@@ -323,3 +323,13 @@ fn ctrl_c_exits_130_and_leaves_the_out_folder_as_it_was() {
     assert_eq!(listing(&dir), [".eval.lock", "eval"]);
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn negative_values_reach_their_checks_without_an_equals_sign() {
+    for (flag, value) in [("--turn-in-place", "-10"), ("--route-lookahead", "-1")] {
+        let o = nav_eval(&["--method", "ec-hrl-route", flag, value, "--runs", "1"]);
+        assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+        let e = stderr(&o);
+        assert!(e.contains(flag) && e.contains(value), "{e}");
+    }
+}
