@@ -103,6 +103,7 @@ mod tests {
             poses,
             crash_points: Vec::new(),
             pedestrian_crashes: 0,
+            robot_drove_in_crashes: 0,
             pedestrian_gaps_m: vec![f32::INFINITY; clearances.len()],
             velocities: vec![[0.0; 2]; clearances.len()],
             clearances_m: clearances,

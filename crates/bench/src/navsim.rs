@@ -188,6 +188,7 @@ impl EvalEnv for ScenarioEnv {
             done: step.terminated || step.truncated,
             clearance_m: self.clearance_m(),
             pedestrian_crash,
+            robot_drove_in: pedestrian_crash && step.info.robot_drove_into_pedestrian,
             pedestrian_gap_m: if pedestrian_crash {
                 Some(0.0)
             } else {

@@ -65,6 +65,9 @@ pub struct StepReport {
     /// The crash of this step touched a pedestrian (false without a crash and for a crash
     /// into walls alone).
     pub pedestrian_crash: bool,
+    /// In a pedestrian crash: the robot drove into the pedestrian (false where the
+    /// pedestrian walked into a robot standing still, passing by or moving away).
+    pub robot_drove_in: bool,
     /// Gap in metres between the robot's footprint and the nearest pedestrian's disc after
     /// the step (0 at a crash into a pedestrian); `None` where there is no pedestrian.
     pub pedestrian_gap_m: Option<f32>,
@@ -137,6 +140,9 @@ pub struct RunRecord {
     /// Crashes that touched a pedestrian ([`StepReport::pedestrian_crash`]); the others
     /// were into walls alone.
     pub pedestrian_crashes: u32,
+    /// Of those, the crashes where the robot drove into the pedestrian
+    /// ([`StepReport::robot_drove_in`]).
+    pub robot_drove_in_crashes: u32,
     /// The gap to the nearest pedestrian after each step ([`StepReport::pedestrian_gap_m`]),
     /// one per step; infinite where there was no pedestrian.
     pub pedestrian_gaps_m: Vec<f32>,
@@ -413,6 +419,7 @@ struct Recording {
     pedestrian_gaps_m: Vec<f32>,
     velocities: Vec<[f32; 2]>,
     pedestrian_crashes: u32,
+    robot_drove_in_crashes: u32,
     path_length_m: f64,
     crashes: u32,
     steps: u32,
@@ -430,6 +437,7 @@ impl Recording {
             pedestrian_gaps_m: Vec::new(),
             velocities: Vec::new(),
             pedestrian_crashes: 0,
+            robot_drove_in_crashes: 0,
             path_length_m: 0.0,
             crashes: 0,
             steps: 0,
@@ -452,6 +460,8 @@ impl Recording {
         if report.crashed {
             self.crashes += 1;
             self.pedestrian_crashes += u32::from(report.pedestrian_crash);
+            self.robot_drove_in_crashes +=
+                u32::from(report.pedestrian_crash && report.robot_drove_in);
             self.crash_points.push([pose[0], pose[1]]);
         }
         let crash_ends_run = report.crashed && protocol.ends_at_first_crash();
@@ -477,6 +487,7 @@ impl Recording {
             crash_points: self.crash_points,
             clearances_m: self.clearances_m,
             pedestrian_crashes: self.pedestrian_crashes,
+            robot_drove_in_crashes: self.robot_drove_in_crashes,
             pedestrian_gaps_m: self.pedestrian_gaps_m,
             velocities: self.velocities,
             route_length_m: ends.route_length_m,

@@ -48,6 +48,11 @@ pub struct RunMetrics {
     pub pedestrian_crashes: u32,
     /// Crashes into walls alone.
     pub wall_crashes: u32,
+    /// Pedestrian crashes where the robot drove into the pedestrian.
+    pub robot_drove_in_crashes: u32,
+    /// Pedestrian crashes where the pedestrian walked into a robot standing still, passing
+    /// by or moving away.
+    pub walked_into_robot_crashes: u32,
     /// Smallest gap between the footprint and a pedestrian over the run, in metres; `None`
     /// without pedestrians.
     pub min_pedestrian_gap_m: Option<f64>,
@@ -111,6 +116,10 @@ impl RunMetrics {
             crashes: o.crashes,
             pedestrian_crashes: record.pedestrian_crashes,
             wall_crashes: o.crashes.saturating_sub(record.pedestrian_crashes),
+            robot_drove_in_crashes: record.robot_drove_in_crashes,
+            walked_into_robot_crashes: record
+                .pedestrian_crashes
+                .saturating_sub(record.robot_drove_in_crashes),
             min_pedestrian_gap_m: min_gap,
             time_within_0_45_m_s: seconds_below(INTIMATE_M),
             time_within_1_2_m_s: seconds_below(PERSONAL_M),
@@ -176,6 +185,10 @@ pub struct MethodMetrics {
     pub runs_with_pedestrian_crash: usize,
     /// Runs with at least one crash into walls.
     pub runs_with_wall_crash: usize,
+    /// Mean pedestrian crashes per run where the robot drove into the pedestrian.
+    pub robot_drove_in_per_run: f64,
+    /// Mean pedestrian crashes per run where a pedestrian walked into the robot.
+    pub walked_into_robot_per_run: f64,
     /// Mean SPL over the runs with a route; `None` when no run had one.
     pub spl: Option<f64>,
     /// Mean absolute linear jerk, in m/s^3.
@@ -217,6 +230,8 @@ pub fn method_metrics(
         wall_crashes_per_run: mean(&|r| f64::from(r.wall_crashes)),
         runs_with_pedestrian_crash: runs.iter().filter(|r| r.pedestrian_crashes > 0).count(),
         runs_with_wall_crash: runs.iter().filter(|r| r.wall_crashes > 0).count(),
+        robot_drove_in_per_run: mean(&|r| f64::from(r.robot_drove_in_crashes)),
+        walked_into_robot_per_run: mean(&|r| f64::from(r.walked_into_robot_crashes)),
         spl: mean_some(&|r| r.spl),
         linear_jerk: mean(&|r| r.linear_jerk),
         angular_jerk: mean(&|r| r.angular_jerk),
@@ -228,14 +243,15 @@ pub fn method_metrics(
 pub fn markdown(methods: &[MethodMetrics]) -> String {
     let mut out = String::from(
         "| Method | Min gap to a pedestrian (mean / least) | Time within 0.45 m | \
-         Time within 1.2 m | Crashes into pedestrians / walls per run | SPL | \
-         Jerk linear / angular | Standing still |\n|---|---|---|---|---|---|---|---|\n",
+         Time within 1.2 m | Crashes into pedestrians / walls per run | \
+         Pedestrian crashes: robot drove in / walked into robot | SPL | \
+         Jerk linear / angular | Standing still |\n|---|---|---|---|---|---|---|---|---|\n",
     );
     let opt = |x: Option<f64>, unit: &str| x.map_or("n/a".to_string(), |x| format!("{x:.2}{unit}"));
     for m in methods {
         let _ = writeln!(
             out,
-            "| {} | {} / {} | {:.1} s | {:.1} s | {:.2} / {:.2} | {} | {:.2} m/s³ / {:.2} rad/s³ | {:.1} s |",
+            "| {} | {} / {} | {:.1} s | {:.1} s | {:.2} / {:.2} | {:.2} / {:.2} | {} | {:.2} m/s³ / {:.2} rad/s³ | {:.1} s |",
             m.method,
             opt(m.min_pedestrian_gap_m, " m"),
             opt(m.min_pedestrian_gap_all_m, " m"),
@@ -243,6 +259,8 @@ pub fn markdown(methods: &[MethodMetrics]) -> String {
             m.time_within_1_2_m_s,
             m.pedestrian_crashes_per_run,
             m.wall_crashes_per_run,
+            m.robot_drove_in_per_run,
+            m.walked_into_robot_per_run,
             opt(m.spl, ""),
             m.linear_jerk,
             m.angular_jerk,
@@ -256,7 +274,7 @@ pub fn markdown(methods: &[MethodMetrics]) -> String {
 pub const CSV_HEADER: &str = "method,scenario,protocol,runs,min_pedestrian_gap_m,\
 min_pedestrian_gap_all_m,time_within_0_45_m_s,time_within_1_2_m_s,pedestrian_crashes_per_run,\
 wall_crashes_per_run,runs_with_pedestrian_crash,runs_with_wall_crash,spl,linear_jerk,\
-angular_jerk,standing_still_s";
+angular_jerk,standing_still_s,robot_drove_in_per_run,walked_into_robot_per_run";
 
 /// The methods' metrics as CSV with a header line, missing values empty.
 pub fn csv(methods: &[MethodMetrics]) -> String {
@@ -264,7 +282,7 @@ pub fn csv(methods: &[MethodMetrics]) -> String {
     for m in methods {
         let _ = writeln!(
             out,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             csv::text(&m.method),
             csv::text(&m.scenario),
             m.protocol,
@@ -281,6 +299,8 @@ pub fn csv(methods: &[MethodMetrics]) -> String {
             csv::number(m.linear_jerk),
             csv::number(m.angular_jerk),
             csv::number(m.standing_still_s),
+            csv::number(m.robot_drove_in_per_run),
+            csv::number(m.walked_into_robot_per_run),
         );
     }
     out
@@ -289,7 +309,8 @@ pub fn csv(methods: &[MethodMetrics]) -> String {
 /// Column names of [`runs_csv`].
 pub const RUNS_CSV_HEADER: &str = "method,scenario,protocol,run,success,crashes,\
 pedestrian_crashes,wall_crashes,min_pedestrian_gap_m,time_within_0_45_m_s,time_within_1_2_m_s,\
-spl,route_length_m,path_length_m,linear_jerk,angular_jerk,standing_still_s,duration_s";
+spl,route_length_m,path_length_m,linear_jerk,angular_jerk,standing_still_s,duration_s,\
+robot_drove_in_crashes,walked_into_robot_crashes";
 
 /// One method's runs as CSV rows (no header; see [`RUNS_CSV_HEADER`]).
 pub fn runs_csv(method: &str, scenario: &str, protocol: Protocol, runs: &[RunMetrics]) -> String {
@@ -297,7 +318,7 @@ pub fn runs_csv(method: &str, scenario: &str, protocol: Protocol, runs: &[RunMet
     for r in runs {
         let _ = writeln!(
             out,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             csv::text(method),
             csv::text(scenario),
             protocol,
@@ -316,6 +337,8 @@ pub fn runs_csv(method: &str, scenario: &str, protocol: Protocol, runs: &[RunMet
             csv::number(r.angular_jerk),
             csv::number(r.standing_still_s),
             csv::number(r.duration_s),
+            r.robot_drove_in_crashes,
+            r.walked_into_robot_crashes,
         );
     }
     out
@@ -375,6 +398,7 @@ mod tests {
             crash_points: Vec::new(),
             clearances_m: vec![1.0; 5],
             pedestrian_crashes: 1,
+            robot_drove_in_crashes: 1,
             // Two steps inside 1.2 m, one of them inside 0.45 m.
             pedestrian_gaps_m: vec![3.0, 1.0, 0.3, 2.0, f32::INFINITY],
             // Linear speeds 0.5, 0.5, 0, 0, 0.5; turn rates 0, 1, 1, 0, 0.
@@ -392,6 +416,10 @@ mod tests {
     fn run_metrics_match_hand_computed_values() {
         let m = RunMetrics::of(&record(true, 3, 10.0));
         assert_eq!((m.crashes, m.pedestrian_crashes, m.wall_crashes), (3, 1, 2));
+        assert_eq!(
+            (m.robot_drove_in_crashes, m.walked_into_robot_crashes),
+            (1, 0)
+        );
         assert!(close(m.min_pedestrian_gap_m.unwrap(), f64::from(0.3f32)));
         assert!(close(m.time_within_0_45_m_s, 0.5));
         assert!(close(m.time_within_1_2_m_s, 1.0));
@@ -444,7 +472,7 @@ mod tests {
         let row = md.lines().nth(2).unwrap();
         assert!(
             row.starts_with(
-                "| EC-HRL, tuned | 0.30 m / 0.30 m | 0.5 s | 1.0 s | 1.00 / 2.00 | 0.80 |"
+                "| EC-HRL, tuned | 0.30 m / 0.30 m | 0.5 s | 1.0 s | 1.00 / 2.00 | 1.00 / 0.00 | 0.80 |"
             ),
             "{row}"
         );

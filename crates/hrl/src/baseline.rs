@@ -278,6 +278,7 @@ mod tests {
             info: StepInfo {
                 crashed: crash,
                 pedestrian_crash: false,
+                robot_drove_into_pedestrian: false,
                 reached_goal: goal,
                 crashes: usize::from(crash),
                 path_length: 1.0,

@@ -200,16 +200,27 @@ impl MovingBodies {
 
     /// Whether the robot overlaps a pedestrian.
     pub fn robot_hits_pedestrian(&self) -> bool {
-        let Some((shape, pose)) = self.robot_shape() else {
-            return false;
-        };
-        self.pedestrians.iter().any(|&(_, handle)| {
-            self.colliders.get(handle).is_some_and(|c| {
-                let rel = pose.inv_mul(c.position());
-                DefaultQueryDispatcher
-                    .intersection_test(&rel, shape, c.shape())
-                    .is_ok_and(|hit| hit.intersecting)
+        self.pedestrians_touching_robot().next().is_some()
+    }
+
+    /// The indices (in [`MovingBodies::set_pedestrians`] order) of the pedestrians the robot
+    /// overlaps.
+    pub fn pedestrians_touching_robot(&self) -> impl Iterator<Item = usize> + '_ {
+        let robot = self.robot_shape();
+        self.pedestrians
+            .iter()
+            .enumerate()
+            .filter(move |&(_, &(_, handle))| {
+                let Some((shape, pose)) = robot else {
+                    return false;
+                };
+                self.colliders.get(handle).is_some_and(|c| {
+                    let rel = pose.inv_mul(c.position());
+                    DefaultQueryDispatcher
+                        .intersection_test(&rel, shape, c.shape())
+                        .is_ok_and(|hit| hit.intersecting)
+                })
             })
-        })
+            .map(|(i, _)| i)
     }
 }

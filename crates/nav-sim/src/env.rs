@@ -48,6 +48,11 @@ pub struct Observation {
     pub goal: [f32; 2],
 }
 
+/// A step that brings the robot's pose at least this much nearer to a pedestrian it then
+/// touches counts as the robot driving into the pedestrian (m; 0.05 m/s at the reference's
+/// 0.2 s step).
+pub const APPROACH_M: f32 = 0.01;
+
 /// Facts about the step for logging and evaluation.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StepInfo {
@@ -56,6 +61,10 @@ pub struct StepInfo {
     /// The crash of this step touched a pedestrian (false without a crash, and for a crash
     /// into walls alone).
     pub pedestrian_crash: bool,
+    /// The robot drove into a pedestrian it touched: its motion of the step brought it at
+    /// least [`APPROACH_M`] nearer to that pedestrian. A pedestrian crash without it is one
+    /// where a pedestrian walked into a robot standing still, passing by or moving away.
+    pub robot_drove_into_pedestrian: bool,
     /// The robot reached the goal in this step.
     pub reached_goal: bool,
     /// Crashes so far in this episode.
@@ -348,6 +357,12 @@ impl NavEnv {
         ep.bodies
             .set_pedestrians(ep.crowd.pedestrians().iter().map(|p| p.position));
         let hits_walls = ep.bodies.robot_hits_walls(&world.walls);
+        let robot_drove_into_pedestrian = ep.bodies.pedestrians_touching_robot().any(|i| {
+            let p = ep.crowd.pedestrians()[i].position;
+            let before = distance(ep.pose, p);
+            let after = distance(moved, p);
+            before - after >= APPROACH_M
+        });
         let pedestrian_crash = ep.bodies.robot_hits_pedestrian();
         let crashed = hits_walls || pedestrian_crash;
         if crashed {
@@ -391,6 +406,7 @@ impl NavEnv {
             info: StepInfo {
                 crashed,
                 pedestrian_crash,
+                robot_drove_into_pedestrian,
                 reached_goal,
                 crashes: ep.crashes,
                 path_length: ep.path_length,

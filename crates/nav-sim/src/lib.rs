@@ -17,6 +17,7 @@ pub mod layouts;
 pub mod lidar;
 pub mod mapgen;
 pub mod render;
+pub mod replay;
 pub mod reward;
 pub mod robot;
 pub mod ros_map;

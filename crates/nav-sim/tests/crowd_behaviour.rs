@@ -104,3 +104,41 @@ fn pedestrians_that_ignore_the_robot_walk_the_same_whatever_it_does() {
         pedestrian_track(&ignoring, 0.3, steps)
     );
 }
+
+#[test]
+fn a_pedestrian_walking_into_a_standing_robot_is_not_the_robot_driving_into_it() {
+    let ignoring =
+        Arc::new(load(&corridor_with("[crowd]\nignores_robot = true", "who-hit")).unwrap());
+    // Standing at the start, where a pedestrian's route ends: only it can walk in.
+    let mut walked_in = 0;
+    for seed in 0..8 {
+        let mut env =
+            NavEnv::new(EnvConfig::default(), EnvSource::Scenario(ignoring.clone())).unwrap();
+        env.reset(seed).unwrap();
+        for _ in 0..1000 {
+            let step = env.step([0.0, 0.0]).unwrap();
+            if step.info.pedestrian_crash {
+                walked_in += 1;
+                assert!(!step.info.robot_drove_into_pedestrian);
+            }
+            if step.terminated || step.truncated {
+                break;
+            }
+        }
+    }
+    assert!(walked_in > 0, "no pedestrian reached the standing robot");
+    // Driving on, every pedestrian crash in which the robot closed in counts as its own.
+    let mut env = NavEnv::new(EnvConfig::default(), EnvSource::Scenario(ignoring)).unwrap();
+    env.reset(11).unwrap();
+    let (mut crashes, mut drove_in) = (0, 0);
+    for _ in 0..400 {
+        let step = env.step([0.5, 0.0]).unwrap();
+        crashes += usize::from(step.info.pedestrian_crash);
+        drove_in += usize::from(step.info.robot_drove_into_pedestrian);
+        assert!(!step.info.robot_drove_into_pedestrian || step.info.pedestrian_crash);
+        if step.terminated || step.truncated {
+            break;
+        }
+    }
+    assert!(drove_in <= crashes);
+}
