@@ -874,32 +874,7 @@ mod tests {
     }
 
     #[test]
-    fn pedestrians_give_way_to_the_robot() {
-        let (g, p) = open_map();
-        let cfg = fixed_speed(0.6);
-        let mut rng = ChaCha8Rng::seed_from_u64(4);
-        let mut crowd = Crowd::on_routes(
-            &p,
-            &[([1.5, 5.0], [8.5, 5.0])],
-            &cfg,
-            RouteEnd::Stop,
-            &mut rng,
-        )
-        .unwrap();
-        let robot = ([5.0, 5.0], 0.5);
-        let mut closest = f32::INFINITY;
-        for _ in 0..200 {
-            crowd.step(0.2, &g, &p, robot, &mut rng);
-            closest = closest.min(dist(crowd.pedestrians()[0].position, robot.0));
-        }
-        assert!(
-            closest > 0.5 + cfg.radius - 0.05,
-            "walked into the robot: {closest}"
-        );
-    }
-
-    #[test]
-    fn robot_blind_pedestrians_walk_into_the_robot() {
+    fn pedestrians_give_way_to_the_robot_unless_robot_blind() {
         let (g, p) = open_map();
         let run = |share: f32| {
             let cfg = CrowdConfig {
