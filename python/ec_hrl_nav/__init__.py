@@ -20,12 +20,24 @@ __all__ = [
     "Policy",
     "TERM_NAMES",
     "WEIGHT_NAMES",
+    "REGISTERED_KWARGS",
     "ec_features",
     "episode_seed",
+    "register_envs",
 ]
 
 
-def _register():
+#: The keyword arguments of the registered ``EcHrlNav-v0``: an episode ends at the first
+#: crash, as Gymnasium's and Stable-Baselines3's users expect of a terminal state. The
+#: simulator's own default (the paper's: the robot is put back and the episode goes on) is
+#: ``gymnasium.make("EcHrlNav-v0", config={"crash": "restore_pose"})`` or ``NavEnv()``.
+REGISTERED_KWARGS = {"config": {"crash": "end_episode"}}
+
+
+def register_envs():
+    """Registers ``EcHrlNav-v0`` with Gymnasium (once; importing ``ec_hrl_nav`` does it).
+    Without an import, ``gymnasium.make("ec_hrl_nav:EcHrlNav-v0")`` imports the package
+    itself (Gymnasium 1.x loads no plugins of its own at import)."""
     import gymnasium
 
     if "EcHrlNav-v0" not in gymnasium.registry:
@@ -33,7 +45,8 @@ def _register():
             id="EcHrlNav-v0",
             entry_point="ec_hrl_nav.env:NavEnv",
             vector_entry_point="ec_hrl_nav.vector:NavVectorEnv",
+            kwargs=dict(REGISTERED_KWARGS),
         )
 
 
-_register()
+register_envs()

@@ -105,6 +105,10 @@ class NavEnv(gym.Env):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode: {render_mode!r} is not one of "
                              f"{self.metadata['render_modes']} or None")
+        # What the env needs to rebuild itself (pickling, deep copies, subprocess vector envs).
+        self._init_kwargs = dict(scenario=scenario, config=config, weights=weights,
+                                 ec_features=ec_features, render_mode=render_mode,
+                                 pixels_per_metre=pixels_per_metre)
         self._native = _native.NativeEnv(ec_features=bool(ec_features),
                                          **native_arguments(scenario, config, weights))
         limits = self._native.limits
@@ -113,6 +117,14 @@ class NavEnv(gym.Env):
         self.render_mode = render_mode
         self.pixels_per_metre = float(pixels_per_metre)
         self._episode_seed = None
+
+    def __getstate__(self):
+        """The constructor's arguments: a copy is the same env, built anew (the running
+        episode is not carried over; reset the copy, with a seed for the same episode)."""
+        return {"init_kwargs": self._init_kwargs}
+
+    def __setstate__(self, state):
+        self.__init__(**state["init_kwargs"])
 
     @property
     def episode_seed(self):

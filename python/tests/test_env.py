@@ -3,6 +3,7 @@ episode ends, seeding, rendering and argument errors."""
 
 import json
 import subprocess
+import sys
 
 import gymnasium as gym
 import numpy as np
@@ -33,6 +34,54 @@ def test_registered_id_makes_the_default_env():
     obs, _ = env.reset(seed=1)
     assert set(obs) == {"scan", "state", "goal", "weights"}
     assert obs["scan"].shape == (512,)
+
+
+def test_gymnasium_finds_the_env_without_an_import(tmp_path):
+    # A fresh interpreter that imports Gymnasium alone: the module-qualified id imports the
+    # package, which registers the env.
+    code = ("import sys, gymnasium; env = gymnasium.make('ec_hrl_nav:EcHrlNav-v0'); "
+            "env.reset(seed=0); "
+            "print('ec_hrl_nav' in sys.modules, env.spec.kwargs['config']['crash'])")
+    done = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True,
+                          text=True, check=True)
+    assert done.stdout.split() == ["True", "end_episode"]
+
+
+def test_the_registered_env_ends_an_episode_at_its_first_crash():
+    env = gym.make("EcHrlNav-v0")
+    env.reset(seed=4)
+    crashed_at = None
+    for step, action in enumerate(actions(400, 4)):
+        _, _, terminated, truncated, info = env.step(action)
+        if info["crashed"]:
+            crashed_at = step
+            assert terminated
+            break
+        assert not (terminated or truncated) or info["reached_goal"]
+    assert crashed_at is not None, "no crash in 400 random steps"
+    # The paper's behaviour stays one config away: the robot is put back, the episode goes on.
+    paper = gym.make("EcHrlNav-v0", config={"crash": "restore_pose"})
+    paper.reset(seed=4)
+    for action in actions(400, 4)[: crashed_at + 1]:
+        _, _, terminated, _, info = paper.step(action)
+    assert info["crashed"] and not terminated
+
+
+def test_the_env_pickles_and_deep_copies_as_itself():
+    import copy
+    import pickle
+
+    env = NavEnv(scenario=CORRIDOR, ec_features=True, weights=[0.1] * 5)
+    first, _ = env.reset(seed=7)
+    for twin in (pickle.loads(pickle.dumps(env)), copy.deepcopy(env)):
+        again, _ = twin.reset(seed=7)
+        for key in first:
+            np.testing.assert_array_equal(first[key], again[key])
+        step = twin.step(np.float32([0.3, 0.1]))
+        expected = env.step(np.float32([0.3, 0.1]))
+        np.testing.assert_array_equal(step[0]["scan"], expected[0]["scan"])
+        assert step[1] == expected[1]
+        env.reset(seed=7)
 
 
 def rust_trajectory(seed, acts, scenario=None, config=None):
