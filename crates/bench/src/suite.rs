@@ -26,7 +26,7 @@ use std::sync::Arc;
 use nav_sim::config::EnvConfig;
 use nav_sim::env::{EnvError, EnvSource, Observation};
 use nav_sim::layouts::{Difficulty, Layout, LayoutFamily, LayoutSeed, LayoutSet, LayoutWorld};
-use nav_sim::scenario::MAX_SCENARIO_STEPS;
+use nav_sim::scenario::{MAX_GOAL_RADIUS_M, MAX_SCENARIO_STEPS};
 use nav_sim::walls::{WallBox, merge_wall_boxes};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -55,9 +55,6 @@ fn default_steps_per_route_metre() -> f32 {
 fn default_min_steps() -> usize {
     300
 }
-
-/// The largest goal radius a suite may set (m): beyond it a goal is found, not reached.
-pub const MAX_GOAL_RADIUS_M: f32 = 5.0;
 
 /// The largest step budget per metre of route a suite may set.
 pub const MAX_STEPS_PER_ROUTE_METRE: f32 = 1000.0;

@@ -6,7 +6,7 @@
 use std::path::Path;
 
 use bench::recovery::StuckRecovery;
-use hrl::weights::{SkillWeights, WEIGHT_COUNT, WEIGHT_MAX, WEIGHT_NAMES};
+use hrl::weights::SkillWeights;
 use nav_plan::explored::ExplorerConfig;
 use nav_sim::config::EnvConfig;
 use serde::Deserialize;
@@ -244,7 +244,7 @@ impl Tuning {
         }
         if let Some(low) = &file.low_level {
             self.options.low_level_weights =
-                checked_weights(&low.weights).map_err(|p| value("low_level.weights", p))?;
+                SkillWeights::checked(&low.weights).map_err(|p| value("low_level.weights", p))?;
             self.given.push((Setting::LowLevel, origin("low_level")));
         }
         Ok(())
@@ -340,21 +340,6 @@ fn check_turn(turn: TurnInPlace) -> Result<(), String> {
              satisfy 0 <= below < above <= 180"
         ))
     }
-}
-
-/// Five weights, each in [0, [`WEIGHT_MAX`]].
-pub fn checked_weights(numbers: &[f32]) -> Result<SkillWeights, String> {
-    let weights: [f32; WEIGHT_COUNT] = numbers.try_into().map_err(|_| {
-        format!(
-            "{WEIGHT_COUNT} weights are needed ({}), {} given",
-            WEIGHT_NAMES.join(", "),
-            numbers.len()
-        )
-    })?;
-    if let Some(x) = weights.iter().find(|x| !(0.0..=WEIGHT_MAX).contains(*x)) {
-        return Err(format!("weight {x} is outside [0, {WEIGHT_MAX}]"));
-    }
-    Ok(SkillWeights(weights))
 }
 
 #[cfg(test)]
@@ -597,9 +582,13 @@ mod tests {
 
     #[test]
     fn weights_need_five_numbers_in_range() {
-        assert!(checked_weights(&[0.1; 5]).is_ok());
-        assert!(checked_weights(&[0.1; 4]).unwrap_err().contains("4 given"));
-        assert!(checked_weights(&[0.1, 0.1, 0.1, 0.1, f32::NAN]).is_err());
-        assert!(checked_weights(&[0.1, 0.1, 0.1, 0.1, -0.1]).is_err());
+        assert!(SkillWeights::checked(&[0.1; 5]).is_ok());
+        assert!(
+            SkillWeights::checked(&[0.1; 4])
+                .unwrap_err()
+                .contains("4 given")
+        );
+        assert!(SkillWeights::checked(&[0.1, 0.1, 0.1, 0.1, f32::NAN]).is_err());
+        assert!(SkillWeights::checked(&[0.1, 0.1, 0.1, 0.1, -0.1]).is_err());
     }
 }

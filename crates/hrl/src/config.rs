@@ -105,9 +105,6 @@ pub const MAX_ENVS: usize = 256;
 /// The most threads a config may ask for.
 pub const MAX_THREADS: usize = 64;
 
-/// The most LiDAR beams a training config may ask for.
-pub const MAX_BEAMS: usize = 8192;
-
 /// Largest `high_level.crash_cost`.
 const MAX_CRASH_COST: f32 = 1000.0;
 
@@ -318,8 +315,11 @@ impl TrainConfig {
         if !(1..=MAX_THREADS).contains(&self.threads) {
             return bad("threads", &format!("must lie in 1..={MAX_THREADS}"));
         }
-        if self.env.lidar.beams > MAX_BEAMS {
-            return bad("env.lidar.beams", &format!("must be at most {MAX_BEAMS}"));
+        if self.env.lidar.beams > nav_sim::lidar::MAX_BEAMS {
+            return bad(
+                "env.lidar.beams",
+                &format!("must be at most {}", nav_sim::lidar::MAX_BEAMS),
+            );
         }
         if self.log_every == 0 {
             return bad("log_every", "must be at least 1");

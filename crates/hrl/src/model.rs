@@ -13,15 +13,13 @@ use crate::config::{Stage, StageKind};
 use crate::error::HrlError;
 use crate::observation::{Level, ObservationConfig, ObservationEncoder};
 use crate::weights::{WEIGHT_COUNT, WEIGHT_MAX};
+use nav_sim::lidar::MAX_BEAMS;
 
 /// Largest forward speed a card may give, in m/s (indoor mobile robots stay well below).
 pub const CARD_V_MAX_LIMIT: f32 = 3.0;
 
 /// Largest turn rate a card may give, in rad/s.
 pub const CARD_W_MAX_LIMIT: f32 = std::f32::consts::TAU;
-
-/// The most beams a model card may state.
-pub const CARD_MAX_BEAMS: usize = 8192;
 
 /// The most steps a card's high level may hold a decision (200 s at the reference's 0.2 s).
 pub const CARD_MAX_HOLD: usize = 1000;
@@ -123,9 +121,9 @@ impl ModelCard {
                 "robot.w_max = {w_max}: must be above 0 and at most {CARD_W_MAX_LIMIT} rad/s"
             ));
         }
-        if !(1..=CARD_MAX_BEAMS).contains(&self.beams) {
+        if !(1..=MAX_BEAMS).contains(&self.beams) {
             return Err(format!(
-                "beams = {}: a policy reads from 1 to {CARD_MAX_BEAMS} beams",
+                "beams = {}: a policy reads from 1 to {MAX_BEAMS} beams",
                 self.beams
             ));
         }

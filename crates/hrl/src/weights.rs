@@ -27,6 +27,22 @@ impl SkillWeights {
         Self(w)
     }
 
+    /// Weights given by a user: exactly [`WEIGHT_COUNT`] numbers, each in `[0, 0.2]`; the
+    /// error says how many were given or which one is out of range.
+    pub fn checked(numbers: &[f32]) -> Result<Self, String> {
+        let weights: [f32; WEIGHT_COUNT] = numbers.try_into().map_err(|_| {
+            format!(
+                "{WEIGHT_COUNT} weights are needed ({}), {} given",
+                WEIGHT_NAMES.join(", "),
+                numbers.len()
+            )
+        })?;
+        if let Some(x) = weights.iter().find(|x| !(0.0..=WEIGHT_MAX).contains(*x)) {
+            return Err(format!("weight {x} is outside [0, {WEIGHT_MAX}]"));
+        }
+        Ok(Self(weights))
+    }
+
     /// Weights from any numbers: NaN becomes 0, everything is clipped to `[0, 0.2]`.
     pub fn clamped(raw: [f32; WEIGHT_COUNT]) -> Self {
         Self(raw.map(|x| {

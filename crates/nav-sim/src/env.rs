@@ -357,13 +357,17 @@ impl NavEnv {
         ep.bodies
             .set_pedestrians(ep.crowd.pedestrians().iter().map(|p| p.position));
         let hits_walls = ep.bodies.robot_hits_walls(&world.walls);
-        let robot_drove_into_pedestrian = ep.bodies.pedestrians_touching_robot().any(|i| {
+        // One pass over the pedestrians the robot touches: whether any, and whether it drove
+        // into one of them.
+        let (mut pedestrian_crash, mut robot_drove_into_pedestrian) = (false, false);
+        for i in ep.bodies.pedestrians_touching_robot() {
+            pedestrian_crash = true;
             let p = ep.crowd.pedestrians()[i].position;
-            let before = distance(ep.pose, p);
-            let after = distance(moved, p);
-            before - after >= APPROACH_M
-        });
-        let pedestrian_crash = ep.bodies.robot_hits_pedestrian();
+            if distance(ep.pose, p) - distance(moved, p) >= APPROACH_M {
+                robot_drove_into_pedestrian = true;
+                break;
+            }
+        }
         let crashed = hits_walls || pedestrian_crash;
         if crashed {
             ep.crashes += 1;

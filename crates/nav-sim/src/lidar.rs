@@ -21,6 +21,10 @@ pub use nav_plan::scan::LaserScan;
 
 use nav_plan::grid::OccupancyGrid;
 
+/// The most beams a scan may have anywhere a user gives one (training configs, model cards,
+/// scan files): beyond any 2-D LiDAR sold, and a bound on every buffer sized by the beams.
+pub const MAX_BEAMS: usize = 8192;
+
 /// LiDAR settings.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]

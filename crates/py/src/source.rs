@@ -61,18 +61,12 @@ impl WeightChoice {
     pub fn new(weights: Option<[f32; WEIGHT_COUNT]>) -> Result<Self, String> {
         match weights {
             None => Ok(Self::Sampled),
-            Some(w) => {
-                if w.iter()
-                    .all(|x| (0.0..=hrl::weights::WEIGHT_MAX).contains(x))
-                {
-                    Ok(Self::Fixed(SkillWeights(w)))
-                } else {
-                    Err(format!(
-                        "weights: {w:?} must each lie in [0, {}] (collision, progress, speed, smoothness, safety)",
-                        hrl::weights::WEIGHT_MAX
-                    ))
-                }
-            }
+            Some(w) => SkillWeights::checked(&w).map(Self::Fixed).map_err(|_| {
+                format!(
+                    "weights: {w:?} must each lie in [0, {}] (collision, progress, speed, smoothness, safety)",
+                    hrl::weights::WEIGHT_MAX
+                )
+            }),
         }
     }
 

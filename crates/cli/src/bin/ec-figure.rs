@@ -31,6 +31,7 @@ use fileio::write_atomic;
 use nav_plan::grid::OccupancyGrid;
 use nav_sim::config::EnvConfig;
 use nav_sim::footprint::Footprint;
+use nav_sim::lidar::MAX_BEAMS;
 use nav_sim::lidar::{Disc, LaserScan, add_discs, beam_directions};
 use nav_sim::scenario::{MAX_HEADING_RAD, MAX_SCENARIO_PEDESTRIANS};
 use std::error::Error;
@@ -41,12 +42,9 @@ use std::path::{Path, PathBuf};
 
 type Result<T> = std::result::Result<T, Box<dyn Error + Send + Sync>>;
 
-/// The most beams a scan from a file may have.
-const MAX_FILE_BEAMS: usize = 8192;
-
-/// The longest line of a scan file that is read, in bytes: room for [`MAX_FILE_BEAMS`]
+/// The longest line of a scan file that is read, in bytes: room for [`MAX_BEAMS`]
 /// numbers of up to 63 characters, each with its separator.
-const MAX_SCAN_LINE_BYTES: usize = 64 * MAX_FILE_BEAMS;
+const MAX_SCAN_LINE_BYTES: usize = 64 * MAX_BEAMS;
 
 /// The half-widths `--view` may give, metres: the drawing shows at least 1 m around the
 /// robot.
@@ -395,7 +393,7 @@ fn scan_line(file: &Path, index: usize) -> Result<(String, usize)> {
         let line = bytes.strip_suffix(b"\n").unwrap_or(&bytes);
         if line.len() > MAX_SCAN_LINE_BYTES {
             return Err(format!(
-                "{name}:{number}: line longer than {MAX_SCAN_LINE_BYTES} bytes: a scan has at most {MAX_FILE_BEAMS} beams"
+                "{name}:{number}: line longer than {MAX_SCAN_LINE_BYTES} bytes: a scan has at most {MAX_BEAMS} beams"
             )
             .into());
         }
@@ -428,10 +426,8 @@ fn file_scene(args: &Args, file: &Path) -> Result<Scene> {
             .filter(|v| !v.is_empty())
     };
     let beams = fields().count();
-    if beams > MAX_FILE_BEAMS {
-        return Err(
-            format!("{source}: {beams} beams, more than the limit of {MAX_FILE_BEAMS}").into(),
-        );
+    if beams > MAX_BEAMS {
+        return Err(format!("{source}: {beams} beams, more than the limit of {MAX_BEAMS}").into());
     }
     let ranges: Vec<f32> = fields()
         .enumerate()

@@ -13,7 +13,7 @@ use nav_cli::methods::{Method, requested, select};
 use nav_cli::provenance::Invocation;
 use nav_cli::report::Format;
 use nav_cli::target::EvalTarget;
-use nav_cli::tuning::{Tuning, TuningFlags, checked_weights};
+use nav_cli::tuning::{Tuning, TuningFlags};
 
 /// The learned policies allocate every tensor; mimalloc reuses freed blocks.
 #[global_allocator]
@@ -141,7 +141,7 @@ fn skill_weights(text: &str) -> Result<SkillWeights, String> {
                 .map_err(|_| format!("`{part}` is not a number"))
         })
         .collect::<Result<Vec<f32>, String>>()?;
-    checked_weights(&numbers)
+    SkillWeights::checked(&numbers)
 }
 
 /// Runs per layout of a suite when --runs is not given.
