@@ -13,8 +13,9 @@ Observation (a ``Dict`` space, float32):
 - ``ec`` (with ``ec_features=True``): the 72 EC features of the scan (36 directions,
   neighbourhood 7), ``[v_0 .. v_35, h_0 .. h_35]``.
 
-Action: ``(v, w)`` in ``[0, v_max] x [-w_max, w_max]`` (the robot's limits; values outside
-are clipped, non-finite ones count as 0).
+Action: ``(v, w)`` in ``[v_min, v_max] x [-w_max, w_max]`` (the robot's limits; ``v_min`` is 0
+unless the config lets the robot back up; values outside are clipped, non-finite ones count
+as 0).
 
 Reward: Eq. 4, ``success + w_c collision + w_p progress + w_f speed + w_r smoothness +
 w_d safety`` with the episode's weights; ``info`` holds the six unweighted terms.
@@ -66,10 +67,10 @@ def native_arguments(scenario=None, config=None, weights=None):
 
 def observation_space(limits, ec_features):
     """The ``Dict`` observation space of one world (see the module docs)."""
-    v_max, w_max, beams, range_max = limits
+    v_min, v_max, w_max, beams, range_max = limits
     parts = {
         "scan": spaces.Box(0.0, range_max, (beams,), np.float32),
-        "state": spaces.Box(np.array([0.0, -w_max], np.float32),
+        "state": spaces.Box(np.array([v_min, -w_max], np.float32),
                             np.array([v_max, w_max], np.float32), dtype=np.float32),
         "goal": spaces.Box(np.array([0.0, -math.pi], np.float32),
                            np.array([np.inf, math.pi], np.float32), dtype=np.float32),
@@ -82,8 +83,8 @@ def observation_space(limits, ec_features):
 
 def action_space(limits):
     """The ``(v, w)`` box of the robot's limits."""
-    v_max, w_max, _, _ = limits
-    return spaces.Box(np.array([0.0, -w_max], np.float32), np.array([v_max, w_max], np.float32),
+    v_min, v_max, w_max, _, _ = limits
+    return spaces.Box(np.array([v_min, -w_max], np.float32), np.array([v_max, w_max], np.float32),
                       dtype=np.float32)
 
 

@@ -382,6 +382,8 @@ mod tests {
             },
             velocity: [0.0, 0.0],
             goal: [5.0, 0.0],
+            odometry: [0.0; 3],
+            history: Vec::new(),
         };
         let factory = LearnedFactory::new(StraightOn);
         let commands = |factory: &dyn ControllerFactory<Observation>| -> Vec<[f32; 2]> {

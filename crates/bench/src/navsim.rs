@@ -119,6 +119,8 @@ impl ScenarioEnv {
             scan: LaserScan::empty(lidar.beams, lidar.range_max),
             velocity: [0.0; 2],
             goal: [0.0; 2],
+            odometry: [0.0; 3],
+            history: Vec::new(),
         };
         Self { env, observation }
     }

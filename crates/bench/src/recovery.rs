@@ -17,6 +17,9 @@ pub struct StuckRecovery {
     pub speed: f32,
     /// Turn rate of the escapes that turn (rad/s).
     pub turn_rate: f32,
+    /// Speed of the escape that backs up straight (m/s, below 0), or 0 for a robot that
+    /// drives forward only (the paper's): then there is no such escape.
+    pub reverse_speed: f32,
 }
 
 /// Recovery settings that cannot work: both step counts must be at least 1.
@@ -53,25 +56,44 @@ impl StuckRecovery {
             hold_steps,
             speed: 0.5 * config.robot.v_max,
             turn_rate: config.robot.w_max,
+            reverse_speed: 0.5 * config.robot.v_min,
         })
     }
 
+    /// These settings for a robot whose smallest forward speed is `v_min` (m/s, at most 0):
+    /// one that can back up gets the escape that backs up at half that speed.
+    pub fn backing_up_to(self, v_min: f32) -> Self {
+        Self {
+            reverse_speed: 0.5 * v_min.min(0.0),
+            ..self
+        }
+    }
+
     /// The escapes in the order they are tried, turning first toward `side` (+1 left, -1
-    /// right): a turn in place each way, a forward arc each way, straight on.
+    /// right): a turn in place each way, backing up straight (for a robot that can), a
+    /// forward arc each way, straight on.
     fn escape(&self, index: usize, side: f32) -> [f32; 2] {
         let w = self.turn_rate * side;
-        match index % ESCAPES {
-            0 => [0.0, w],
-            1 => [0.0, -w],
-            2 => [self.speed, w],
-            3 => [self.speed, -w],
-            _ => [self.speed, 0.0],
-        }
+        let escapes = [
+            [0.0, w],
+            [0.0, -w],
+            [self.reverse_speed, 0.0],
+            [self.speed, w],
+            [self.speed, -w],
+            [self.speed, 0.0],
+        ];
+        let forward_only = self.reverse_speed >= 0.0;
+        let k = index % (escapes.len() - usize::from(forward_only));
+        escapes[if forward_only && k >= BACK_UP {
+            k + 1
+        } else {
+            k
+        }]
     }
 }
 
-/// How many escapes there are to try.
-const ESCAPES: usize = 5;
+/// Where backing up stands among the escapes.
+const BACK_UP: usize = 2;
 
 /// One run's recovery state.
 #[derive(Debug, Clone, Default)]
@@ -201,6 +223,31 @@ mod tests {
         assert_eq!(state.recoveries(), 1);
         state.reset();
         assert_eq!(state.recoveries(), 0);
+    }
+
+    #[test]
+    fn a_robot_that_can_back_up_tries_backing_up_after_the_turns_in_place() {
+        let r = recovery().backing_up_to(-0.2);
+        assert_eq!(r.reverse_speed, -0.1);
+        let w = r.turn_rate;
+        let order: Vec<[f32; 2]> = (0..7).map(|k| r.escape(k, 1.0)).collect();
+        assert_eq!(
+            order,
+            [
+                [0.0, w],
+                [0.0, -w],
+                [-0.1, 0.0],
+                [r.speed, w],
+                [r.speed, -w],
+                [r.speed, 0.0],
+                [0.0, w],
+            ]
+        );
+        // Forward only: five escapes, none backs up.
+        let forward = recovery();
+        assert!((0..10).all(|k| forward.escape(k, 1.0)[0] >= 0.0));
+        assert_eq!(forward.escape(5, 1.0), [0.0, w]);
+        assert_eq!(recovery().backing_up_to(0.3), forward);
     }
 
     #[test]

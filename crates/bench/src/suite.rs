@@ -15,6 +15,11 @@
 //! seeds = [0, 1, 2]
 //! distance_m = [10.0, 25.0]    # straight start-goal distance
 //! detour = [1.0, 2.0]          # shortest route over straight distance
+//!
+//! [crowd]                       # optional: a crowd unlike the training's
+//! robot_blind_share = 1.0       # share of pedestrians that ignore the robot
+//! crossing_share = 0.5          # share whose first walk crosses the robot's line
+//! pedestrian_factor = 2.5       # each layout's pedestrian count times this
 //! ```
 //!
 //! Run `k` on layout `j` starts from the episode seed
@@ -26,7 +31,7 @@ use std::sync::Arc;
 use nav_sim::config::EnvConfig;
 use nav_sim::env::{EnvError, EnvSource, Observation};
 use nav_sim::layouts::{Difficulty, Layout, LayoutFamily, LayoutSeed, LayoutSet, LayoutWorld};
-use nav_sim::scenario::{MAX_GOAL_RADIUS_M, MAX_SCENARIO_STEPS};
+use nav_sim::scenario::{MAX_GOAL_RADIUS_M, MAX_SCENARIO_PEDESTRIANS, MAX_SCENARIO_STEPS};
 use nav_sim::walls::{WallBox, merge_wall_boxes};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -76,6 +81,49 @@ struct SuiteFile {
     min_steps: usize,
     #[serde(default)]
     entry: Vec<EntryFile>,
+    #[serde(default)]
+    crowd: Option<SuiteCrowd>,
+}
+
+/// The most a suite may multiply its layouts' pedestrian counts by.
+pub const MAX_PEDESTRIAN_FACTOR: f32 = 5.0;
+
+/// The `[crowd]` table of a suite file: how its crowds differ from the training's.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SuiteCrowd {
+    robot_blind_share: Option<f32>,
+    crossing_share: Option<f32>,
+    #[serde(default = "one")]
+    pedestrian_factor: f32,
+}
+
+fn one() -> f32 {
+    1.0
+}
+
+impl SuiteCrowd {
+    /// `config` with this crowd's shares, checked; the message names the field.
+    fn apply(&self, config: &EnvConfig) -> Result<EnvConfig, String> {
+        let f = self.pedestrian_factor;
+        if !(f.is_finite() && (0.0..=MAX_PEDESTRIAN_FACTOR).contains(&f)) {
+            return Err(format!(
+                "field `crowd.pedestrian_factor` is {f}: it must lie in [0, {MAX_PEDESTRIAN_FACTOR}]"
+            ));
+        }
+        let mut config = config.clone();
+        if let Some(share) = self.robot_blind_share {
+            config.crowd.robot_blind_share = share;
+        }
+        if let Some(share) = self.crossing_share {
+            config.crowd.crossing_share = share;
+        }
+        config
+            .crowd
+            .validate()
+            .map_err(|e| format!("table `crowd`: {e}"))?;
+        Ok(config)
+    }
 }
 
 /// One `[[entry]]` of a suite file.
@@ -293,9 +341,20 @@ impl Suite {
                     .map_err(|e| err(Some(k + 1), e.to_string()))
             })
             .collect::<Result<_, _>>()?;
+        let (config, factor) = match &spec.crowd {
+            Some(crowd) => (
+                crowd.apply(config).map_err(|p| err(None, p))?,
+                crowd.pedestrian_factor,
+            ),
+            None => (config.clone(), 1.0),
+        };
         let layouts = layouts
             .into_iter()
-            .map(|layout: Layout| {
+            .map(|mut layout: Layout| {
+                if factor != 1.0 {
+                    let scaled = (layout.map.pedestrians as f32 * factor).round() as usize;
+                    layout.map.pedestrians = scaled.min(MAX_SCENARIO_PEDESTRIANS);
+                }
                 let steps = (spec.steps_per_route_metre * layout.route_m).ceil() as usize;
                 let world = LayoutWorld::new(
                     layout,

@@ -395,7 +395,7 @@ fn figure<S: TestScenario>(title: &str, scenario: &S, records: &[RunRecord]) -> 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::methods::{Driver, Guide, Method, SelectedMethod};
+    use crate::methods::{Driver, EnvNeeds, Guide, Method, SelectedMethod};
     use bench::navsim::NavScenario;
     use bench::runner::{Action, Controller, ControllerError, ControllerFactory};
     use nav_plan::route::PlannedRoute;
@@ -429,6 +429,7 @@ mod tests {
             method: Method::of(Driver::EcHrl, Guide::Goal),
             label: "EC-HRL".to_string(),
             factory: broken,
+            needs: EnvNeeds::default(),
         }];
         let out = std::env::temp_dir().join(format!("nav-eval-broken-{}", std::process::id()));
         let plan = EvalPlan {

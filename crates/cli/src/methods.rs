@@ -42,6 +42,9 @@ pub enum Driver {
     Hrl,
     /// EC-HRL, the paper's method: the high level with EC features over the low level.
     EcHrl,
+    /// EC-HRL-T, beyond the paper: the EC-HRL high level that also reads the temporal EC
+    /// features (how the scan changed since the previous one), over the low level.
+    EcHrlT,
     /// The low level alone under fixed skill weights: the hierarchy without a high level.
     LowLevel,
 }
@@ -63,7 +66,7 @@ pub struct DriverSpec {
 }
 
 /// Every driver, in the order of the tables.
-pub const DRIVERS: [DriverSpec; 6] = [
+pub const DRIVERS: [DriverSpec; 7] = [
     DriverSpec {
         driver: Driver::Gring,
         name: "gring",
@@ -97,6 +100,13 @@ pub const DRIVERS: [DriverSpec; 6] = [
         name: "ec-hrl",
         label: "EC-HRL",
         model: Some(("ec_hrl.policy", Stage::EcHrl)),
+        over_low_level: true,
+    },
+    DriverSpec {
+        driver: Driver::EcHrlT,
+        name: "ec-hrl-t",
+        label: "EC-HRL-T",
+        model: Some(("ec_hrl_t.policy", Stage::EcHrlT)),
         over_low_level: true,
     },
     DriverSpec {
@@ -177,6 +187,7 @@ impl Driver {
     pub fn of_stage(stage: Stage) -> Self {
         match stage {
             Stage::EcHrl => Driver::EcHrl,
+            Stage::EcHrlT => Driver::EcHrlT,
             Stage::Hrl => Driver::Hrl,
             Stage::LowLevel => Driver::LowLevel,
             Stage::Long => Driver::Long,
@@ -222,7 +233,7 @@ impl Driver {
             recovery,
         };
         match self {
-            Driver::Hrl | Driver::EcHrl => {
+            Driver::Hrl | Driver::EcHrl | Driver::EcHrlT => {
                 let navigator =
                     Navigator::load_hierarchy(path, low, &device).map_err(|e| model_error(&e))?;
                 setup.factory(navigator)
@@ -352,6 +363,7 @@ impl Method {
             Driver::Dwa,
             Driver::Hrl,
             Driver::EcHrl,
+            Driver::EcHrlT,
             Driver::LowLevel,
         ];
         let guides = [Guide::Goal, Guide::Route, Guide::Memory];
@@ -433,6 +445,16 @@ impl Method {
         models: &Path,
         options: &MethodOptions,
     ) -> Result<Box<dyn ControllerFactory<Observation>>, MethodError> {
+        self.load_with_needs(models, options)
+            .map(|(factory, _)| factory)
+    }
+
+    /// [`Method::load`], with what its policy needs of the simulator.
+    fn load_with_needs(
+        self,
+        models: &Path,
+        options: &MethodOptions,
+    ) -> Result<(Box<dyn ControllerFactory<Observation>>, EnvNeeds), MethodError> {
         let label = self.label(&options.low_level_weights);
         let lookahead = options
             .lookahead_m
@@ -444,7 +466,12 @@ impl Method {
                 Guide::Memory => return Err(MethodError::Unsupported { method: label }),
             };
             return factory
-                .map(|f| Box::new(f) as Box<dyn ControllerFactory<Observation>>)
+                .map(|f| {
+                    (
+                        Box::new(f) as Box<dyn ControllerFactory<Observation>>,
+                        EnvNeeds::default(),
+                    )
+                })
                 .map_err(|cause| MethodError::Settings {
                     method: label,
                     cause,
@@ -483,15 +510,20 @@ impl Method {
             ),
             _ => None,
         };
-        self.driver.factory(
+        let factory = self.driver.factory(
             &label,
             &path,
             &models.join(LOW_LEVEL_FILE),
             guide,
             shim,
             options.low_level_weights,
-            options.recovery,
-        )
+            options.recovery.map(|r| r.backing_up_to(card.robot.v_min)),
+        )?;
+        let needs = EnvNeeds {
+            v_min: card.robot.v_min,
+            scans: card.observation.scans_needed(),
+        };
+        Ok((factory, needs))
     }
 }
 
@@ -632,21 +664,58 @@ pub struct SelectedMethod {
     pub label: String,
     /// Its controllers.
     pub factory: Box<dyn ControllerFactory<Observation>>,
+    /// What its policy needs of the simulator.
+    pub needs: EnvNeeds,
+}
+
+/// What a method's policy needs of the simulator it runs in.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EnvNeeds {
+    /// The smallest forward speed it may command (m/s; below 0 for a policy trained to back
+    /// up, `RobotLimits::v_min`).
+    pub v_min: f32,
+    /// Scans its observations must carry (`ObservationConfig::scans_needed`).
+    pub scans: usize,
+}
+
+impl Default for EnvNeeds {
+    /// A forward-only method that reads the current scan alone.
+    fn default() -> Self {
+        Self {
+            v_min: 0.0,
+            scans: 1,
+        }
+    }
 }
 
 impl SelectedMethod {
     /// `method` loaded from `models` as `options` say.
     fn load(method: Method, models: &Path, options: &MethodOptions) -> Result<Self, MethodError> {
+        let (factory, needs) = method.load_with_needs(models, options)?;
         Ok(Self {
             method,
             label: method.label(&options.low_level_weights),
-            factory: method.load(models, options)?,
+            factory,
+            needs,
         })
     }
 }
 
 /// The methods chosen for an evaluation, in table order.
 pub type Selected = Vec<SelectedMethod>;
+
+/// The simulator settings an evaluation of `methods` runs under: the defaults, with a robot
+/// that can back up as far as the method that may back up furthest and observations that
+/// carry as many scans as the method that needs most. A method's policy never commands less
+/// than its own `v_min`, so a forward-only method drives as before.
+pub fn eval_env_config(methods: &Selected) -> EnvConfig {
+    let mut config = EnvConfig::default();
+    for m in methods {
+        config.robot.v_min = config.robot.v_min.min(m.needs.v_min);
+        config.scan_history = config.scan_history.max(m.needs.scans);
+    }
+    config
+}
 
 /// The methods an evaluation asks for: those named, once each, in table order, or
 /// [`DEFAULT_METHODS`] when none is named.

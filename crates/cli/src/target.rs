@@ -25,26 +25,23 @@ pub enum EvalTarget {
 
 impl EvalTarget {
     /// The scenarios `given` (names of files in `dir`, or paths of `.toml` files), each once,
-    /// every one loaded.
-    pub fn scenarios(dir: &Path, given: &[String]) -> Result<Self> {
+    /// every one loaded, their runs under `config`.
+    pub fn scenarios(dir: &Path, given: &[String], config: &EnvConfig) -> Result<Self> {
         let mut loaded: Vec<(String, NavScenario)> = Vec::new();
         for name in given {
             let (name, file) = scenario_file(dir, name)?;
             if loaded.iter().any(|(n, _)| *n == name) {
                 bail!("scenario `{name}` is named twice");
             }
-            let scenario = NavScenario::load(&file, EnvConfig::default())?;
+            let scenario = NavScenario::load(&file, config.clone())?;
             loaded.push((name, scenario));
         }
         Ok(Self::Scenarios(loaded))
     }
 
-    /// The suite in `file`, loaded.
-    pub fn suite(file: &Path) -> Result<Self> {
-        Ok(Self::Suite(Box::new(Suite::load(
-            file,
-            &EnvConfig::default(),
-        )?)))
+    /// The suite in `file`, loaded, its runs under `config`.
+    pub fn suite(file: &Path, config: &EnvConfig) -> Result<Self> {
+        Ok(Self::Suite(Box::new(Suite::load(file, config)?)))
     }
 
     /// Evaluates `methods` as `plan` says, prints the tables in `format` and writes the

@@ -193,7 +193,14 @@ impl SuiteValidator {
         if config.validation.every == 0 {
             return Ok(None);
         }
-        let suite = Suite::load(&config.validation.suite, &EnvConfig::default())
+        // The suite's runs use the simulator's defaults with the trained robot's speed limits
+        // and the scans its observations carry.
+        let env = EnvConfig {
+            robot: config.env.robot,
+            scan_history: config.env.scan_history,
+            ..EnvConfig::default()
+        };
+        let suite = Suite::load(&config.validation.suite, &env)
             .context("the validation suite of the config's [validation] table (`suite`)")?;
         Ok(Some(Self {
             suite,

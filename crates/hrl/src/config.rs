@@ -18,6 +18,9 @@ pub enum Stage {
     LowLevel,
     /// The EC-HRL high level (Eq. 5) with the EC branch, over a frozen low level.
     EcHrl,
+    /// EC-HRL-T, beyond the paper: the EC-HRL high level that also reads the temporal EC
+    /// features (`observation.temporal = true`), over a frozen low level.
+    EcHrlT,
     /// The HRL high level (Lee et al.) without EC features, over a frozen low level.
     Hrl,
     /// The flat LONG baseline (Long et al. 2018).
@@ -37,9 +40,10 @@ pub enum StageKind {
 
 impl Stage {
     /// Every stage, in training order.
-    pub const ALL: [Stage; 5] = [
+    pub const ALL: [Stage; 6] = [
         Stage::LowLevel,
         Stage::EcHrl,
+        Stage::EcHrlT,
         Stage::Hrl,
         Stage::Long,
         Stage::Gring,
@@ -49,7 +53,7 @@ impl Stage {
     pub fn kind(self) -> StageKind {
         match self {
             Self::LowLevel => StageKind::Level(Level::Low),
-            Self::EcHrl => StageKind::Level(Level::HighEc),
+            Self::EcHrl | Self::EcHrlT => StageKind::Level(Level::HighEc),
             Self::Hrl => StageKind::Level(Level::HighPlain),
             Self::Long => StageKind::Baseline(Baseline::Long),
             Self::Gring => StageKind::Baseline(Baseline::Gring),
@@ -69,6 +73,7 @@ impl Stage {
         match self {
             Self::LowLevel => "low_level",
             Self::EcHrl => "ec_hrl",
+            Self::EcHrlT => "ec_hrl_t",
             Self::Hrl => "hrl",
             Self::Long => "long",
             Self::Gring => "gring",
@@ -378,6 +383,32 @@ impl TrainConfig {
             field: format!("env.{}", e.field),
             problem: e.problem.clone(),
         })?;
+        let temporal_fits = match self.stage {
+            Stage::LowLevel => true,
+            Stage::EcHrlT => self.observation.temporal,
+            Stage::EcHrl | Stage::Hrl | Stage::Long | Stage::Gring => !self.observation.temporal,
+        };
+        if !temporal_fits {
+            return bad(
+                "observation.temporal",
+                &format!(
+                    "is {} for stage {}: it must be true for ec_hrl_t, may be set for the low \
+                     level, and stays false for ec_hrl, hrl, long and gring (the paper's inputs)",
+                    self.observation.temporal, self.stage
+                ),
+            );
+        }
+        let needed = self.observation.scans_needed();
+        if self.env.scan_history < needed {
+            return bad(
+                "env.scan_history",
+                &format!(
+                    "is {}: the observation settings need {needed} scans (scan_history, and 2 \
+                     for the temporal features)",
+                    self.env.scan_history
+                ),
+            );
+        }
         if let StageKind::Level(level) = self.stage.kind() {
             ObservationEncoder::new(
                 &self.observation,

@@ -104,6 +104,8 @@ mod tests {
             },
             velocity: [0.5, 0.0],
             goal,
+            odometry: [0.0; 3],
+            history: Vec::new(),
         };
         let mut out = Vec::new();
         encoder.encode_into(&obs, None, &mut out).unwrap();

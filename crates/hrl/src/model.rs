@@ -11,7 +11,7 @@ use sac::Policy;
 use crate::baseline::BaselineEncoder;
 use crate::config::{Stage, StageKind};
 use crate::error::HrlError;
-use crate::observation::{Level, ObservationConfig, ObservationEncoder};
+use crate::observation::{Level, MAX_SCAN_HISTORY, ObservationConfig, ObservationEncoder};
 use crate::weights::{WEIGHT_COUNT, WEIGHT_MAX};
 use nav_sim::lidar::MAX_BEAMS;
 
@@ -33,7 +33,10 @@ pub const CARD_MAX_GOAL_CLIP_M: f32 = 1000.0;
 /// The bounds of a robot command `(v, w)` for a robot with `limits`: what the low level and
 /// the flat baselines output.
 pub fn command_bounds(limits: &RobotLimits) -> (Vec<f32>, Vec<f32>) {
-    (vec![0.0, -limits.w_max], vec![limits.v_max, limits.w_max])
+    (
+        vec![limits.v_min, -limits.w_max],
+        vec![limits.v_max, limits.w_max],
+    )
 }
 
 /// The bounds of the five skill weights: what the high levels output.
@@ -110,10 +113,23 @@ impl ModelCard {
 
     /// Checks the values a policy is fed with; the message names the field.
     pub fn validate(&self) -> Result<(), String> {
-        let RobotLimits { v_max, w_max } = self.robot;
+        let RobotLimits {
+            v_max,
+            v_min: _,
+            w_max,
+        } = self.robot;
         if !(v_max > 0.0 && v_max <= CARD_V_MAX_LIMIT) {
             return Err(format!(
                 "robot.v_max = {v_max}: must be above 0 and at most {CARD_V_MAX_LIMIT} m/s"
+            ));
+        }
+        self.robot
+            .check_v_min()
+            .map_err(|p| format!("robot.v_min: {p}"))?;
+        if !(1..=MAX_SCAN_HISTORY).contains(&self.observation.scan_history) {
+            return Err(format!(
+                "observation.scan_history = {}: must be from 1 to {MAX_SCAN_HISTORY}",
+                self.observation.scan_history
             ));
         }
         if !(w_max > 0.0 && w_max <= CARD_W_MAX_LIMIT) {

@@ -6,15 +6,24 @@
 //!   `r / scan_clip - 0.5` (the reference's normalisation). `sac` min-pools them into
 //!   `scan_sectors` sectors when a transition is stored, so the networks see the nearest
 //!   obstacle of each sector at a fraction of the cost of the reference's Conv1d encoder.
-//! - `ec` (EC-HRL high level only, Fig. 3's EC module): the 72 features of `ec-metrics`
+//! - `history` (with `scan_history = k > 1`): the `k - 1` earlier scans of the observation,
+//!   newest first, each normalised and pooled as the scan (LONG stacks 3 scans this way).
+//! - `ec` (EC-HRL high levels only, Fig. 3's EC module): the 72 features of `ec-metrics`
 //!   (36 directions, neighbourhood 7) on the raw scan, through their own MLP branch.
-//! - `state`: `v / v_max * 2 - 1`, `w / w_max`, `min(d, goal_distance_clip) /
+//! - `temporal` (with `temporal = true`, any level; beyond the paper): the 72 temporal
+//!   features of `ec-metrics` between the previous scan and this one, the robot's motion
+//!   between them taken from the odometry (motion rates divided by their 5 m/s cap, so
+//!   that every feature lies in [0, 1]), through an MLP branch of the `ec` branch's widths.
+//! - `state`: `(v - v_min) / (v_max - v_min) * 2 - 1` (`v / v_max * 2 - 1` for the paper's
+//!   forward-only robot), `w / w_max`, `min(d, goal_distance_clip) /
 //!   goal_distance_clip * 2 - 1`, `sin(angle)`, `cos(angle)` of the goal in the robot frame.
 //!   The angle goes in as sine and cosine so that a goal straight behind the robot has no
 //!   jump between -pi and pi.
 //! - `weights` (low level only): the five skill weights mapped to `[-0.5, 0.5]`.
 
-use ec_metrics::{EcConfig, ScanView, features_from_scan};
+use ec_metrics::{
+    EcConfig, EgoMotion, ScanView, TemporalConfig, features_from_scan, temporal_features,
+};
 use nav_sim::config::RobotLimits;
 use nav_sim::env::Observation;
 use sac::{ConvLayer, EncoderConfig, ObsLayout, Pool, Segment};
@@ -50,7 +59,16 @@ pub struct ObservationConfig {
     pub ec_neighbourhood: usize,
     /// Goal distances beyond this many metres look the same (default 25 m).
     pub goal_distance_clip: f32,
+    /// Scans the networks see: the current one and `scan_history - 1` earlier ones
+    /// (default 1, the paper's; the observation must carry them: `[env] scan_history`).
+    pub scan_history: usize,
+    /// Adds the temporal features of `ec-metrics` between the previous and the current scan
+    /// (default false, the paper's inputs; needs `[env] scan_history` of at least 2).
+    pub temporal: bool,
 }
+
+/// Most scans an encoder stacks ([`ObservationConfig::scan_history`]).
+pub const MAX_SCAN_HISTORY: usize = nav_sim::config::MAX_SCAN_HISTORY;
 
 impl Default for ObservationConfig {
     fn default() -> Self {
@@ -63,7 +81,17 @@ impl Default for ObservationConfig {
             ec_directions: 36,
             ec_neighbourhood: 7,
             goal_distance_clip: 25.0,
+            scan_history: 1,
+            temporal: false,
         }
+    }
+}
+
+impl ObservationConfig {
+    /// Scans an observation must carry for this encoding: the current one and the earlier
+    /// ones it stacks or compares.
+    pub fn scans_needed(&self) -> usize {
+        self.scan_history.max(if self.temporal { 2 } else { 1 })
     }
 }
 
@@ -133,6 +161,19 @@ impl ObservationEncoder {
                 ),
             ));
         }
+        if !(1..=MAX_SCAN_HISTORY).contains(&config.scan_history) {
+            return Err(bad(
+                "scan_history",
+                format!(
+                    "{} must be from 1 to {MAX_SCAN_HISTORY}",
+                    config.scan_history
+                ),
+            ));
+        }
+        limits.check_v_min().map_err(|problem| HrlError::Config {
+            field: "env.robot.v_min".into(),
+            problem,
+        })?;
         let ec = EcConfig::new(config.ec_directions, config.ec_neighbourhood)
             .map_err(|e| bad("ec_directions / ec_neighbourhood", e.to_string()))?;
         if config.ec_directions > beams {
@@ -179,22 +220,50 @@ impl ObservationEncoder {
                 hidden: self.config.scan_hidden.clone(),
             }
         };
+        let earlier = self.config.scan_history - 1;
+        let history = (earlier > 0).then(|| Segment {
+            name: "history".into(),
+            len: earlier * self.beams,
+            encoder: match &scan {
+                EncoderConfig::Sectors {
+                    sectors,
+                    pool,
+                    hidden,
+                } => EncoderConfig::Sectors {
+                    sectors: earlier * sectors,
+                    pool: *pool,
+                    hidden: hidden.clone(),
+                },
+                other => other.clone(),
+            },
+        });
+        let feature_branch = || {
+            if self.config.ec_hidden.is_empty() {
+                EncoderConfig::Identity
+            } else {
+                EncoderConfig::Mlp {
+                    hidden: self.config.ec_hidden.clone(),
+                }
+            }
+        };
         let mut segments = vec![Segment {
             name: "scan".into(),
             len: self.beams,
             encoder: scan,
         }];
+        segments.extend(history);
         if self.level == Level::HighEc {
             segments.push(Segment {
                 name: "ec".into(),
                 len: self.ec.feature_len(),
-                encoder: if self.config.ec_hidden.is_empty() {
-                    EncoderConfig::Identity
-                } else {
-                    EncoderConfig::Mlp {
-                        hidden: self.config.ec_hidden.clone(),
-                    }
-                },
+                encoder: feature_branch(),
+            });
+        }
+        if self.config.temporal {
+            segments.push(Segment {
+                name: "temporal".into(),
+                len: self.ec.feature_len(),
+                encoder: feature_branch(),
             });
         }
         segments.push(Segment {
@@ -228,11 +297,36 @@ impl ObservationEncoder {
                 self.beams
             )));
         }
+        let needed = self.config.scans_needed() - 1;
+        if obs.history.len() < needed {
+            return Err(HrlError::Input(format!(
+                "the observation carries {} earlier scans, this encoding needs {needed} \
+                 (set [env] scan_history to at least {})",
+                obs.history.len(),
+                needed + 1
+            )));
+        }
+        if let Some(past) = obs.history[..needed]
+            .iter()
+            .find(|p| p.ranges.len() != self.beams)
+        {
+            return Err(HrlError::Input(format!(
+                "an earlier scan has {} beams, the encoder expects {}",
+                past.ranges.len(),
+                self.beams
+            )));
+        }
         let clip = self.config.scan_clip;
-        out.extend(scan.ranges.iter().map(|&r| {
-            let r = if r.is_nan() { clip } else { r.clamp(0.0, clip) };
-            r / clip - 0.5
-        }));
+        let normalised = |ranges: &[f32], out: &mut Vec<f32>| {
+            out.extend(ranges.iter().map(|&r| {
+                let r = if r.is_nan() { clip } else { r.clamp(0.0, clip) };
+                r / clip - 0.5
+            }));
+        };
+        normalised(&scan.ranges, out);
+        for past in &obs.history[..self.config.scan_history - 1] {
+            normalised(&past.ranges, out);
+        }
         if self.level == Level::HighEc {
             let start = out.len();
             out.resize(start + self.ec.feature_len(), 0.0);
@@ -244,6 +338,39 @@ impl ObservationEncoder {
             };
             features_from_scan(&view, &self.ec, &mut out[start..])
                 .map_err(|e| HrlError::Input(format!("EC features: {e}")))?;
+        }
+        if self.config.temporal {
+            let previous = &obs.history[0];
+            let start = out.len();
+            out.resize(start + self.ec.feature_len(), 0.0);
+            let view = ScanView {
+                ranges: &scan.ranges,
+                angle_min: scan.angle_min,
+                angle_increment: scan.angle_increment,
+                range_max: scan.range_max,
+            };
+            let motion = EgoMotion::between_poses(previous.odometry, obs.odometry, previous.age_s);
+            let temporal = TemporalConfig::new(
+                self.ec,
+                TemporalConfig::DEFAULT_MAX_SPEED,
+                TemporalConfig::DEFAULT_MOVING_THRESHOLD,
+            )
+            .map_err(|e| HrlError::Input(format!("temporal features: {e}")))?;
+            let mut predicted = vec![0.0; self.beams];
+            let features = &mut out[start..];
+            temporal_features(
+                &previous.ranges,
+                &view,
+                &motion,
+                &temporal,
+                &mut predicted,
+                features,
+            )
+            .map_err(|e| HrlError::Input(format!("temporal features: {e}")))?;
+            let rates = self.ec.directions();
+            for rate in &mut features[..rates] {
+                *rate /= TemporalConfig::DEFAULT_MAX_SPEED;
+            }
         }
         out.extend(state_features(
             obs,
@@ -271,13 +398,15 @@ impl ObservationEncoder {
                 self.len()
             )));
         }
-        let ec = if self.level == Level::HighEc {
-            self.ec.feature_len()
-        } else {
-            0
-        };
-        // scan, EC features, then (v, w) before the goal entries.
-        let start = self.beams + ec + 2;
+        // Every segment before the state, then (v, w) before the goal entries.
+        let layout = self.layout();
+        let before_state: usize = layout
+            .segments
+            .iter()
+            .take_while(|s| s.name != "state")
+            .map(|s| s.len)
+            .sum();
+        let start = before_state + 2;
         encoded[start..start + 3]
             .copy_from_slice(&goal_features(goal, self.config.goal_distance_clip));
         Ok(())
@@ -292,8 +421,9 @@ pub(crate) fn state_features(
 ) -> [f32; STATE_LEN] {
     let [v, w] = obs.velocity;
     let [d, sin, cos] = goal_features(obs.goal, goal_distance_clip);
+    let span = limits.v_max - limits.v_min;
     [
-        finite_or(v / limits.v_max, 0.0).clamp(0.0, 1.0) * 2.0 - 1.0,
+        finite_or((v - limits.v_min) / span, 0.0).clamp(0.0, 1.0) * 2.0 - 1.0,
         finite_or(w / limits.w_max, 0.0).clamp(-1.0, 1.0),
         d,
         sin,
@@ -338,6 +468,8 @@ pub(crate) mod tests {
             },
             velocity,
             goal,
+            odometry: [0.0; 3],
+            history: Vec::new(),
         }
     }
 
@@ -458,5 +590,101 @@ pub(crate) mod tests {
             ..ObservationConfig::default()
         };
         assert!(ObservationEncoder::new(&bad, Level::HighEc, RobotLimits::default(), 512).is_err());
+    }
+
+    /// `obs` with one earlier scan `previous`, taken `age_s` earlier at `odometry`.
+    fn with_previous(mut obs: Observation, previous: Vec<f32>, odometry: [f32; 3]) -> Observation {
+        obs.history = vec![nav_sim::env::PastScan {
+            ranges: previous,
+            odometry,
+            age_s: 0.2,
+        }];
+        obs
+    }
+
+    #[test]
+    fn history_and_temporal_segments_hold_the_earlier_scan_and_its_motion_features() {
+        let ranges: Vec<f32> = (0..512).map(|i| 2.0 + (i % 9) as f32 * 0.4).collect();
+        let previous: Vec<f32> = ranges.iter().map(|r| r + 0.3).collect();
+        let mut obs = with_previous(observation(ranges.clone()), previous.clone(), [0.0; 3]);
+        obs.odometry = [0.1, 0.0, 0.05];
+        let config = ObservationConfig {
+            scan_history: 2,
+            temporal: true,
+            ..ObservationConfig::default()
+        };
+        let w = SkillWeights([0.1; 5]);
+        for level in [Level::Low, Level::HighEc, Level::HighPlain] {
+            let e = ObservationEncoder::new(&config, level, RobotLimits::default(), 512).unwrap();
+            let mut out = Vec::new();
+            e.encode_into(&obs, Some(&w), &mut out).unwrap();
+            assert_eq!(out.len(), e.layout().raw_dim());
+            let layout = e.layout();
+            let names: Vec<&str> = layout.segments.iter().map(|s| s.name.as_str()).collect();
+            let ec = usize::from(level == Level::HighEc) * 72;
+            // The earlier scan follows the current one, normalised the same way.
+            assert_eq!(out[512], (previous[0] / 6.0).min(1.0) - 0.5);
+            assert_eq!(&names[..2], &["scan", "history"]);
+            // The temporal features are ec-metrics' own, the motion rates over their cap.
+            let mut expected = [0.0f32; 72];
+            let mut predicted = vec![0.0; 512];
+            temporal_features(
+                &previous,
+                &ScanView {
+                    ranges: &ranges,
+                    angle_min: obs.scan.angle_min,
+                    angle_increment: obs.scan.angle_increment,
+                    range_max: 25.0,
+                },
+                &EgoMotion::between_poses([0.0; 3], obs.odometry, 0.2),
+                &TemporalConfig::paper(),
+                &mut predicted,
+                &mut expected,
+            )
+            .unwrap();
+            let start = 1024 + ec;
+            for (k, (&got, &want)) in out[start..start + 72].iter().zip(&expected).enumerate() {
+                let want = if k < 36 { want / 5.0 } else { want };
+                assert!((got - want).abs() < 1e-6, "{level:?} feature {k}");
+                assert!((0.0..=1.0).contains(&got));
+            }
+            assert!(expected[..36].iter().any(|&m| m > 0.0));
+            // The goal is rewritten behind every new segment.
+            let mut moved = obs.clone();
+            moved.goal = [1.0, 0.5];
+            let mut direct = Vec::new();
+            e.encode_into(&moved, Some(&w), &mut direct).unwrap();
+            e.rewrite_goal(&mut out, moved.goal).unwrap();
+            assert_eq!(out, direct, "{level:?}");
+        }
+        // Without the earlier scan the encoding is refused, and says what to set.
+        let e = ObservationEncoder::new(&config, Level::Low, RobotLimits::default(), 512).unwrap();
+        let err = e
+            .encode_into(&observation(ranges), Some(&w), &mut Vec::new())
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("scan_history"), "{err}");
+        let bad = ObservationConfig {
+            scan_history: 0,
+            ..ObservationConfig::default()
+        };
+        assert!(ObservationEncoder::new(&bad, Level::Low, RobotLimits::default(), 512).is_err());
+    }
+
+    #[test]
+    fn a_robot_that_backs_up_maps_its_speed_range_onto_minus_one_to_one() {
+        let limits = RobotLimits {
+            v_min: -0.25,
+            ..RobotLimits::default()
+        };
+        for (v, want) in [(-0.25, -1.0), (0.125, 0.0), (0.5, 1.0), (f32::NAN, -1.0)] {
+            let obs = observation_with(vec![3.0; 8], [v, 0.0], [1.0, 0.0]);
+            let got = state_features(&obs, &limits, 25.0)[0];
+            assert!((got - want).abs() < 1e-6, "v = {v}: {got}");
+        }
+        // The paper's robot: the same numbers as before the option.
+        let obs = observation_with(vec![3.0; 8], [0.2, 0.0], [1.0, 0.0]);
+        let got = state_features(&obs, &RobotLimits::default(), 25.0)[0];
+        assert_eq!(got, (0.2f32 / 0.5).clamp(0.0, 1.0) * 2.0 - 1.0);
     }
 }

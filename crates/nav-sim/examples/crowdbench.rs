@@ -93,6 +93,7 @@ fn time_crowd(map: &TrainingMap, kind: &str) {
         &planner,
         15,
         &[(map.start, 4.0)],
+        None,
         &CrowdConfig::default(),
         &mut rng,
     )

@@ -25,8 +25,13 @@ pub enum CrashProtocol {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RobotLimits {
-    /// Largest forward speed in m/s (the smallest is 0: no reversing).
+    /// Largest forward speed in m/s.
     pub v_max: f32,
+    /// Smallest forward speed in m/s: 0 (the default and the paper's action space: no
+    /// reversing) or a negative limit of at least `-v_max` for a robot that may back up
+    /// (a deviation from the paper).
+    #[serde(default)]
+    pub v_min: f32,
     /// Largest turn rate magnitude in rad/s.
     pub w_max: f32,
 }
@@ -35,10 +40,28 @@ impl Default for RobotLimits {
     fn default() -> Self {
         Self {
             v_max: 0.5,
+            v_min: 0.0,
             w_max: 0.64,
         }
     }
 }
+
+impl RobotLimits {
+    /// Checks that `v_min` lies in `[-v_max, 0]`; the message says why not.
+    pub fn check_v_min(&self) -> Result<(), String> {
+        if self.v_min.is_finite() && self.v_min <= 0.0 && self.v_min >= -self.v_max {
+            Ok(())
+        } else {
+            Err(format!(
+                "{} must lie in [-v_max, 0] = [{}, 0]",
+                self.v_min, -self.v_max
+            ))
+        }
+    }
+}
+
+/// Most scans an observation carries ([`EnvConfig::scan_history`]).
+pub const MAX_SCAN_HISTORY: usize = 8;
 
 /// Settings of the reward terms (Eq. 4 of the paper, with the reference's scale).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -72,6 +95,10 @@ pub struct EnvConfig {
     pub footprint: Footprint,
     /// The LiDAR and its noise.
     pub lidar: LidarConfig,
+    /// Scans in an observation: the current one and `scan_history - 1` earlier ones with
+    /// the odometry they were taken at ([`crate::env::Observation::history`]; default 2, so
+    /// that the motion between two scans can be measured; at most [`MAX_SCAN_HISTORY`]).
+    pub scan_history: usize,
     /// What a crash does.
     pub crash: CrashProtocol,
     /// Goal radius on training maps, in metres (scenarios carry their own, 1.0 m).
@@ -114,6 +141,7 @@ impl Default for EnvConfig {
             robot: RobotLimits::default(),
             footprint: Footprint::default(),
             lidar: LidarConfig::default(),
+            scan_history: 2,
             crash: CrashProtocol::default(),
             goal_radius: 0.5,
             max_steps: 1000,
@@ -156,6 +184,15 @@ impl EnvConfig {
         positive("dt", self.dt)?;
         positive("robot.v_max", self.robot.v_max)?;
         positive("robot.w_max", self.robot.w_max)?;
+        self.robot
+            .check_v_min()
+            .map_err(|p| bad("robot.v_min", p))?;
+        if !(1..=MAX_SCAN_HISTORY).contains(&self.scan_history) {
+            return Err(bad(
+                "scan_history",
+                format!("{} must be from 1 to {MAX_SCAN_HISTORY}", self.scan_history),
+            ));
+        }
         positive("lidar.range_max", self.lidar.range_max)?;
         positive("goal_radius", self.goal_radius)?;
         positive("reward.scale", self.reward.scale)?;

@@ -70,6 +70,11 @@ pub struct CrowdConfig {
     /// they walk into it as if it were not there), drawn per pedestrian per episode. 0 (the
     /// default) draws nothing, so the episodes are those of a crowd without the option.
     pub robot_blind_share: f32,
+    /// Share in [0, 1] of wandering pedestrians whose first walk crosses the robot's straight
+    /// start-goal line: each starts 2-6 m to one side of a point on the middle 70 % of the
+    /// line and walks to a point 2-6 m beyond it on the other side, then wanders as the
+    /// others. 0 (the default) draws nothing. Scenario pedestrians keep their routes.
+    pub crossing_share: f32,
     /// Anisotropy `lambda` in [0, 1]: weight of what is behind relative to what is ahead.
     pub anisotropy: f32,
     /// Weight `k` of the sideways push that makes walkers pass on their right.
@@ -109,6 +114,7 @@ impl Default for CrowdConfig {
             robot_strength: 3.0,
             robot_range: 0.3,
             robot_blind_share: 0.0,
+            crossing_share: 0.0,
             anisotropy: 0.35,
             keep_right: 0.5,
             interaction_cutoff: 3.0,
@@ -169,11 +175,13 @@ impl CrowdConfig {
                 return bad(field, &format!("is {v}: it must be a finite number >= 0"));
             }
         }
-        if !(0.0..=1.0).contains(&self.robot_blind_share) {
-            return bad(
-                "robot_blind_share",
-                &format!("is {}: it must lie in [0, 1]", self.robot_blind_share),
-            );
+        for (field, share) in [
+            ("robot_blind_share", self.robot_blind_share),
+            ("crossing_share", self.crossing_share),
+        ] {
+            if !(0.0..=1.0).contains(&share) {
+                return bad(field, &format!("is {share}: it must lie in [0, 1]"));
+            }
         }
         if !(0.0..=1.0).contains(&self.anisotropy) {
             return bad(
@@ -365,6 +373,10 @@ pub struct Crowd {
 const GOAL_TRIES: usize = 16;
 /// Tries at placing one wandering pedestrian.
 const SPAWN_TRIES: usize = 500;
+/// Tries at placing a crossing pedestrian before it is placed as the others.
+const CROSSING_TRIES: usize = 50;
+/// Range of the distance (m) from the robot's line at which a crossing walk starts and ends.
+const CROSSING_OFFSET_M: [f32; 2] = [2.0, 6.0];
 /// How far, in metres, a pedestrian pushed off the free grid looks for a cell to replan from.
 const REPLAN_SEARCH: f32 = 2.0;
 /// Pedestrians slower than this (m/s) count as standing: they never lose patience.
@@ -406,11 +418,14 @@ impl Crowd {
     }
 
     /// Training pedestrians at random free spots, wandering between random reachable goals; none
-    /// starts within the given (point, radius) keep-clear discs (robot start, goal).
+    /// starts within the given (point, radius) keep-clear discs (robot start, goal). With
+    /// `robot_line` = the robot's (start, goal), a [`CrowdConfig::crossing_share`] of them
+    /// first walk across that line.
     pub fn wandering(
         planner: &CoarsePlanner,
         count: usize,
         keep_clear: &[([f32; 2], f32)],
+        robot_line: Option<([f32; 2], [f32; 2])>,
         cfg: &CrowdConfig,
         rng: &mut ChaCha8Rng,
     ) -> Result<Crowd, CrowdError> {
@@ -422,18 +437,42 @@ impl Crowd {
             requested: count,
         };
         for placed in 0..count {
-            let spot = (0..SPAWN_TRIES).find_map(|_| {
-                let p = planner.random_free_point(rng, None)?;
-                let away = keep_clear.iter().all(|&(c, r)| dist(p, c) >= r)
+            let fits = |p: [f32; 2], pedestrians: &[Pedestrian]| {
+                keep_clear.iter().all(|&(c, r)| dist(p, c) >= r)
                     && pedestrians
                         .iter()
                         .all(|o| dist(p, o.position) >= cfg.radius + o.radius + cfg.spawn_gap)
-                    && planner.disc_clear_coarse(p, cfg.radius);
-                away.then_some(p)
-            });
-            let start = spot.ok_or_else(|| no_room(placed))?;
-            let mut ped = new_pedestrian(cfg, vec![start, start], true, rng);
-            if !pick_new_goal(&mut ped, planner, cfg, rng, &mut path) {
+                    && planner.disc_clear_coarse(p, cfg.radius)
+            };
+            // Drawn only when asked for, so that crowds without crossers keep their streams.
+            let crossing = match robot_line {
+                Some(line)
+                    if cfg.crossing_share > 0.0 && rng.random::<f32>() < cfg.crossing_share =>
+                {
+                    (0..CROSSING_TRIES).find_map(|_| {
+                        let (start, goal) = crossing_walk(line, rng);
+                        (planner.is_free(start)
+                            && planner.is_free(goal)
+                            && fits(start, &pedestrians)
+                            && planner.path_into(start, goal, &mut path))
+                        .then_some(start)
+                    })
+                }
+                _ => None,
+            };
+            let mut ped = if let Some(start) = crossing {
+                let mut route = vec![start];
+                route.extend_from_slice(&path);
+                new_pedestrian(cfg, route, true, rng)
+            } else {
+                let spot = (0..SPAWN_TRIES).find_map(|_| {
+                    let p = planner.random_free_point(rng, None)?;
+                    fits(p, &pedestrians).then_some(p)
+                });
+                let start = spot.ok_or_else(|| no_room(placed))?;
+                new_pedestrian(cfg, vec![start, start], true, rng)
+            };
+            if crossing.is_none() && !pick_new_goal(&mut ped, planner, cfg, rng, &mut path) {
                 return Err(no_room(placed));
             }
             pedestrians.push(ped);
@@ -544,6 +583,28 @@ impl Crowd {
         let f = wall_force(ped, planner, cfg);
         [a[0] + f[0], a[1] + f[1]]
     }
+}
+
+/// A walk across the robot's straight line `(start, goal)`: from a point 2-6 m to one side
+/// of a point on the line's middle 70 % to a point 2-6 m to the other side.
+fn crossing_walk((from, to): ([f32; 2], [f32; 2]), rng: &mut ChaCha8Rng) -> ([f32; 2], [f32; 2]) {
+    let along = rng.random_range(0.15f32..0.85);
+    let on_line = [
+        from[0] + along * (to[0] - from[0]),
+        from[1] + along * (to[1] - from[1]),
+    ];
+    let length = dist(from, to).max(f32::EPSILON);
+    let side = if rng.random::<bool>() { 1.0 } else { -1.0 };
+    let normal = [
+        -(to[1] - from[1]) / length * side,
+        (to[0] - from[0]) / length * side,
+    ];
+    let [lo, hi] = CROSSING_OFFSET_M;
+    let (a, b) = (rng.random_range(lo..hi), rng.random_range(lo..hi));
+    (
+        [on_line[0] + a * normal[0], on_line[1] + a * normal[1]],
+        [on_line[0] - b * normal[0], on_line[1] - b * normal[1]],
+    )
 }
 
 fn new_pedestrian(
@@ -968,14 +1029,14 @@ mod tests {
         let cfg = CrowdConfig::default();
         let mut rng = ChaCha8Rng::seed_from_u64(6);
         let keep = [([5.0, 5.0], 3.0)];
-        let crowd = Crowd::wandering(&p, 10, &keep, &cfg, &mut rng).unwrap();
+        let crowd = Crowd::wandering(&p, 10, &keep, None, &cfg, &mut rng).unwrap();
         assert_eq!(crowd.pedestrians().len(), 10);
         for ped in crowd.pedestrians() {
             assert!(dist(ped.position, keep[0].0) >= 3.0);
             assert!(p.connected(ped.position, ped.destination()));
         }
         let everywhere = [([5.0, 5.0], 100.0)];
-        let e = Crowd::wandering(&p, 3, &everywhere, &cfg, &mut rng).unwrap_err();
+        let e = Crowd::wandering(&p, 3, &everywhere, None, &cfg, &mut rng).unwrap_err();
         assert_eq!(
             e,
             CrowdError::NoRoom {
@@ -983,5 +1044,43 @@ mod tests {
                 requested: 3
             }
         );
+    }
+
+    #[test]
+    fn crossing_pedestrians_start_on_one_side_of_the_robot_line_and_head_to_the_other() {
+        let (_, p) = open_map();
+        let line = ([2.0, 5.0], [8.0, 5.0]);
+        let keep = [(line.0, 1.0), (line.1, 1.0)];
+        let side = |q: [f32; 2]| (q[1] - 5.0).signum();
+        let crossing = CrowdConfig {
+            crossing_share: 1.0,
+            ..CrowdConfig::default()
+        };
+        let mut rng = ChaCha8Rng::seed_from_u64(8);
+        let crowd = Crowd::wandering(&p, 6, &keep, Some(line), &crossing, &mut rng).unwrap();
+        for ped in crowd.pedestrians() {
+            let (start, end) = (ped.position, ped.destination());
+            assert!((2.0..=8.0).contains(&start[0]), "{start:?}");
+            assert!((5.0 - start[1]).abs() >= 2.0 - 1e-4, "{start:?}");
+            assert_eq!(side(start), -side(end), "{start:?} -> {end:?}");
+        }
+        // Share 0 draws nothing: the crowd is the one without the option, draw for draw.
+        let plain = |line| {
+            let mut rng = ChaCha8Rng::seed_from_u64(8);
+            let cfg = CrowdConfig::default();
+            let crowd = Crowd::wandering(&p, 6, &keep, line, &cfg, &mut rng).unwrap();
+            crowd
+                .pedestrians()
+                .iter()
+                .map(|q| q.position)
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(plain(Some(line)), plain(None));
+        let bad = CrowdConfig {
+            crossing_share: 1.5,
+            ..CrowdConfig::default()
+        };
+        let e = bad.validate().unwrap_err();
+        assert!(e.to_string().contains("crossing_share"), "{e}");
     }
 }

@@ -6,6 +6,7 @@
 //! seed therefore see the same pedestrians and noise level whatever the robot does, which
 //! lets an evaluation pair its runs across methods.
 
+use std::collections::VecDeque;
 use std::sync::Arc;
 
 use rand::{RngExt, SeedableRng};
@@ -46,6 +47,25 @@ pub struct Observation {
     /// The goal in the robot frame: distance (m) and angle (rad, in [-pi, pi), 0 ahead,
     /// positive to the left).
     pub goal: [f32; 2],
+    /// The robot's pose `[x, y, heading]` by its odometry when the scan was taken (in the
+    /// simulator the true pose in the map frame; only differences between poses are meant
+    /// to be used, as a real robot's odometry drifts).
+    pub odometry: [f32; 3],
+    /// Earlier scans, newest first: [`EnvConfig::scan_history`](crate::config::EnvConfig)
+    /// `- 1` of them. At the start of an episode they are copies of the first scan at the
+    /// start pose, as if the robot had stood there.
+    pub history: Vec<PastScan>,
+}
+
+/// An earlier scan of an [`Observation`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct PastScan {
+    /// Its ranges, with the beam angles and `range_max` of the current scan.
+    pub ranges: Vec<f32>,
+    /// The odometry pose it was taken at.
+    pub odometry: [f32; 3],
+    /// How many seconds before the current scan it was taken.
+    pub age_s: f32,
 }
 
 /// A step that brings the robot's pose at least this much nearer to a pedestrian it then
@@ -159,6 +179,10 @@ struct Episode {
     static_ranges: Vec<f32>,
     static_pose: Option<[f32; 3]>,
     scan: LaserScan,
+    /// Earlier scans and their poses, newest first ([`Observation::history`]).
+    past: VecDeque<(Vec<f32>, [f32; 3])>,
+    /// Seconds between two scans (the control period).
+    dt: f32,
     done: bool,
     /// With a route goal ([`EnvConfig::route_goal`]): the route being followed.
     follower: Option<RouteFollower>,
@@ -300,6 +324,8 @@ impl NavEnv {
             static_ranges: vec![cfg.lidar.range_max; cfg.lidar.beams],
             static_pose: None,
             scan: LaserScan::empty(cfg.lidar.beams, cfg.lidar.range_max),
+            past: VecDeque::with_capacity(cfg.scan_history),
+            dt: cfg.dt,
             done: false,
             follower: None,
             goal_input: [0.0; 2],
@@ -325,13 +351,18 @@ impl NavEnv {
         }
         episode.update_goal_input();
         episode.sense(&self.beams, cfg.lidar.range_max);
+        for _ in 1..cfg.scan_history {
+            episode
+                .past
+                .push_back((episode.scan.ranges.clone(), episode.pose));
+        }
         let obs = episode.observation();
         self.episode = Some(episode);
         Ok(obs)
     }
 
-    /// Applies `action = [v, w]` (clipped to the robot's limits; non-finite values count as 0)
-    /// for one control period.
+    /// Applies `action = [v, w]` (clipped to the robot's limits, `v` to `[v_min, v_max]`;
+    /// non-finite values count as 0) for one control period.
     pub fn step(&mut self, action: [f32; 2]) -> Result<Step, EnvError> {
         let cfg = &self.config;
         let ep = self.episode.as_mut().ok_or(EnvError::NotReset)?;
@@ -339,7 +370,7 @@ impl NavEnv {
             return Err(EnvError::EpisodeOver);
         }
         let finite = |a: f32| if a.is_finite() { a } else { 0.0 };
-        let v = finite(action[0]).clamp(0.0, cfg.robot.v_max);
+        let v = finite(action[0]).clamp(cfg.robot.v_min, cfg.robot.v_max);
         let w = finite(action[1]).clamp(-cfg.robot.w_max, cfg.robot.w_max);
         let previous_goal_distance = ep.distance_to_go();
 
@@ -380,6 +411,7 @@ impl NavEnv {
         }
         ep.velocity = [v, w];
         ep.steps += 1;
+        ep.remember_scan();
         ep.sense(&self.beams, cfg.lidar.range_max);
         ep.update_goal_input();
 
@@ -484,11 +516,38 @@ impl Episode {
         add_noise(ranges, self.noise_sigma, range_max, &mut self.noise_rng);
     }
 
+    /// Moves the current scan into the history before the next one is cast; the oldest
+    /// drops out.
+    fn remember_scan(&mut self) {
+        if let Some(mut oldest) = self.past.pop_back() {
+            let (ranges, pose) = &mut oldest;
+            ranges.copy_from_slice(&self.scan.ranges);
+            *pose = self.pose_at_scan();
+            self.past.push_front(oldest);
+        }
+    }
+
+    /// The pose the current scan was cast from.
+    fn pose_at_scan(&self) -> [f32; 3] {
+        self.static_pose.unwrap_or(self.pose)
+    }
+
     fn observation(&self) -> Observation {
         Observation {
             scan: self.scan.clone(),
             velocity: self.velocity,
             goal: self.goal_input,
+            odometry: self.pose_at_scan(),
+            history: self
+                .past
+                .iter()
+                .zip(1..)
+                .map(|((ranges, odometry), age)| PastScan {
+                    ranges: ranges.clone(),
+                    odometry: *odometry,
+                    age_s: self.dt * age as f32,
+                })
+                .collect(),
         }
     }
 
@@ -529,6 +588,7 @@ fn wandering_episode(
         &world.planner,
         map.pedestrians,
         &[(map.start, keep), (map.goal, keep)],
+        Some((map.start, map.goal)),
         &cfg.crowd,
         setup,
     )?;

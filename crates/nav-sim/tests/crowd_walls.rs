@@ -53,8 +53,15 @@ fn wandering_pedestrians_stay_out_of_walls_in_training_maps() {
         assert_eq!(map.kind == MapKind::Indoor, indoor_ratio == 1.0);
         let planner = CoarsePlanner::new(&map.grid, &PlannerConfig::default());
         let crowd_cfg = CrowdConfig::default();
-        let mut crowd =
-            Crowd::wandering(&planner, 15, &[(map.start, 4.0)], &crowd_cfg, &mut rng).unwrap();
+        let mut crowd = Crowd::wandering(
+            &planner,
+            15,
+            &[(map.start, 4.0)],
+            None,
+            &crowd_cfg,
+            &mut rng,
+        )
+        .unwrap();
         let (a, b) = (map.start, map.goal);
         let walked = run_checked(
             &mut crowd,
@@ -119,6 +126,7 @@ fn trajectory(seed: u64) -> Vec<[u32; 2]> {
         &planner,
         map.pedestrians,
         &[(map.start, 4.0), (map.goal, 1.0)],
+        None,
         &CrowdConfig::default(),
         &mut rng,
     )

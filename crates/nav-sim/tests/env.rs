@@ -415,3 +415,70 @@ fn a_route_goal_needs_a_positive_lookahead_and_no_unknown_keys() {
     let ok: EnvConfig = toml::from_str("[route_goal]\nlookahead_m = 2.5\n").unwrap();
     assert_eq!(ok.route_goal.map(|r| r.lookahead_m), Some(2.5));
 }
+
+#[test]
+fn observations_carry_the_earlier_scans_with_their_odometry() {
+    let cfg = EnvConfig {
+        scan_history: 3,
+        ..EnvConfig::default()
+    };
+    let mut env = NavEnv::new(cfg.clone(), corridor(&cfg)).unwrap();
+    let first = env.reset(3).unwrap();
+    assert_eq!(first.history.len(), 2);
+    let start = env.robot_pose().unwrap();
+    assert_eq!(first.odometry, start);
+    for (k, past) in first.history.iter().enumerate() {
+        assert_eq!(
+            past.ranges, first.scan.ranges,
+            "the start fills the history"
+        );
+        assert_eq!(past.odometry, start);
+        assert!((past.age_s - cfg.dt * (k + 1) as f32).abs() < 1e-6);
+    }
+    let second = env.step([0.4, 0.2]).unwrap().observation;
+    let third = env.step([0.4, 0.2]).unwrap().observation;
+    assert_eq!(third.odometry, env.robot_pose().unwrap());
+    assert_eq!(third.history[0].ranges, second.scan.ranges);
+    assert_eq!(third.history[0].odometry, second.odometry);
+    assert_eq!(third.history[1].ranges, first.scan.ranges);
+    assert_eq!(third.history[1].odometry, start);
+    assert_ne!(third.odometry, second.odometry);
+    // One scan: no history at all.
+    let single = EnvConfig {
+        scan_history: 1,
+        ..EnvConfig::default()
+    };
+    let mut env = NavEnv::new(single.clone(), corridor(&single)).unwrap();
+    assert!(env.reset(3).unwrap().history.is_empty());
+    for bad in [0, nav_sim::config::MAX_SCAN_HISTORY + 1] {
+        let cfg = EnvConfig {
+            scan_history: bad,
+            ..EnvConfig::default()
+        };
+        let err = NavEnv::new(cfg.clone(), EnvSource::TrainingMaps).unwrap_err();
+        assert!(err.to_string().contains("scan_history"), "{err}");
+    }
+}
+
+#[test]
+fn a_robot_with_a_reverse_limit_backs_up_and_the_paper_robot_does_not() {
+    for (v_min, backs_up) in [(0.0, false), (-0.25, true)] {
+        let mut cfg = EnvConfig::default();
+        cfg.robot.v_min = v_min;
+        let mut env = NavEnv::new(cfg.clone(), corridor(&cfg)).unwrap();
+        env.reset(5).unwrap();
+        let start = env.robot_pose().unwrap();
+        let step = env.step([-1.0, 0.0]).unwrap();
+        let pose = env.robot_pose().unwrap();
+        // Heading 0 in the corridor: backing up lowers x.
+        assert_eq!(pose[0] < start[0], backs_up, "v_min {v_min}");
+        assert_eq!(step.observation.velocity[0], v_min);
+        assert!(step.reward.speed <= 0.0);
+    }
+    for bad in [0.1, -0.6, f32::NAN] {
+        let mut cfg = EnvConfig::default();
+        cfg.robot.v_min = bad;
+        let err = NavEnv::new(cfg, EnvSource::TrainingMaps).unwrap_err();
+        assert!(err.to_string().contains("robot.v_min"), "{err}");
+    }
+}

@@ -141,9 +141,9 @@ impl NativeEnv {
         })
     }
 
-    /// `(v_max, w_max, beams, range_max)`.
+    /// `(v_min, v_max, w_max, beams, range_max)`.
     #[getter]
-    fn limits(&self) -> (f32, f32, usize, f32) {
+    fn limits(&self) -> (f32, f32, f32, usize, f32) {
         self.spec.limits()
     }
 

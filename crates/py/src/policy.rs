@@ -43,6 +43,8 @@ fn observation(ranges: Vec<f32>, range_max: f32, state: [f32; 2], goal: [f32; 2]
         scan,
         velocity: state,
         goal,
+        odometry: [0.0; 3],
+        history: Vec::new(),
     }
 }
 

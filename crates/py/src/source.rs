@@ -120,10 +120,11 @@ impl EnvSpec {
         })
     }
 
-    /// The robot's speed limits `(v_max, w_max)`, the beams and range of the LiDAR.
-    pub fn limits(&self) -> (f32, f32, usize, f32) {
+    /// The robot's speed limits `(v_min, v_max, w_max)`, the beams and range of the LiDAR.
+    pub fn limits(&self) -> (f32, f32, f32, usize, f32) {
         let c = &self.config;
         (
+            c.robot.v_min,
             c.robot.v_max,
             c.robot.w_max,
             c.lidar.beams,

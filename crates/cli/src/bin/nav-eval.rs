@@ -9,7 +9,7 @@ use bench::protocol::Protocol;
 use clap::{Parser, ValueEnum};
 use hrl::weights::SkillWeights;
 use nav_cli::eval::EvalPlan;
-use nav_cli::methods::{Method, requested, select};
+use nav_cli::methods::{Method, eval_env_config, requested, select};
 use nav_cli::provenance::Invocation;
 use nav_cli::report::Format;
 use nav_cli::target::EvalTarget;
@@ -193,9 +193,10 @@ fn run(args: Args) -> Result<()> {
         bail!("no method can be evaluated");
     }
     // Every scenario (or the suite) is loaded before anything runs or is written.
+    let env_config = eval_env_config(&methods);
     let target = match &args.suite {
-        Some(file) => EvalTarget::suite(file)?,
-        None => EvalTarget::scenarios(&args.scenarios, &args.scenario)?,
+        Some(file) => EvalTarget::suite(file, &env_config)?,
+        None => EvalTarget::scenarios(&args.scenarios, &args.scenario, &env_config)?,
     };
     let protocols: &[Protocol] = match args.protocol {
         ProtocolChoice::Paper => &[Protocol::Paper],
