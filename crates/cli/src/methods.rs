@@ -782,7 +782,7 @@ mod tests {
             assert_eq!(m.name(), name);
             assert_eq!(m.default_label(), label);
         }
-        assert_eq!(Method::ALL.len(), 17);
+        assert_eq!(Method::ALL.len(), 20);
         assert!(Method::from_str("dwa-memory", false).is_err());
         let mut names: Vec<&str> = Method::ALL.iter().map(|m| m.name()).collect();
         names.sort();
@@ -806,12 +806,15 @@ mod tests {
                 "dwa-route",
                 "hrl",
                 "ec-hrl",
+                "ec-hrl-t",
                 "low-level",
                 "hrl-route",
                 "ec-hrl-route",
+                "ec-hrl-t-route",
                 "low-level-route",
                 "hrl-memory",
                 "ec-hrl-memory",
+                "ec-hrl-t-memory",
                 "low-level-memory",
             ]
         );
@@ -908,6 +911,21 @@ mod tests {
         };
         for m in Method::ALL.into_iter().filter(|m| m.guide.follows_routes()) {
             let label = m.default_label();
+            // EC-HRL-T ships with the crowd models only; where they are not (yet) shipped,
+            // loading it names the missing file.
+            let shipped = if m.driver == Driver::EcHrlT {
+                let crowds = shipped.join("crowds");
+                if !crowds.join("ec_hrl_t.policy").is_file() {
+                    let err = m.load(&crowds, &MethodOptions::default()).err().unwrap();
+                    assert!(matches!(err, MethodError::ModelMissing { .. }), "{err}");
+                    continue;
+                }
+                crowds
+            } else {
+                shipped.clone()
+            };
+            let load_error =
+                |m: Method, o: &MethodOptions| m.load(&shipped, o).err().unwrap().to_string();
             assert!(
                 m.load(&shipped, &MethodOptions::default()).is_ok(),
                 "{label}"

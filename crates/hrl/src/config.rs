@@ -426,6 +426,29 @@ mod tests {
     use super::*;
 
     #[test]
+    fn temporal_features_belong_to_ec_hrl_t_and_the_low_level_and_need_two_scans() {
+        let config = |stage: &str, temporal: bool, scans: usize| {
+            TrainConfig::from_toml_str(&format!(
+                "stage = \"{stage}\"\nsteps = 100\n[observation]\ntemporal = {temporal}\n\
+                 [env]\nscan_history = {scans}\n"
+            ))
+            .unwrap()
+            .validate()
+        };
+        assert!(config("ec_hrl_t", true, 2).is_ok());
+        assert!(config("low_level", true, 2).is_ok());
+        assert!(config("low_level", false, 1).is_ok());
+        for (stage, temporal) in [("ec_hrl_t", false), ("ec_hrl", true), ("hrl", true)] {
+            let err = config(stage, temporal, 2).unwrap_err().to_string();
+            assert!(err.contains("observation.temporal"), "{stage}: {err}");
+        }
+        let err = config("low_level", true, 1).unwrap_err().to_string();
+        assert!(err.contains("env.scan_history"), "{err}");
+        assert_eq!("ec_hrl_t".parse::<Stage>(), Ok(Stage::EcHrlT));
+        assert!(Stage::EcHrlT.is_high_level());
+    }
+
+    #[test]
     fn minimal_config_gets_defaults() {
         let c = TrainConfig::from_toml_str("stage = \"low_level\"\nsteps = 100\n").unwrap();
         assert_eq!(c.stage, Stage::LowLevel);

@@ -301,7 +301,8 @@ impl ObservationEncoder {
         if obs.history.len() < needed {
             return Err(HrlError::Input(format!(
                 "the observation carries {} earlier scans, this encoding needs {needed} \
-                 (set [env] scan_history to at least {})",
+                 (observation.scan_history or observation.temporal; a simulator gives them \
+                 with [env] scan_history of at least {})",
                 obs.history.len(),
                 needed + 1
             )));

@@ -37,11 +37,14 @@
 //! reached a waypoint for `patience` seconds. Scenario pedestrians ([`Crowd::on_routes`]) do
 //! what [`RouteEnd`] says.
 
+use std::sync::Arc;
+
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::lidar::Disc;
+use crate::replay::Recording;
 use nav_plan::grid::OccupancyGrid;
 use nav_plan::planner::{CoarsePlanner, disc_clear, dist};
 
@@ -367,7 +370,12 @@ pub struct Crowd {
     accel: Vec<[f32; 2]>,
     /// Scratch: waypoints of a new path.
     path: Vec<[f32; 2]>,
+    /// A replayed crowd's recording and the second of it the crowd is at.
+    replay: Option<(Arc<Recording>, f64)>,
 }
+
+/// A replayed walker's velocity is its motion over this many seconds up to now.
+const REPLAY_VELOCITY_WINDOW_S: f64 = 0.1;
 
 /// Tries at drawing a goal at least `min_goal_distance` away before taking the farthest drawn.
 const GOAL_TRIES: usize = 16;
@@ -488,7 +496,65 @@ impl Crowd {
             end,
             accel: vec![[0.0; 2]; n],
             path: Vec::new(),
+            replay: None,
         }
+    }
+
+    /// A recorded crowd ([`crate::replay`]): the walkers of `recording` present at `start_s`
+    /// seconds into it, then at each step those present at the new time, where the
+    /// recording puts them. They never react to the robot, to each other or to walls; their
+    /// discs have `cfg.radius`. The crowd's pedestrians are the walkers present now, so their
+    /// number changes as walkers come and go.
+    pub fn replayed(
+        recording: Arc<Recording>,
+        start_s: f64,
+        cfg: &CrowdConfig,
+    ) -> Result<Crowd, CrowdError> {
+        cfg.validate()?;
+        let mut crowd = Self::from_pedestrians(Vec::new(), cfg, RouteEnd::Stop);
+        crowd.replay = Some((recording, start_s));
+        crowd.place_replayed();
+        Ok(crowd)
+    }
+
+    /// Seconds into its recording for a replayed crowd.
+    pub fn replay_time_s(&self) -> Option<f64> {
+        self.replay.as_ref().map(|(_, t)| *t)
+    }
+
+    /// Puts the walkers present at the replay's time where the recording has them.
+    fn place_replayed(&mut self) {
+        let Some((recording, t_s)) = &self.replay else {
+            return;
+        };
+        let t_s = *t_s;
+        self.pedestrians.clear();
+        for walker in recording.walkers() {
+            let Some(position) = walker.position_at(t_s) else {
+                continue;
+            };
+            let before = walker
+                .position_at(t_s - REPLAY_VELOCITY_WINDOW_S)
+                .unwrap_or(position);
+            let window = REPLAY_VELOCITY_WINDOW_S as f32;
+            let velocity = [
+                (position[0] - before[0]) / window,
+                (position[1] - before[1]) / window,
+            ];
+            self.pedestrians.push(Pedestrian {
+                position,
+                velocity,
+                radius: self.cfg.radius,
+                preferred_speed: velocity[0].hypot(velocity[1]),
+                route: vec![position],
+                next: 0,
+                backwards: false,
+                wandering: false,
+                since_progress: 0.0,
+                robot_blind: true,
+            });
+        }
+        self.accel.resize(self.pedestrians.len(), [0.0; 2]);
     }
 
     /// Advance dt seconds; the robot is a disc (centre, radius) to avoid.
@@ -504,6 +570,11 @@ impl Crowd {
         rng: &mut ChaCha8Rng,
     ) {
         if !(dt.is_finite() && dt > 0.0) {
+            return;
+        }
+        if let Some((_, t_s)) = &mut self.replay {
+            *t_s += f64::from(dt);
+            self.place_replayed();
             return;
         }
         let substeps = (dt / self.cfg.max_substep).ceil().clamp(1.0, 1000.0) as usize;

@@ -253,13 +253,21 @@ impl NavEnv {
         let noise_sigma = cfg.lidar.noise_sigma_max * setup.random::<f32>();
         let (world, start, goal, goal_radius, max_steps, crowd) = match &self.source {
             EnvSource::Scenario(s) => {
-                let crowd = Crowd::on_routes(
-                    &s.world.planner,
-                    &s.routes,
-                    &s.crowd.applied_to(&cfg.crowd),
-                    cfg.route_end,
-                    &mut setup,
-                )?;
+                let crowd_config = s.crowd.applied_to(&cfg.crowd);
+                let crowd = match &s.replay {
+                    Some(replay) => {
+                        let run_s = f64::from(cfg.dt) * s.max_steps as f64;
+                        let start_s = replay.table.run_start_s(&replay.recording, seed, run_s);
+                        Crowd::replayed(replay.recording.clone(), start_s, &crowd_config)?
+                    }
+                    None => Crowd::on_routes(
+                        &s.world.planner,
+                        &s.routes,
+                        &crowd_config,
+                        cfg.route_end,
+                        &mut setup,
+                    )?,
+                };
                 let start = [s.start[0], s.start[1], s.start_heading];
                 (
                     s.world.clone(),
@@ -383,6 +391,11 @@ impl NavEnv {
             robot_disc,
             &mut ep.crowd_rng,
         );
+        // A recorded crowd's walkers come and go.
+        if ep.bodies.pedestrian_count() != ep.crowd.pedestrians().len() {
+            let radii: Vec<f32> = ep.crowd.pedestrians().iter().map(|p| p.radius).collect();
+            ep.bodies = MovingBodies::new(&cfg.footprint, &radii);
+        }
         let moved = unicycle_step(ep.pose, v, w, cfg.dt);
         ep.bodies.set_robot(moved);
         ep.bodies

@@ -4,10 +4,11 @@
 //! ```toml
 //! [replay]
 //! file = "eth/biwi_eth.txt"   # relative to the scenario file
-//! seconds_per_frame = 0.4     # ETH's annotation: 2.5 frames a second
+//! seconds_per_frame = 0.04    # ETH's frame numbers count 25 video frames a second
 //! offset_m = [5.0, 3.0]       # added to every point, after the rotation
 //! start_s = "random"          # or seconds from the recording's first frame
 //! rotate_deg = 90.0           # about the origin, counterclockwise (default 0)
+//! max_speed_mps = 3.0         # fastest a walker may move between two rows (default 3)
 //! ```
 //!
 //! A trajectory file holds whitespace-separated rows `frame id x y`: the frame and the
@@ -22,7 +23,7 @@
 //! [`MAX_REPLAY_ROWS`] rows, a number that is not one (or is NaN or infinite), a frame above
 //! [`MAX_REPLAY_FRAME`], a coordinate beyond [`MAX_REPLAY_COORDINATE_M`], a second row of one
 //! walker in one frame, a frame below an earlier row's and a walker faster than
-//! [`MAX_WALKER_SPEED_MPS`] between two of its rows are errors naming the file and the line;
+//! `max_speed_mps` ([`MAX_WALKER_SPEED_MPS`] by default) between two of its rows are errors naming the file and the line;
 //! the table's numbers are bounded too, and its errors name the field.
 
 use std::collections::HashMap;
@@ -56,9 +57,18 @@ pub const MAX_SECONDS_PER_FRAME: f64 = 60.0;
 /// Largest rotation a `[replay]` table may apply, either way (degrees).
 pub const MAX_ROTATE_DEG: f64 = 360.0;
 
-/// Fastest a walker may move between two of its consecutive rows (m/s): faster than people
-/// walk, so a faster walker is an annotation error (two people under one id, a lost track).
+/// Fastest a walker may move between two of its consecutive rows by default (m/s): faster
+/// than people walk, so a faster walker is an annotation error (two people under one id, a
+/// lost track). A table may allow more with `max_speed_mps`, up to
+/// [`MAX_ALLOWED_WALKER_SPEED_MPS`].
 pub const MAX_WALKER_SPEED_MPS: f64 = 3.0;
+
+/// The most a table's `max_speed_mps` may allow (m/s): a sprinter.
+pub const MAX_ALLOWED_WALKER_SPEED_MPS: f64 = 10.0;
+
+fn default_max_speed_mps() -> f64 {
+    MAX_WALKER_SPEED_MPS
+}
 
 /// The stream of the run seed's ChaCha8 generator that draws a `"random"` start: apart from
 /// the environment's set-up, crowd and noise streams (0, 1 and 2).
@@ -123,6 +133,10 @@ pub struct ReplayTable {
     /// +-[`MAX_ROTATE_DEG`].
     #[serde(default)]
     pub rotate_deg: f64,
+    /// Fastest a walker may move between two of its rows (m/s; default
+    /// [`MAX_WALKER_SPEED_MPS`], at most [`MAX_ALLOWED_WALKER_SPEED_MPS`]).
+    #[serde(default = "default_max_speed_mps")]
+    pub max_speed_mps: f64,
 }
 
 /// Why a recording could not be loaded: names the file, and the field or the line.
@@ -194,6 +208,13 @@ impl ReplayTable {
             return Err((
                 "replay.rotate_deg",
                 format!("{deg} must be a finite angle within +-{MAX_ROTATE_DEG} degrees"),
+            ));
+        }
+        let speed = self.max_speed_mps;
+        if !(speed.is_finite() && speed > 0.0 && speed <= MAX_ALLOWED_WALKER_SPEED_MPS) {
+            return Err((
+                "replay.max_speed_mps",
+                format!("{speed} must be above 0 and at most {MAX_ALLOWED_WALKER_SPEED_MPS} m/s"),
             ));
         }
         if let ReplayStart::AtSeconds(s) = self.start_s
@@ -468,14 +489,16 @@ impl Recording {
             }
             let seconds = (frame - so_far.frame) as f64 * spf;
             let metres = (xy[0] - so_far.xy[0]).hypot(xy[1] - so_far.xy[1]);
-            if metres > MAX_WALKER_SPEED_MPS * seconds {
+            if metres > table.max_speed_mps * seconds {
                 return Err(row_error(
                     line,
                     format!(
                         "walker {id} moves {metres:.3} m in {seconds:.3} s since its row on line {} \
-                         ({:.2} m/s, faster than the {MAX_WALKER_SPEED_MPS} m/s a walker may move)",
+                         ({:.2} m/s, faster than the {} m/s a walker may move: \
+                         `replay.max_speed_mps`)",
                         so_far.line,
-                        metres / seconds
+                        metres / seconds,
+                        table.max_speed_mps
                     ),
                 ));
             }
@@ -505,6 +528,33 @@ impl Recording {
     /// Seconds from the recording's first frame to its last.
     pub fn duration_s(&self) -> f64 {
         self.duration_s
+    }
+
+    /// The most walkers present at one time.
+    pub fn most_present(&self) -> usize {
+        // Arrivals sort before departures at the same second: both are present then.
+        let mut events: Vec<(f64, i8)> = self
+            .walkers
+            .iter()
+            .filter_map(|w| {
+                Some([
+                    (w.samples.first()?.time_s, -1),
+                    (w.samples.last()?.time_s, 1),
+                ])
+            })
+            .flatten()
+            .collect();
+        events.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        let (mut now, mut most) = (0usize, 0usize);
+        for (_, kind) in events {
+            if kind < 0 {
+                now += 1;
+                most = most.max(now);
+            } else {
+                now = now.saturating_sub(1);
+            }
+        }
+        most
     }
 
     /// The walkers present `t_s` seconds after the first frame, by increasing id, with their

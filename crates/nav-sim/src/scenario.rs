@@ -18,6 +18,7 @@ use crate::collision::MovingBodies;
 use crate::config::EnvConfig;
 use crate::crowd_behaviour::CrowdBehaviour;
 pub use crate::crowd_behaviour::MAX_SCENARIO_PEDESTRIANS;
+use crate::replay::{Recording, ReplayError, ReplayTable};
 use crate::ros_map::{MapError, MapFrame, load_ros_map, read_text_bounded};
 use crate::world::StaticWorld;
 use nav_plan::planner::PlannerError;
@@ -106,6 +107,17 @@ struct ScenarioFile {
     pedestrians: Vec<RouteSpec>,
     #[serde(default)]
     crowd: CrowdBehaviour,
+    #[serde(default)]
+    replay: Option<ReplayTable>,
+}
+
+/// A recorded crowd of a scenario: its `[replay]` table and the checked recording.
+#[derive(Debug, Clone)]
+pub struct ReplayScene {
+    /// The table as written.
+    pub table: ReplayTable,
+    /// The recording it names, in the scenario's frame.
+    pub recording: Arc<Recording>,
 }
 
 /// A loaded, validated scenario with its map ready for episodes.
@@ -133,6 +145,9 @@ pub struct Scenario {
     pub routes: Vec<([f32; 2], [f32; 2])>,
     /// How the crowd behaves (the file's `[crowd]` table).
     pub crowd: CrowdBehaviour,
+    /// A recorded crowd in place of the routes (the file's `[replay]` table,
+    /// [`crate::replay`]).
+    pub replay: Option<ReplayScene>,
     /// The map and its precomputed structures.
     pub world: Arc<StaticWorld>,
 }
@@ -239,6 +254,37 @@ impl Scenario {
                 ),
             ));
         }
+        let replay = match &spec.replay {
+            None => None,
+            Some(_) if !spec.pedestrians.is_empty() => {
+                return Err(err(
+                    "replay",
+                    "a scenario has either [[pedestrians]] routes or a [replay] crowd, not both"
+                        .into(),
+                ));
+            }
+            Some(table) => {
+                let recording = table.load(file).map_err(|e| match e {
+                    ReplayError::Field { field, problem, .. } => err(field, problem),
+                    e => err("replay.file", e.to_string()),
+                })?;
+                let most = recording.most_present();
+                if most > MAX_SCENARIO_PEDESTRIANS {
+                    return Err(err(
+                        "replay.file",
+                        format!(
+                            "{}: {most} walkers at one time, more than the limit of \
+                             {MAX_SCENARIO_PEDESTRIANS}",
+                            table.trajectory_path(file).display()
+                        ),
+                    ));
+                }
+                Some(ReplayScene {
+                    table: table.clone(),
+                    recording: Arc::new(recording),
+                })
+            }
+        };
         let map = file.parent().unwrap_or(Path::new("")).join(&spec.map);
         let frame = MapFrame {
             resolution_factor: spec.resolution_factor,
@@ -279,6 +325,7 @@ impl Scenario {
             max_steps: spec.max_steps,
             routes,
             crowd: spec.crowd,
+            replay,
             world: Arc::new(world),
         };
         scenario.validate(config)?;

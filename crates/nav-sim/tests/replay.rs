@@ -28,6 +28,7 @@ fn table(file: &str) -> ReplayTable {
         offset_m: [0.0, 0.0],
         start_s: ReplayStart::AtSeconds(0.0),
         rotate_deg: 0.0,
+        max_speed_mps: nav_sim::replay::MAX_WALKER_SPEED_MPS,
     }
 }
 
@@ -204,6 +205,13 @@ fn broken_rows_name_the_file_the_line_and_the_problem() {
             "walker 1 moves 5.000 m in 1.000 s since its row on line 1 (5.00 m/s, faster than the 3 m/s",
         ),
     ];
+    // A table may allow faster walkers, and then the same file loads.
+    let fast = "1 1 0 0\n1 2 0 0\n2 2 0.1 0\n3 1 3 4\n";
+    let allowed = ReplayTable {
+        max_speed_mps: 5.5,
+        ..table("fast-allowed.txt")
+    };
+    assert_eq!(load(&dir, fast, &allowed).unwrap().walkers().len(), 2);
     for &(name, rows, line, problem) in cases {
         let file = format!("{name}.txt");
         let err = load(&dir, rows, &table(&file)).unwrap_err();
@@ -402,6 +410,18 @@ fn replay_table_errors_name_the_field() {
             "400 must be a finite angle",
         ),
         ("\"walk.txt\"", "\"\"", "file", "is empty"),
+        (
+            "start_s = 1",
+            "start_s = 1\nmax_speed_mps = 11",
+            "max_speed_mps",
+            "11 must be above 0 and at most 10 m/s",
+        ),
+        (
+            "start_s = 1",
+            "start_s = 1\nmax_speed_mps = 0",
+            "max_speed_mps",
+            "0 must be above 0",
+        ),
     ] {
         let t = parse(&GOOD_TABLE.replace(from, to)).unwrap();
         let err = t.load(&scenario).unwrap_err();
@@ -521,4 +541,95 @@ fn mutated_trajectory_files_load_or_name_the_file_never_panic() {
         "{accepted} accepted, {refused} refused"
     );
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A scenario in the open plaza whose `[replay]` table reads `rows` from `walkers.txt`.
+fn plaza_scenario(dir: &Path, rows: &str, table_tail: &str) -> PathBuf {
+    let map = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../maps/open-plaza.yaml");
+    std::fs::write(dir.join("walkers.txt"), rows).unwrap();
+    let file = dir.join("plaza.toml");
+    std::fs::write(
+        &file,
+        format!(
+            "name = \"plaza\"\nmap = \"{}\"\nresolution_factor = 1.0\nmax_steps = 50\n\
+             [robot]\nstart = [3.0, 3.0]\nheading = 0.0\ngoal = [20.0, 3.0]\n\
+             [replay]\nfile = \"walkers.txt\"\nseconds_per_frame = 0.5\n\
+             offset_m = [10.0, 10.0]\n{table_tail}\n",
+            map.display()
+        ),
+    )
+    .unwrap();
+    file
+}
+
+#[test]
+fn a_scenario_replays_its_recording_in_the_environment_walkers_coming_and_going() {
+    use nav_sim::config::EnvConfig;
+    use nav_sim::env::{EnvSource, NavEnv};
+    use nav_sim::scenario::Scenario;
+    use std::sync::Arc;
+
+    let dir = folder();
+    // Walker 1 walks +x at 1 m/s from 0 s to 4 s; walker 2 appears at 1 s and stays to 2 s.
+    let rows = "0 1 0 0\n2 1 1 0\n2 2 5 5\n4 2 5 5\n8 1 4 0\n";
+    let cfg = EnvConfig::default();
+    let scenario = Scenario::load(&plaza_scenario(&dir, rows, "start_s = 0"), &cfg).unwrap();
+    let replay = scenario.replay.as_ref().expect("the [replay] table");
+    assert_eq!(replay.recording.walkers().len(), 2);
+    assert_eq!(replay.recording.most_present(), 2);
+    let mut env = NavEnv::new(cfg.clone(), EnvSource::Scenario(Arc::new(scenario))).unwrap();
+    env.reset(1).unwrap();
+    let at =
+        |env: &NavEnv| -> Vec<[f32; 2]> { env.pedestrians().iter().map(|p| p.position).collect() };
+    assert_eq!(at(&env), vec![[10.0, 10.0]]);
+    // 0.2 s a step: after 5 steps (1 s) walker 1 is 1 m on and walker 2 has come.
+    for _ in 0..5 {
+        env.step([0.0, 0.0]).unwrap();
+    }
+    let now = at(&env);
+    assert_eq!(now.len(), 2, "{now:?}");
+    assert!((now[0][0] - 11.0).abs() < 1e-4 && (now[0][1] - 10.0).abs() < 1e-4);
+    assert_eq!(now[1], [15.0, 15.0]);
+    let p = &env.pedestrians()[0];
+    assert!((p.velocity[0] - 1.0).abs() < 1e-3 && p.velocity[1].abs() < 1e-3);
+    assert!(p.is_robot_blind());
+    // After 2 s walker 2 has gone; after 4 s nobody is left.
+    for _ in 0..6 {
+        env.step([0.0, 0.0]).unwrap();
+    }
+    assert_eq!(at(&env).len(), 1);
+    for _ in 0..10 {
+        env.step([0.0, 0.0]).unwrap();
+    }
+    assert!(at(&env).is_empty());
+    // The scan sees a walker: a lone walker 1 m ahead of the robot.
+    let ahead = "0 7 -6 -7\n100 7 -6 -7\n";
+    let file = plaza_scenario(&dir, ahead, "start_s = \"random\"");
+    let scenario = Scenario::load(&file, &cfg).unwrap();
+    let mut env = NavEnv::new(cfg.clone(), EnvSource::Scenario(Arc::new(scenario))).unwrap();
+    let obs = env.reset(4).unwrap();
+    let beam_ahead = obs.scan.ranges.len() / 2;
+    assert!(
+        obs.scan.ranges[beam_ahead] < 1.0,
+        "{}",
+        obs.scan.ranges[beam_ahead]
+    );
+    // Routes and a replay together are refused, and so is a missing recording.
+    let both = plaza_scenario(
+        &dir,
+        rows,
+        "start_s = 0\n[[pedestrians]]\nstart = [5.0, 5.0]\ngoal = [8.0, 8.0]",
+    );
+    let err = Scenario::load(&both, &cfg).unwrap_err().to_string();
+    assert!(
+        err.contains("`replay`") && err.contains("not both"),
+        "{err}"
+    );
+    let file = plaza_scenario(&dir, rows, "start_s = 0");
+    std::fs::remove_file(dir.join("walkers.txt")).unwrap();
+    let err = Scenario::load(&file, &cfg).unwrap_err().to_string();
+    assert!(
+        err.contains("replay.file") && err.contains("walkers.txt"),
+        "{err}"
+    );
 }

@@ -210,3 +210,40 @@ fn mutated_suites_load_or_name_the_file_never_panic() {
         "{accepted} accepted, {refused} refused"
     );
 }
+
+#[test]
+fn a_crowd_table_scales_the_pedestrians_and_sets_the_crowd_of_every_layout() {
+    let plain = load(TINY).unwrap();
+    // The table may stand after the entries: TOML puts it at the top level either way.
+    let crowd = format!(
+        "{TINY}\n[crowd]\nrobot_blind_share = 1.0\ncrossing_share = 0.5\npedestrian_factor = 2.5\n"
+    );
+    let dense = load(&crowd).unwrap();
+    for (a, b) in plain.layouts.iter().zip(&dense.layouts) {
+        let (n, m) = (a.generated().map.pedestrians, b.generated().map.pedestrians);
+        assert_eq!(m, (n as f32 * 2.5).round() as usize);
+        assert_eq!(b.config.crowd.robot_blind_share, 1.0);
+        assert_eq!(b.config.crowd.crossing_share, 0.5);
+        assert_eq!(a.config.crowd.robot_blind_share, 0.0);
+        assert_eq!(
+            a.generated().map.goal,
+            b.generated().map.goal,
+            "the same layouts"
+        );
+    }
+    for (table, expected) in [
+        (
+            "[crowd]\npedestrian_factor = 6.0",
+            "`crowd.pedestrian_factor` is 6",
+        ),
+        (
+            "[crowd]\npedestrian_factor = nan",
+            "`crowd.pedestrian_factor` is NaN",
+        ),
+        ("[crowd]\nrobot_blind_share = 2.0", "robot_blind_share"),
+        ("[crowd]\ndensity = 2.0", "unknown field `density`"),
+    ] {
+        let e = problem(&format!("{TINY}\n{table}\n"));
+        assert!(e.contains(expected), "{table}: {e}");
+    }
+}
