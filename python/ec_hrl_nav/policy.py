@@ -12,6 +12,7 @@ from . import _native
 
 METHOD_FILES = {
     "ec-hrl": "ec_hrl.policy",
+    "ec-hrl-t": "ec_hrl_t.policy",
     "hrl": "hrl.policy",
     "low-level": "low_level.policy",
     "long": "long.policy",
@@ -119,13 +120,13 @@ class Navigator:
 
     @classmethod
     def from_models(cls, models="models", method="ec-hrl", weights=(0.1,) * 5):
-        """A learned method of ``nav-eval`` from a models folder (``ec-hrl``, ``hrl``,
-        ``low-level`` with ``weights``, ``long``, ``gring``)."""
+        """A learned method of ``nav-eval`` from a models folder (``ec-hrl``, ``ec-hrl-t``,
+        ``hrl``, ``low-level`` with ``weights``, ``long``, ``gring``)."""
         if method not in METHOD_FILES:
             raise ValueError(f"method: {method!r} is not one of {sorted(METHOD_FILES)}")
         models = Path(models)
         path = models / METHOD_FILES[method]
-        if method in ("ec-hrl", "hrl"):
+        if method in ("ec-hrl", "ec-hrl-t", "hrl"):
             return cls.hierarchy(path, models / METHOD_FILES["low-level"])
         if method == "low-level":
             return cls.low_level(path, weights)
@@ -146,21 +147,31 @@ class Navigator:
         """Forgets the run's state; call at the start of every run."""
         self._native.reset()
 
-    def act(self, observation):
-        """``(v, w)`` for an env observation dict (``scan``, ``state``, ``goal``)."""
+    @property
+    def scans(self):
+        """Scans the policies read: above 1 (policies that see motion, ``models/crowds``),
+        ``act`` and ``act_scan`` need the ``odometry`` pose of every scan."""
+        return self._native.scans
+
+    def act(self, observation, odometry=None):
+        """``(v, w)`` for an env observation dict (``scan``, ``state``, ``goal``) and, for
+        policies that read earlier scans, the ``odometry`` pose ``(x, y, heading)`` of the
+        scan; called every 0.2 s, the control period the policies were trained at."""
         scan = np.ascontiguousarray(observation["scan"], dtype=np.float32)
         state = [float(x) for x in observation["state"]]
         goal = [float(x) for x in observation["goal"]]
-        return np.asarray(self._native.act(scan, state, goal), dtype=np.float32)
+        pose = None if odometry is None else [float(x) for x in odometry]
+        return np.asarray(self._native.act(scan, state, goal, pose), dtype=np.float32)
 
     def act_scan(self, ranges, angle_min, angle_increment, range_min, range_max, speed,
-                 turn_rate, goal):
+                 turn_rate, goal, odometry=None):
         """``(v, w)`` for a real sensor's scan, as a ``sensor_msgs/LaserScan`` carries it
         (any beam count, field of view and direction of rotation; NaN = no return, +inf =
         nothing in range, -inf = too close, finite values outside [range_min, range_max]
         invalid), the odometry's ``speed`` (m/s) and ``turn_rate`` (rad/s), and ``goal``
         ``(x, y)`` in the robot frame (m, x forward, y left). The scan is resampled to the
-        policy's layout (``resample_scan``)."""
+        policy's layout (``resample_scan``). Policies that read earlier scans also need the
+        ``odometry`` pose ``(x, y, heading)`` of every scan (``scans`` above 1)."""
         g = [float(x) for x in goal]
         if len(g) != 2:
             raise ValueError(f"goal: expected (x, y) in the robot frame, got {len(g)} numbers")
@@ -169,7 +180,8 @@ class Navigator:
             raise ValueError(f"ranges: expected one scan (1-D), got shape {ranges.shape}")
         action = self._native.act_scan(ranges, float(angle_min), float(angle_increment),
                                        float(range_min), float(range_max), float(speed),
-                                       float(turn_rate), g)
+                                       float(turn_rate), g,
+                                       None if odometry is None else [float(x) for x in odometry])
         return np.asarray(action, dtype=np.float32)
 
     def resample_scan(self, ranges, angle_min, angle_increment, range_min, range_max):

@@ -119,3 +119,25 @@ def test_missing_files_are_value_errors_naming_them():
         Policy(MODELS / "no_such.policy")
     with pytest.raises(ValueError, match="method"):
         Navigator.from_models(MODELS, "teleport")
+
+
+@pytest.mark.parametrize("method", ["low-level", "ec-hrl-t", "ec-hrl", "hrl"])
+def test_policies_that_see_motion_need_the_odometry_of_every_scan(method):
+    navigator = Navigator.from_models(MODELS / "crowds", method)
+    assert navigator.scans == 2
+    assert Navigator.from_models(MODELS, method if method != "ec-hrl-t" else "ec-hrl").scans == 1
+    obs = rollout_observations(3)
+    navigator.reset()
+    with pytest.raises(ValueError, match="odometry"):
+        navigator.act(obs[0])
+    with pytest.raises(ValueError, match="odometry: nan is not finite"):
+        navigator.act(obs[0], odometry=(0.0, float("nan"), 0.0))
+    navigator.reset()
+    first = [navigator.act(o, odometry=(1.0, 2.0, 0.3)) for o in obs]
+    # The same run again gives the same commands: reset forgets the earlier scans.
+    navigator.reset()
+    again = [navigator.act(o, odometry=(1.0, 2.0, 0.3)) for o in obs]
+    assert np.array_equal(np.array(first), np.array(again))
+    assert np.isfinite(np.array(first)).all()
+    # The robot's own reverse limit bounds the commands.
+    assert all(-0.25 - 1e-6 <= a[0] <= 0.5 + 1e-6 for a in first)

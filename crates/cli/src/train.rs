@@ -10,7 +10,7 @@ use bench::protocol::Protocol;
 use bench::runner::EvalConfig;
 use bench::suite::{Suite, evaluate_suite, summarize_suite};
 use clap::Parser;
-use hrl::config::{Stage, TrainConfig};
+use hrl::config::{Stage, TrainConfig, ValidationProtocol};
 use hrl::run::{MetricsRow, RunDir};
 use hrl::train::{Finish, RunClaim, ValidateFn, ValidationScore, train_claimed};
 use hrl::weights::SkillWeights;
@@ -174,8 +174,9 @@ pub fn run(args: TrainArgs) -> Result<Finish> {
 
 /// Scores a policy of the run on the config's validation suite: the mapless method of its
 /// stage (along the A* route, with the run's lookahead and without turning in place, when
-/// the run trains with a route goal), the paper protocol, `validation.runs` runs per layout on fixed episode seeds (the
-/// same episodes at every validation and in every run, so that scores compare).
+/// the run trains with a route goal), under `validation.protocol` (the paper's by default),
+/// `validation.runs` runs per layout on fixed episode seeds (the same episodes at every
+/// validation and in every run, so that scores compare).
 struct SuiteValidator {
     suite: Suite,
     driver: Driver,
@@ -207,7 +208,14 @@ impl SuiteValidator {
             driver: Driver::of_stage(config.stage),
             low_level: config.high_level.low_level_policy.clone(),
             lookahead_m: config.env.route_goal.map(|r| r.lookahead_m),
-            eval: eval_config(config.validation.runs, VALIDATION_SEED, Protocol::Paper),
+            eval: eval_config(
+                config.validation.runs,
+                VALIDATION_SEED,
+                match config.validation.protocol {
+                    ValidationProtocol::Paper => Protocol::Paper,
+                    ValidationProtocol::Strict => Protocol::Strict,
+                },
+            ),
         }))
     }
 

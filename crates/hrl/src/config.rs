@@ -226,6 +226,19 @@ pub struct ValidationConfig {
     pub suite: PathBuf,
     /// Runs per layout of the suite.
     pub runs: usize,
+    /// The crash rule of the validation runs (default the paper's).
+    pub protocol: ValidationProtocol,
+}
+
+/// The crash rule of validation runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ValidationProtocol {
+    /// A crash puts the robot back and the run goes on (the paper's tables).
+    #[default]
+    Paper,
+    /// The first crash ends the run, as it ends a real robot's.
+    Strict,
 }
 
 impl Default for ValidationConfig {
@@ -234,6 +247,7 @@ impl Default for ValidationConfig {
             every: 0,
             suite: PathBuf::new(),
             runs: 1,
+            protocol: ValidationProtocol::default(),
         }
     }
 }
@@ -445,6 +459,17 @@ mod tests {
         let err = config("low_level", true, 1).unwrap_err().to_string();
         assert!(err.contains("env.scan_history"), "{err}");
         assert_eq!("ec_hrl_t".parse::<Stage>(), Ok(Stage::EcHrlT));
+        let strict = TrainConfig::from_toml_str(
+            "stage = \"low_level\"\nsteps = 1\n[validation]\nprotocol = \"strict\"\n",
+        )
+        .unwrap();
+        assert_eq!(strict.validation.protocol, ValidationProtocol::Strict);
+        assert!(
+            TrainConfig::from_toml_str(
+                "stage = \"low_level\"\nsteps = 1\n[validation]\nprotocol = \"lax\"\n"
+            )
+            .is_err()
+        );
         assert!(Stage::EcHrlT.is_high_level());
     }
 

@@ -57,6 +57,67 @@ pub struct Observation {
     pub history: Vec<PastScan>,
 }
 
+/// The earlier scans an observation carries, newest first, each with the odometry pose it
+/// was taken at: what a simulator or a robot's driver keeps between two steps.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ScanHistory {
+    /// Earlier scans kept.
+    earlier: usize,
+    /// Seconds between two scans.
+    dt: f32,
+    /// The scans and their poses, newest first.
+    past: VecDeque<(Vec<f32>, [f32; 3])>,
+}
+
+impl ScanHistory {
+    /// A history for observations of `scans` scans (the current one and `scans - 1`
+    /// earlier ones), taken `dt` seconds apart.
+    pub fn new(scans: usize, dt: f32) -> Self {
+        let earlier = scans.saturating_sub(1);
+        Self {
+            earlier,
+            dt,
+            past: VecDeque::with_capacity(earlier),
+        }
+    }
+
+    /// Whether it holds no scan yet (before the first [`ScanHistory::restart`]).
+    pub fn is_empty(&self) -> bool {
+        self.past.is_empty()
+    }
+
+    /// Starts over at `ranges` taken at `pose`: every earlier scan is a copy of it, as if the
+    /// robot had stood there.
+    pub fn restart(&mut self, ranges: &[f32], pose: [f32; 3]) {
+        self.past.clear();
+        self.past
+            .extend((0..self.earlier).map(|_| (ranges.to_vec(), pose)));
+    }
+
+    /// `ranges`, taken at `pose`, becomes the newest earlier scan; the oldest drops out.
+    pub fn push(&mut self, ranges: &[f32], pose: [f32; 3]) {
+        if let Some(mut oldest) = self.past.pop_back() {
+            oldest.0.clear();
+            oldest.0.extend_from_slice(ranges);
+            oldest.1 = pose;
+            self.past.push_front(oldest);
+        }
+    }
+
+    /// The earlier scans as an [`Observation`] holds them.
+    pub fn past_scans(&self) -> Vec<PastScan> {
+        self.past
+            .iter()
+            .zip(1..)
+            .map(|((ranges, odometry), age)| PastScan {
+                ranges: ranges.clone(),
+                odometry: *odometry,
+                age_s: self.dt * age as f32,
+            })
+            .collect()
+    }
+}
+
 /// An earlier scan of an [`Observation`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct PastScan {
@@ -179,10 +240,8 @@ struct Episode {
     static_ranges: Vec<f32>,
     static_pose: Option<[f32; 3]>,
     scan: LaserScan,
-    /// Earlier scans and their poses, newest first ([`Observation::history`]).
-    past: VecDeque<(Vec<f32>, [f32; 3])>,
-    /// Seconds between two scans (the control period).
-    dt: f32,
+    /// Earlier scans and their poses ([`Observation::history`]).
+    past: ScanHistory,
     done: bool,
     /// With a route goal ([`EnvConfig::route_goal`]): the route being followed.
     follower: Option<RouteFollower>,
@@ -332,8 +391,7 @@ impl NavEnv {
             static_ranges: vec![cfg.lidar.range_max; cfg.lidar.beams],
             static_pose: None,
             scan: LaserScan::empty(cfg.lidar.beams, cfg.lidar.range_max),
-            past: VecDeque::with_capacity(cfg.scan_history),
-            dt: cfg.dt,
+            past: ScanHistory::new(cfg.scan_history, cfg.dt),
             done: false,
             follower: None,
             goal_input: [0.0; 2],
@@ -359,11 +417,7 @@ impl NavEnv {
         }
         episode.update_goal_input();
         episode.sense(&self.beams, cfg.lidar.range_max);
-        for _ in 1..cfg.scan_history {
-            episode
-                .past
-                .push_back((episode.scan.ranges.clone(), episode.pose));
-        }
+        episode.past.restart(&episode.scan.ranges, episode.pose);
         let obs = episode.observation();
         self.episode = Some(episode);
         Ok(obs)
@@ -532,12 +586,7 @@ impl Episode {
     /// Moves the current scan into the history before the next one is cast; the oldest
     /// drops out.
     fn remember_scan(&mut self) {
-        if let Some(mut oldest) = self.past.pop_back() {
-            let (ranges, pose) = &mut oldest;
-            ranges.copy_from_slice(&self.scan.ranges);
-            *pose = self.pose_at_scan();
-            self.past.push_front(oldest);
-        }
+        self.past.push(&self.scan.ranges, self.pose_at_scan());
     }
 
     /// The pose the current scan was cast from.
@@ -551,16 +600,7 @@ impl Episode {
             velocity: self.velocity,
             goal: self.goal_input,
             odometry: self.pose_at_scan(),
-            history: self
-                .past
-                .iter()
-                .zip(1..)
-                .map(|((ranges, odometry), age)| PastScan {
-                    ranges: ranges.clone(),
-                    odometry: *odometry,
-                    age_s: self.dt * age as f32,
-                })
-                .collect(),
+            history: self.past.past_scans(),
         }
     }
 

@@ -10,7 +10,7 @@ use hrl::config::TrainConfig;
 use hrl::controller::{BaselineController, LowLevelController, Navigator};
 use hrl::model::ModelCard;
 use hrl::weights::{SkillWeights, WEIGHT_COUNT};
-use nav_sim::env::Observation;
+use nav_sim::env::{Observation, ScanHistory};
 use nav_sim::lidar::LaserScan;
 use numpy::{PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::prelude::*;
@@ -179,9 +179,61 @@ pub struct NativeNavigator {
     driver: Driver,
     beams: usize,
     range_max: f32,
+    /// Scans its policies read (`ObservationConfig::scans_needed`, the most of its cards).
+    scans: usize,
+    /// The run's earlier scans and odometry, for policies that read more than one scan.
+    history: ScanHistory,
 }
 
+/// Seconds between two actions of a navigator: the control period the policies were
+/// trained at (`EnvConfig::dt`).
+const CONTROL_PERIOD_S: f32 = 0.2;
+
 impl NativeNavigator {
+    /// A navigator driving with `driver`, whose policies read `beams` ranges trained at
+    /// `range_max` and `scans` scans.
+    fn new(driver: Driver, beams: usize, range_max: f32, scans: usize) -> Self {
+        Self {
+            driver,
+            beams,
+            range_max,
+            scans,
+            history: ScanHistory::new(scans, CONTROL_PERIOD_S),
+        }
+    }
+
+    /// The observation of `ranges`, `state` and `goal` with the run's earlier scans, which
+    /// the scan joins, taken at `odometry` (needed by a policy that reads more than one
+    /// scan).
+    fn observe(
+        &mut self,
+        ranges: Vec<f32>,
+        state: [f32; 2],
+        goal: [f32; 2],
+        odometry: Option<[f32; 3]>,
+    ) -> PyResult<Observation> {
+        let mut obs = observation(ranges, self.range_max, state, goal);
+        if self.scans > 1 {
+            let pose = odometry.ok_or_else(|| {
+                value_error(format!(
+                    "odometry: this navigator's policies read {} scans and the robot's motion \
+                     between them: pass odometry=(x, y, heading) with every scan",
+                    self.scans
+                ))
+            })?;
+            if let Some(x) = pose.iter().find(|x| !x.is_finite()) {
+                return Err(value_error(format!("odometry: {x} is not finite")));
+            }
+            if self.history.is_empty() {
+                self.history.restart(&obs.scan.ranges, pose);
+            }
+            obs.odometry = pose;
+            obs.history = self.history.past_scans();
+            self.history.push(&obs.scan.ranges, pose);
+        }
+        Ok(obs)
+    }
+
     fn act_on(&mut self, py: Python<'_>, obs: Observation) -> PyResult<[f32; 2]> {
         let driver = &mut self.driver;
         py.detach(|| match driver {
@@ -227,12 +279,18 @@ impl NativeNavigator {
     #[staticmethod]
     fn hierarchy(high: PathBuf, low: PathBuf) -> PyResult<Self> {
         let (card, range_max) = card_and_range(&low)?;
+        let high_card = ModelCard::load_beside(&high).map_err(value_error)?;
         let navigator = Navigator::load_hierarchy(&high, &low, &device()?).map_err(value_error)?;
-        Ok(Self {
-            driver: Driver::Hierarchy(Box::new(navigator)),
-            beams: card.beams,
+        let scans = card
+            .observation
+            .scans_needed()
+            .max(high_card.observation.scans_needed());
+        Ok(Self::new(
+            Driver::Hierarchy(Box::new(navigator)),
+            card.beams,
             range_max,
-        })
+            scans,
+        ))
     }
 
     /// The low level alone under fixed skill weights (each clipped to `[0, 0.2]`).
@@ -240,14 +298,12 @@ impl NativeNavigator {
     fn low_level(low: PathBuf, weights: [f32; WEIGHT_COUNT]) -> PyResult<Self> {
         let (card, range_max) = card_and_range(&low)?;
         let controller = LowLevelController::load(&low, &device()?).map_err(value_error)?;
-        Ok(Self {
-            driver: Driver::Hierarchy(Box::new(Navigator::with_fixed_weights(
-                controller,
-                SkillWeights::clamped(weights),
-            ))),
-            beams: card.beams,
-            range_max,
-        })
+        let driver = Driver::Hierarchy(Box::new(Navigator::with_fixed_weights(
+            controller,
+            SkillWeights::clamped(weights),
+        )));
+        let scans = card.observation.scans_needed();
+        Ok(Self::new(driver, card.beams, range_max, scans))
     }
 
     /// A flat baseline (LONG or GRING).
@@ -255,11 +311,13 @@ impl NativeNavigator {
     fn baseline(path: PathBuf) -> PyResult<Self> {
         let (card, range_max) = card_and_range(&path)?;
         let controller = BaselineController::load(&path, &device()?).map_err(value_error)?;
-        Ok(Self {
-            driver: Driver::Baseline(controller),
-            beams: card.beams,
+        // LONG and GRING keep their own stack of scans.
+        Ok(Self::new(
+            Driver::Baseline(controller),
+            card.beams,
             range_max,
-        })
+            1,
+        ))
     }
 
     /// Beams of the scan the policies read.
@@ -283,8 +341,16 @@ impl NativeNavigator {
         }
     }
 
+    /// Scans its policies read: above 1, `act` and `act_scan` need the odometry pose of
+    /// every scan.
+    #[getter]
+    fn scans(&self) -> usize {
+        self.scans
+    }
+
     /// Forgets the run's state (hold counter, scan history): call at the start of a run.
     fn reset(&mut self) {
+        self.history = ScanHistory::new(self.scans, CONTROL_PERIOD_S);
         match &mut self.driver {
             Driver::Hierarchy(n) => n.reset(),
             Driver::Baseline(b) => b.reset(),
@@ -292,13 +358,17 @@ impl NativeNavigator {
     }
 
     /// `(v, w)` for a simulator-layout observation: `beams` ranges over the full turn from
-    /// `-pi`, the applied `(v, w)`, the goal `(distance, angle)` in the robot frame.
+    /// `-pi`, the applied `(v, w)`, the goal `(distance, angle)` in the robot frame, and
+    /// (for policies that read earlier scans) the odometry pose `(x, y, heading)` of the
+    /// scan; called every 0.2 s, the control period the policies were trained at.
+    #[pyo3(signature = (scan, state, goal, odometry = None))]
     fn act(
         &mut self,
         py: Python<'_>,
         scan: PyReadonlyArray1<'_, f32>,
         state: [f32; 2],
         goal: [f32; 2],
+        odometry: Option<[f32; 3]>,
     ) -> PyResult<[f32; 2]> {
         let ranges = scan.as_slice().map_err(value_error)?.to_vec();
         if ranges.len() != self.beams {
@@ -308,14 +378,16 @@ impl NativeNavigator {
                 self.beams
             )));
         }
-        let obs = observation(ranges, self.range_max, state, goal);
+        let obs = self.observe(ranges, state, goal, odometry)?;
         self.act_on(py, obs)
     }
 
     /// `(v, w)` for a real sensor's scan (any beams and field of view, resampled to the
-    /// policy's layout), the odometry's speed and turn rate, and the goal `(x, y)` in the
-    /// robot frame (m, x forward, y left).
+    /// policy's layout), the odometry's speed and turn rate, the goal `(x, y)` in the
+    /// robot frame (m, x forward, y left) and, for policies that read earlier scans, the
+    /// odometry pose `(x, y, heading)` of the scan.
     #[allow(clippy::too_many_arguments)]
+    #[pyo3(signature = (ranges, angle_min, angle_increment, range_min, range_max, speed, turn_rate, goal, odometry = None))]
     fn act_scan(
         &mut self,
         py: Python<'_>,
@@ -327,6 +399,7 @@ impl NativeNavigator {
         speed: f32,
         turn_rate: f32,
         goal: [f32; 2],
+        odometry: Option<[f32; 3]>,
     ) -> PyResult<[f32; 2]> {
         for (name, x) in [
             ("speed", speed),
@@ -346,7 +419,7 @@ impl NativeNavigator {
             range_max,
         )?;
         let goal = [goal[0].hypot(goal[1]), goal[1].atan2(goal[0])];
-        let obs = observation(resampled, self.range_max, [speed, turn_rate], goal);
+        let obs = self.observe(resampled, [speed, turn_rate], goal, odometry)?;
         self.act_on(py, obs)
     }
 
