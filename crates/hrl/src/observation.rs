@@ -9,7 +9,8 @@
 //! - `history` (with `scan_history = k > 1`): the `k - 1` earlier scans of the observation,
 //!   newest first, each normalised and pooled as the scan (LONG stacks 3 scans this way).
 //! - `ec` (EC-HRL high levels only, Fig. 3's EC module): the 72 features of `ec-metrics`
-//!   (36 directions, neighbourhood 7) on the raw scan, through their own MLP branch.
+//!   (36 directions, neighbourhood 7) on the raw scan (clipped at `ec_clip` when set),
+//!   through their own MLP branch.
 //! - `temporal` (with `temporal = true`, any level; beyond the paper): the 72 temporal
 //!   features of `ec-metrics` between the previous scan and this one, the robot's motion
 //!   between them taken from the odometry (motion rates divided by their 5 m/s cap, so
@@ -57,6 +58,12 @@ pub struct ObservationConfig {
     pub ec_directions: usize,
     /// EC neighbourhood size |N_i| (Table I: 7).
     pub ec_neighbourhood: usize,
+    /// EC features above this are clipped to it (default none: the paper's features as
+    /// they are). Ranges near 0, as a pedestrian standing on the sensor gives, make the
+    /// variation rate reach 1e8, beyond half precision (the replay buffer's default
+    /// storage) and any useful input scale.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ec_clip: Option<f32>,
     /// Goal distances beyond this many metres look the same (default 25 m).
     pub goal_distance_clip: f32,
     /// Scans the networks see: the current one and `scan_history - 1` earlier ones
@@ -80,6 +87,7 @@ impl Default for ObservationConfig {
             ec_hidden: vec![64],
             ec_directions: 36,
             ec_neighbourhood: 7,
+            ec_clip: None,
             goal_distance_clip: 25.0,
             scan_history: 1,
             temporal: false,
@@ -137,6 +145,11 @@ impl ObservationEncoder {
                 "scan_sectors",
                 format!("must lie in 1..={beams} (the scan's beams)"),
             ));
+        }
+        if let Some(clip) = config.ec_clip
+            && !(clip.is_finite() && clip > 0.0)
+        {
+            return Err(bad("ec_clip", format!("{clip} must be a finite number > 0")));
         }
         if !(config.goal_distance_clip.is_finite() && config.goal_distance_clip > 0.0) {
             return Err(bad(
@@ -339,6 +352,11 @@ impl ObservationEncoder {
             };
             features_from_scan(&view, &self.ec, &mut out[start..])
                 .map_err(|e| HrlError::Input(format!("EC features: {e}")))?;
+            if let Some(clip) = self.config.ec_clip {
+                for x in &mut out[start..] {
+                    *x = x.min(clip);
+                }
+            }
         }
         if self.config.temporal {
             let previous = &obs.history[0];
@@ -670,6 +688,36 @@ pub(crate) mod tests {
             ..ObservationConfig::default()
         };
         assert!(ObservationEncoder::new(&bad, Level::Low, RobotLimits::default(), 512).is_err());
+    }
+
+    #[test]
+    fn ec_clip_bounds_the_features_of_a_scan_near_zero_and_is_off_by_default() {
+        let ranges: Vec<f32> = (0..512)
+            .map(|i| if i % 7 == 0 { 1e-7 } else if i % 11 == 3 { 0.04 } else { 0.0 })
+            .collect();
+        let obs = observation(ranges);
+        let features = |config: &ObservationConfig| {
+            let mut out = Vec::new();
+            ObservationEncoder::new(config, Level::HighEc, RobotLimits::default(), 512)
+                .unwrap()
+                .encode_into(&obs, None, &mut out)
+                .unwrap();
+            out[512..512 + 72].to_vec()
+        };
+        let raw = features(&ObservationConfig::default());
+        assert!(raw.iter().any(|&x| x > 1e6), "{raw:?}");
+        let clipped = features(&ObservationConfig {
+            ec_clip: Some(100.0),
+            ..ObservationConfig::default()
+        });
+        for (c, r) in clipped.iter().zip(&raw) {
+            assert_eq!(*c, r.min(100.0));
+        }
+        let bad = ObservationConfig {
+            ec_clip: Some(f32::NAN),
+            ..ObservationConfig::default()
+        };
+        assert!(ObservationEncoder::new(&bad, Level::HighEc, RobotLimits::default(), 512).is_err());
     }
 
     #[test]
