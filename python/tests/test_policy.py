@@ -130,7 +130,7 @@ def test_policies_that_see_motion_need_the_odometry_of_every_scan(method):
     navigator.reset()
     with pytest.raises(ValueError, match="odometry"):
         navigator.act(obs[0])
-    with pytest.raises(ValueError, match="odometry: nan is not finite"):
+    with pytest.raises(ValueError, match="odometry: NaN is not finite"):
         navigator.act(obs[0], odometry=(0.0, float("nan"), 0.0))
     navigator.reset()
     first = [navigator.act(o, odometry=(1.0, 2.0, 0.3)) for o in obs]

@@ -149,7 +149,10 @@ impl ObservationEncoder {
         if let Some(clip) = config.ec_clip
             && !(clip.is_finite() && clip > 0.0)
         {
-            return Err(bad("ec_clip", format!("{clip} must be a finite number > 0")));
+            return Err(bad(
+                "ec_clip",
+                format!("{clip} must be a finite number > 0"),
+            ));
         }
         if !(config.goal_distance_clip.is_finite() && config.goal_distance_clip > 0.0) {
             return Err(bad(
@@ -693,7 +696,15 @@ pub(crate) mod tests {
     #[test]
     fn ec_clip_bounds_the_features_of_a_scan_near_zero_and_is_off_by_default() {
         let ranges: Vec<f32> = (0..512)
-            .map(|i| if i % 7 == 0 { 1e-7 } else if i % 11 == 3 { 0.04 } else { 0.0 })
+            .map(|i| {
+                if i % 7 == 0 {
+                    1e-7
+                } else if i % 11 == 3 {
+                    0.04
+                } else {
+                    0.0
+                }
+            })
             .collect();
         let obs = observation(ranges);
         let features = |config: &ObservationConfig| {
