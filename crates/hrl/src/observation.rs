@@ -344,15 +344,15 @@ impl ObservationEncoder {
         for past in &obs.history[..self.config.scan_history - 1] {
             normalised(&past.ranges, out);
         }
+        let view = ScanView {
+            ranges: &scan.ranges,
+            angle_min: scan.angle_min,
+            angle_increment: scan.angle_increment,
+            range_max: scan.range_max,
+        };
         if self.level == Level::HighEc {
             let start = out.len();
             out.resize(start + self.ec.feature_len(), 0.0);
-            let view = ScanView {
-                ranges: &scan.ranges,
-                angle_min: scan.angle_min,
-                angle_increment: scan.angle_increment,
-                range_max: scan.range_max,
-            };
             features_from_scan(&view, &self.ec, &mut out[start..])
                 .map_err(|e| HrlError::Input(format!("EC features: {e}")))?;
             if let Some(clip) = self.config.ec_clip {
@@ -365,12 +365,6 @@ impl ObservationEncoder {
             let previous = &obs.history[0];
             let start = out.len();
             out.resize(start + self.ec.feature_len(), 0.0);
-            let view = ScanView {
-                ranges: &scan.ranges,
-                angle_min: scan.angle_min,
-                angle_increment: scan.angle_increment,
-                range_max: scan.range_max,
-            };
             let motion = EgoMotion::between_poses(previous.odometry, obs.odometry, previous.age_s);
             let temporal = TemporalConfig::new(
                 self.ec,
@@ -607,11 +601,24 @@ pub(crate) mod tests {
             .unwrap_err()
             .to_string();
         assert!(err.contains("observation.scan_sectors"), "{err}");
-        let bad = ObservationConfig {
-            ec_neighbourhood: 6,
-            ..ObservationConfig::default()
-        };
-        assert!(ObservationEncoder::new(&bad, Level::HighEc, RobotLimits::default(), 512).is_err());
+        let bad_configs = [
+            ObservationConfig {
+                ec_neighbourhood: 6,
+                ..ObservationConfig::default()
+            },
+            ObservationConfig {
+                scan_history: 0,
+                ..ObservationConfig::default()
+            },
+            ObservationConfig {
+                ec_clip: Some(f32::NAN),
+                ..ObservationConfig::default()
+            },
+        ];
+        for bad in bad_configs {
+            let made = ObservationEncoder::new(&bad, Level::HighEc, RobotLimits::default(), 512);
+            assert!(made.is_err(), "{bad:?}");
+        }
     }
 
     /// `obs` with one earlier scan `previous`, taken `age_s` earlier at `odometry`.
@@ -686,11 +693,6 @@ pub(crate) mod tests {
             .unwrap_err()
             .to_string();
         assert!(err.contains("scan_history"), "{err}");
-        let bad = ObservationConfig {
-            scan_history: 0,
-            ..ObservationConfig::default()
-        };
-        assert!(ObservationEncoder::new(&bad, Level::Low, RobotLimits::default(), 512).is_err());
     }
 
     #[test]
@@ -724,11 +726,6 @@ pub(crate) mod tests {
         for (c, r) in clipped.iter().zip(&raw) {
             assert_eq!(*c, r.min(100.0));
         }
-        let bad = ObservationConfig {
-            ec_clip: Some(f32::NAN),
-            ..ObservationConfig::default()
-        };
-        assert!(ObservationEncoder::new(&bad, Level::HighEc, RobotLimits::default(), 512).is_err());
     }
 
     #[test]
