@@ -78,7 +78,7 @@ enum WeightSource {
     Fixed,
     /// A high-level policy (EC-HRL or HRL) re-deciding every `hold` steps.
     HighLevel {
-        encoder: ObservationEncoder,
+        encoder: Box<ObservationEncoder>,
         policy: Arc<Policy>,
         hold: usize,
     },
@@ -142,7 +142,7 @@ impl Navigator {
         Self {
             low,
             source: WeightSource::HighLevel {
-                encoder,
+                encoder: Box::new(encoder),
                 policy,
                 hold: hold.max(1),
             },

@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
-use nav_sim::config::RobotLimits;
+use nav_sim::config::{MAX_SCAN_HISTORY, RobotLimits};
 use serde::{Deserialize, Serialize};
 
 use sac::Policy;
@@ -11,7 +11,7 @@ use sac::Policy;
 use crate::baseline::BaselineEncoder;
 use crate::config::{Stage, StageKind};
 use crate::error::HrlError;
-use crate::observation::{Level, MAX_SCAN_HISTORY, ObservationConfig, ObservationEncoder};
+use crate::observation::{Level, ObservationConfig, ObservationEncoder};
 use crate::weights::{WEIGHT_COUNT, WEIGHT_MAX};
 use nav_sim::lidar::MAX_BEAMS;
 

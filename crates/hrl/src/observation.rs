@@ -25,7 +25,7 @@
 use ec_metrics::{
     EcConfig, EgoMotion, ScanView, TemporalConfig, features_from_scan, temporal_features,
 };
-use nav_sim::config::RobotLimits;
+use nav_sim::config::{MAX_SCAN_HISTORY, RobotLimits};
 use nav_sim::env::Observation;
 use sac::{ConvLayer, EncoderConfig, ObsLayout, Pool, Segment};
 use serde::{Deserialize, Serialize};
@@ -74,9 +74,6 @@ pub struct ObservationConfig {
     pub temporal: bool,
 }
 
-/// Most scans an encoder stacks ([`ObservationConfig::scan_history`]).
-pub const MAX_SCAN_HISTORY: usize = nav_sim::config::MAX_SCAN_HISTORY;
-
 impl Default for ObservationConfig {
     fn default() -> Self {
         Self {
@@ -121,8 +118,12 @@ pub struct ObservationEncoder {
     config: ObservationConfig,
     level: Level,
     ec: EcConfig,
+    /// The settings of the temporal segment (its directions are the EC segment's).
+    temporal: TemporalConfig,
     limits: RobotLimits,
     beams: usize,
+    /// Where the state segment starts in an encoded observation.
+    state_start: usize,
 }
 
 impl ObservationEncoder {
@@ -198,13 +199,29 @@ impl ObservationEncoder {
                 format!("must be at most {beams} (the scan's beams)"),
             ));
         }
-        Ok(Self {
+        let temporal = TemporalConfig::new(
+            ec,
+            TemporalConfig::DEFAULT_MAX_SPEED,
+            TemporalConfig::DEFAULT_MOVING_THRESHOLD,
+        )
+        .map_err(|e| bad("temporal", e.to_string()))?;
+        let mut encoder = Self {
             config: config.clone(),
             level,
             ec,
+            temporal,
             limits,
             beams,
-        })
+            state_start: 0,
+        };
+        encoder.state_start = encoder
+            .layout()
+            .segments
+            .iter()
+            .take_while(|s| s.name != "state")
+            .map(|s| s.len)
+            .sum();
+        Ok(encoder)
     }
 
     /// The level this encoder serves.
@@ -366,19 +383,13 @@ impl ObservationEncoder {
             let start = out.len();
             out.resize(start + self.ec.feature_len(), 0.0);
             let motion = EgoMotion::between_poses(previous.odometry, obs.odometry, previous.age_s);
-            let temporal = TemporalConfig::new(
-                self.ec,
-                TemporalConfig::DEFAULT_MAX_SPEED,
-                TemporalConfig::DEFAULT_MOVING_THRESHOLD,
-            )
-            .map_err(|e| HrlError::Input(format!("temporal features: {e}")))?;
             let mut predicted = vec![0.0; self.beams];
             let features = &mut out[start..];
             temporal_features(
                 &previous.ranges,
                 &view,
                 &motion,
-                &temporal,
+                &self.temporal,
                 &mut predicted,
                 features,
             )
@@ -415,14 +426,7 @@ impl ObservationEncoder {
             )));
         }
         // Every segment before the state, then (v, w) before the goal entries.
-        let layout = self.layout();
-        let before_state: usize = layout
-            .segments
-            .iter()
-            .take_while(|s| s.name != "state")
-            .map(|s| s.len)
-            .sum();
-        let start = before_state + 2;
+        let start = self.state_start + 2;
         encoded[start..start + 3]
             .copy_from_slice(&goal_features(goal, self.config.goal_distance_clip));
         Ok(())
