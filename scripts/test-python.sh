@@ -18,6 +18,9 @@ trap 'rm -rf "$wheels"' EXIT
 # binaries and `cargo test --workspace --release` (crates/workspace-hack).
 (cd python && "$venv/bin/maturin" build --release --quiet --out "$wheels")
 "$venv/bin/python" -m pip install --quiet --force-reinstall --no-deps "$wheels"/*.whl
+# test_package.py installs this wheel into a fresh environment without a Rust toolchain.
+EC_HRL_NAV_WHEEL="$(ls "$wheels"/*.whl)"
+export EC_HRL_NAV_WHEEL
 export RAY_USAGE_STATS_ENABLED=0
 # Run from outside the source folder so that the installed package, not python/ec_hrl_nav,
 # is what the tests import.

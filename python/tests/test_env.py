@@ -36,17 +36,6 @@ def test_registered_id_makes_the_default_env():
     assert obs["scan"].shape == (512,)
 
 
-def test_gymnasium_finds_the_env_without_an_import(tmp_path):
-    # A fresh interpreter that imports Gymnasium alone: the module-qualified id imports the
-    # package, which registers the env.
-    code = ("import sys, gymnasium; env = gymnasium.make('ec_hrl_nav:EcHrlNav-v0'); "
-            "env.reset(seed=0); "
-            "print('ec_hrl_nav' in sys.modules, env.spec.kwargs['config']['crash'])")
-    done = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True,
-                          text=True, check=True)
-    assert done.stdout.split() == ["True", "end_episode"]
-
-
 def test_the_registered_env_ends_an_episode_at_its_first_crash():
     env = gym.make("EcHrlNav-v0")
     env.reset(seed=4)
@@ -214,12 +203,31 @@ def test_rgb_frames_show_the_robot():
     (dict(weights=[0.1, 0.1]), "weights"),
     (dict(config={"max_stepz": 3}), "max_stepz"),
     (dict(config={"dt": -1.0}), "dt"),
-    (dict(scenario="no/such/scenario.toml"), "no/such/scenario.toml"),
-    (dict(render_mode="human"), "render_mode"),
+    (dict(render_mode="movie"), "render_mode"),
+    (dict(pixels_per_metre=0.0), "pixels_per_metre"),
 ])
 def test_bad_arguments_are_value_errors_naming_the_problem(kwargs, message):
     with pytest.raises(ValueError, match=message):
         NavEnv(**kwargs)
+
+
+def test_human_rendering_without_a_display_warns_once_and_shows_nothing(monkeypatch):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    env = NavEnv(scenario=CORRIDOR, render_mode="human")
+    with pytest.warns(UserWarning, match="render_mode='human': .*no frames are shown"):
+        env.reset(seed=0)
+    env.step(np.float32([0.3, 0.0]))
+    assert env.render() is None
+    env.close()
+
+
+def test_a_missing_scenario_says_where_it_looked_and_what_is_shipped():
+    with pytest.raises(FileNotFoundError, match=r"scenario: 'no/such/scenario.toml' is neither.*"
+                                                r"shipped: corridor, corridor-nonreactive, mall"):
+        NavEnv(scenario="no/such/scenario.toml")
+    with pytest.raises(FileNotFoundError, match="config: no settings file"):
+        NavEnv(config="no/such/settings.toml")
 
 
 def test_bad_actions_are_value_errors():

@@ -1,12 +1,14 @@
 """The shipped policies: Rust actions, the numpy forward pass of the exported weights, the
 hierarchy as one object, and a real sensor's scan."""
 
+import json
 import math
+import subprocess
 
 import numpy as np
 import pytest
 
-from conftest import CORRIDOR, MODELS
+from conftest import CORRIDOR, MODELS, ROOT, release_build
 from ec_hrl_nav import NavEnv, Navigator, NumpyPolicy, Policy
 
 STAGES = ["low_level", "ec_hrl", "hrl", "long", "gring"]
@@ -58,7 +60,7 @@ def test_exported_files_name_their_format(tmp_path):
 
 
 def test_the_hierarchy_is_the_high_level_choosing_the_low_levels_weights():
-    navigator = Navigator.from_models(MODELS, "ec-hrl")
+    navigator = Navigator.from_models("ec-hrl", MODELS)
     high = Policy(MODELS / "ec_hrl.policy")
     low = Policy(MODELS / "low_level.policy")
     navigator.reset()
@@ -72,7 +74,7 @@ def test_the_hierarchy_is_the_high_level_choosing_the_low_levels_weights():
 
 @pytest.mark.parametrize("method", ["ec-hrl", "hrl", "low-level", "long", "gring"])
 def test_every_method_drives_from_observations_and_from_a_sensor_scan(method):
-    navigator = Navigator.from_models(MODELS, method)
+    navigator = Navigator.from_models(method, MODELS)
     obs = rollout_observations(3)[-1]
     navigator.reset()
     a = navigator.act(obs)
@@ -87,7 +89,7 @@ def test_every_method_drives_from_observations_and_from_a_sensor_scan(method):
 
 
 def test_a_ros_style_scan_is_resampled_with_invalid_returns_handled():
-    navigator = Navigator.from_models(MODELS, "ec-hrl")
+    navigator = Navigator.from_models("ec-hrl", MODELS)
     # A 270-degree, 1081-beam sensor (a typical 2-D safety LiDAR), clockwise, with every
     # kind of invalid return.
     n, span = 1081, 1.5 * math.pi
@@ -114,23 +116,34 @@ def test_a_ros_style_scan_is_resampled_with_invalid_returns_handled():
         navigator.act({"scan": np.ones(100, np.float32), "state": [0, 0], "goal": [1, 0]})
 
 
-def test_missing_files_are_value_errors_naming_them():
-    with pytest.raises(ValueError, match="no_such.policy"):
+def test_missing_files_and_bad_arguments_are_errors_naming_them():
+    with pytest.raises(FileNotFoundError, match="no_such.policy"):
         Policy(MODELS / "no_such.policy")
     with pytest.raises(ValueError, match="method"):
-        Navigator.from_models(MODELS, "teleport")
+        Navigator.from_models("teleport", MODELS)
+    with pytest.raises(FileNotFoundError, match="models: 'nowhere'.*shipped: default, "):
+        Navigator.from_models("ec-hrl", "nowhere")
+    navigator = Navigator.from_models("ec-hrl", MODELS)
+    obs = rollout_observations(1)[0]
+    with pytest.raises(ValueError, match="goal: nan is not finite"):
+        navigator.act({**obs, "goal": [float("nan"), 0.0]})
+    with pytest.raises(ValueError, match="ranges: a scan needs at least 2 beams"):
+        navigator.act_scan([1.0], 0.0, 0.1, 0.05, 30.0, 0.0, 0.0, (1.0, 0.0))
+    with pytest.raises(ValueError, match="goal: expected 2 numbers"):
+        navigator.act_scan([1.0, 2.0], 0.0, 0.1, 0.05, 30.0, 0.0, 0.0, (1.0,))
 
 
 @pytest.mark.parametrize("method", ["low-level", "ec-hrl-t", "ec-hrl", "hrl"])
 def test_policies_that_see_motion_need_the_odometry_of_every_scan(method):
-    navigator = Navigator.from_models(MODELS / "crowds", method)
+    navigator = Navigator.from_models(method, MODELS / "crowds")
     assert navigator.scans == 2
-    assert Navigator.from_models(MODELS, method if method != "ec-hrl-t" else "ec-hrl").scans == 1
+    reactive = method if method != "ec-hrl-t" else "ec-hrl"
+    assert Navigator.from_models(reactive, MODELS).scans == 1
     obs = rollout_observations(3)
     navigator.reset()
     with pytest.raises(ValueError, match="odometry"):
         navigator.act(obs[0])
-    with pytest.raises(ValueError, match="odometry: NaN is not finite"):
+    with pytest.raises(ValueError, match="odometry: nan is not finite"):
         navigator.act(obs[0], odometry=(0.0, float("nan"), 0.0))
     navigator.reset()
     first = [navigator.act(o, odometry=(1.0, 2.0, 0.3)) for o in obs]
@@ -141,3 +154,42 @@ def test_policies_that_see_motion_need_the_odometry_of_every_scan(method):
     assert np.isfinite(np.array(first)).all()
     # The robot's own reverse limit bounds the commands.
     assert all(-0.25 - 1e-6 <= a[0] <= 0.5 + 1e-6 for a in first)
+
+
+def rust_method_actions(method, models, seed, steps):
+    """The commands and poses of `nav-eval`'s `method` driving one corridor episode."""
+    args = [str(release_build() / "examples" / "method_actions"), "--method", method,
+            "--models", str(models), "--seed", str(seed), "--steps", str(steps),
+            "--scenario", str(CORRIDOR)]
+    done = subprocess.run(args, cwd=ROOT, capture_output=True, text=True, check=False)
+    if done.returncode != 0:
+        raise RuntimeError(f"{' '.join(args)} failed:\n{done.stderr[-3000:]}")
+    return [json.loads(line) for line in done.stdout.splitlines()]
+
+
+def bits(values):
+    return np.asarray(values, dtype=np.float32).view(np.uint32).tolist()
+
+
+@pytest.mark.parametrize("method", ["ec-hrl", "low-level", "hrl"])
+def test_the_memory_navigator_gives_the_rust_methods_commands_bit_for_bit(method):
+    steps = 80
+    expected = rust_method_actions(f"{method}-memory", MODELS / "memory", 3, steps)
+    navigator = Navigator.from_models(method, MODELS / "memory", memory=True)
+    assert navigator.needs_odometry
+    env = NavEnv(scenario=CORRIDOR)
+    obs, _ = env.reset(seed=3)
+    got = []
+    for _ in range(steps):
+        pose = env.pose
+        action = navigator.act(obs, odometry=pose)
+        got.append({"pose": bits(pose), "action": bits(action)})
+        obs, _, terminated, truncated, _ = env.step(action)
+        if terminated or truncated:
+            break
+    assert len(got) == len(expected) > 40
+    assert got == expected
+    # Without odometry the memory has nowhere to put the scan.
+    navigator.reset()
+    with pytest.raises(ValueError, match="odometry"):
+        navigator.act(obs)

@@ -23,7 +23,7 @@ def test_frames():
 
 
 def test_commands_from_scans():
-    logic = ScanNavigator(Navigator.from_models(MODELS, "ec-hrl"), goal_radius=0.5)
+    logic = ScanNavigator(Navigator.from_models("ec-hrl", MODELS), goal_radius=0.5)
     scan = SimpleNamespace(ranges=np.full(720, 3.0, np.float32).tolist(), angle_min=-math.pi,
                            angle_increment=2 * math.pi / 720, range_min=0.1, range_max=20.0)
     assert logic.on_scan(scan).linear == 0.0, "no goal and no odometry yet: stand still"

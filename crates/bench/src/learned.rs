@@ -13,7 +13,7 @@ use nav_plan::route::{LookaheadError, PlannedRoute, RouteFollower};
 
 /// A loaded policy that drives the robot from observations alone: [`Navigator`] (the
 /// hierarchy, or the low level under fixed weights) or [`BaselineController`] (LONG, GRING).
-pub trait LearnedDriver: Clone + Sync + 'static {
+pub trait LearnedDriver: Clone + Send + Sync + 'static {
     /// Forgets the state of the previous run.
     fn reset(&mut self);
     /// The command `(v, w)` for the run's newest observation.

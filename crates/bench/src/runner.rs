@@ -28,7 +28,9 @@ pub type ControllerError = Box<dyn std::error::Error + Send + Sync>;
 /// localisation would know: a route planned on the map at the start of the run and the
 /// robot's pose at every step. Map-based methods (a global planner with a local one) use
 /// them; the learned policies of the paper see their observations only and ignore both.
-pub trait Controller<O: ?Sized> {
+/// A controller moves to the thread that drives it (an evaluation worker, or a robot's
+/// callback thread under the Python bindings), hence `Send`.
+pub trait Controller<O: ?Sized>: Send {
     /// Prepares for a new run; `run_seed` seeds any randomness the controller has, and
     /// `route` holds a collision-free route from the start to the goal on the map, with the
     /// map, where the simulator has a map planner.
@@ -45,7 +47,7 @@ pub trait Controller<O: ?Sized> {
 }
 
 /// Makes fresh controllers of one method, one per run (shared by the worker threads).
-pub trait ControllerFactory<O: ?Sized>: Sync {
+pub trait ControllerFactory<O: ?Sized>: Send + Sync {
     /// A new controller.
     fn make(&self) -> Box<dyn Controller<O>>;
 }

@@ -46,6 +46,8 @@ enum Command {
     Reset,
     /// Take this action, then reset if the episode ended.
     Step([f32; 2]),
+    /// Start the next episode now.
+    Next,
     /// Leave the world as it is this round.
     Idle,
 }
@@ -77,6 +79,12 @@ impl Slot {
                     .map(Outcome::Reset)
             }
             Command::Step(action) => self.step(action, world, base_seed).map(Outcome::Step),
+            Command::Next => {
+                self.episode += 1;
+                self.env
+                    .reset(episode_seed(base_seed, world, self.episode))
+                    .map(Outcome::Reset)
+            }
             Command::Idle => Ok(Outcome::Idle),
         };
         self.outcome = Some(outcome);
@@ -331,6 +339,32 @@ impl VecEnv {
                 Outcome::Reset(_) => unreachable!("a step round gives step outcomes"),
             })
             .collect()
+    }
+
+    /// Starts the next episode of every world whose `mask` entry is set, wherever its
+    /// current one stands (episode `e + 1` of world `i` is `episode_seed(base_seed, i, e + 1)`);
+    /// the others are left as they are and get `None`. `mask` must have one entry per world.
+    pub fn reset_some(&mut self, mask: &[bool]) -> Result<Vec<Option<Observation>>, EnvError> {
+        if mask.len() != self.len() {
+            return Err(EnvError::ActionCount {
+                worlds: self.len(),
+                actions: mask.len(),
+            });
+        }
+        self.run_round(|w| {
+            if mask[w] {
+                Command::Next
+            } else {
+                Command::Idle
+            }
+        })
+        .into_iter()
+        .map(|outcome| match outcome? {
+            Outcome::Reset(observation) => Ok(Some(observation)),
+            Outcome::Idle => Ok(None),
+            Outcome::Step(_) => unreachable!("a reset round gives reset outcomes"),
+        })
+        .collect()
     }
 
     /// Gives every world its command, runs the round on all threads and collects the

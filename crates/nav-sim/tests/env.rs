@@ -14,7 +14,7 @@ use nav_sim::footprint::Footprint;
 use nav_sim::lidar::{Disc, add_discs, beam_directions};
 use nav_sim::reward::{StepOutcome, reward_terms};
 use nav_sim::scenario::Scenario;
-use nav_sim::vec_env::VecEnv;
+use nav_sim::vec_env::{VecEnv, episode_seed};
 
 fn corridor(cfg: &EnvConfig) -> EnvSource {
     let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/scenarios/corridor.toml");
@@ -320,6 +320,30 @@ fn vec_env_step_some_leaves_idle_worlds_as_they_are() {
         .unwrap();
     assert_eq!(second[1].as_ref(), Some(&reference[1]));
     assert!(some.step_some(&[None]).is_err());
+}
+
+#[test]
+fn vec_env_reset_some_starts_the_next_episode_of_the_masked_worlds_only() {
+    let cfg = EnvConfig::default();
+    let source = corridor(&cfg);
+    let mut venv = VecEnv::new(&cfg, &source, 2, 7, 2).unwrap();
+    venv.reset().unwrap();
+    venv.step(&[[0.3, 0.1], [0.3, 0.1]]).unwrap();
+    let before = venv.robot_pose(1);
+    let got = venv.reset_some(&[true, false]).unwrap();
+    assert!(got[1].is_none());
+    assert_eq!(
+        venv.robot_pose(1),
+        before,
+        "an unmasked world is left as it is"
+    );
+    // World 0 is now in its episode 1: what a lone env reset with that episode's seed gives.
+    let mut lone = NavEnv::new(cfg.clone(), source.clone()).unwrap();
+    let expected = lone.reset(episode_seed(7, 0, 1)).unwrap();
+    assert_eq!(got[0].as_ref(), Some(&expected));
+    let next = venv.step(&[[0.2, 0.0], [0.2, 0.0]]).unwrap();
+    assert_eq!(next[0].step, lone.step([0.2, 0.0]).unwrap());
+    assert!(venv.reset_some(&[true]).is_err());
 }
 
 #[test]

@@ -4,12 +4,15 @@
 //! simulator's observations or on a real sensor's scan.
 
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 
+use bench::learned::LearnedFactory;
+use bench::runner::{Controller, ControllerFactory};
 use hrl::config::TrainConfig;
 use hrl::controller::{BaselineController, LowLevelController, Navigator};
 use hrl::model::ModelCard;
 use hrl::weights::{SkillWeights, WEIGHT_COUNT};
+use nav_cli::methods::{Driver, Guide, LOW_LEVEL_FILE, Method, MethodOptions};
 use nav_sim::env::{Observation, ScanHistory};
 use nav_sim::lidar::LaserScan;
 use numpy::{PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
@@ -164,23 +167,20 @@ impl NativePolicy {
     }
 }
 
-/// What drives the robot.
-#[derive(Debug, Clone)]
-enum Driver {
-    /// The low level with fixed weights, or a high level over it.
-    Hierarchy(Box<Navigator>),
-    /// LONG or GRING.
-    Baseline(BaselineController),
-}
-
 /// A deployable controller: observation (or a sensor's scan) in, `(v, w)` out.
 #[pyclass(module = "ec_hrl_nav._native")]
 pub struct NativeNavigator {
-    driver: Driver,
+    /// The method's controller for the running run, as `nav-eval` builds it (behind a
+    /// mutex only to make the class `Sync`: every use goes through `&mut self`).
+    controller: Mutex<Box<dyn Controller<Observation>>>,
+    /// A fresh controller of the same method, for `reset`.
+    factory: Box<dyn ControllerFactory<Observation>>,
     beams: usize,
     range_max: f32,
     /// Scans its policies read (`ObservationConfig::scans_needed`, the most of its cards).
     scans: usize,
+    /// Whether every action needs the odometry pose (more than one scan, or a scan memory).
+    needs_odometry: bool,
     /// The run's earlier scans and odometry, for policies that read more than one scan.
     history: ScanHistory,
 }
@@ -189,22 +189,49 @@ pub struct NativeNavigator {
 /// trained at (`EnvConfig::dt`).
 const CONTROL_PERIOD_S: f32 = 0.2;
 
-impl NativeNavigator {
-    /// A navigator driving with `driver`, whose policies read `beams` ranges trained at
-    /// `range_max` and `scans` scans.
-    fn new(driver: Driver, beams: usize, range_max: f32, scans: usize) -> Self {
-        Self {
-            driver,
-            beams,
+/// What a navigator's policies read, from their model cards: beams and trained range of
+/// the first (the one that reads the scan's ranges), scans of all.
+struct Reads {
+    beams: usize,
+    range_max: f32,
+    scans: usize,
+}
+
+impl Reads {
+    /// What the policies at `paths` read (the first gives the scan layout).
+    fn of(paths: &[&Path]) -> PyResult<Self> {
+        let (card, range_max) = card_and_range(paths[0])?;
+        let mut scans = card.observation.scans_needed();
+        for path in &paths[1..] {
+            let other = ModelCard::load_beside(path).map_err(value_error)?;
+            scans = scans.max(other.observation.scans_needed());
+        }
+        Ok(Self {
+            beams: card.beams,
             range_max,
             scans,
-            history: ScanHistory::new(scans, CONTROL_PERIOD_S),
+        })
+    }
+}
+
+impl NativeNavigator {
+    /// A navigator of `factory`'s controllers over policies that read what `reads` says;
+    /// `memory`: it plans on a memory of its scans, which needs the odometry of each.
+    fn new(factory: Box<dyn ControllerFactory<Observation>>, reads: Reads, memory: bool) -> Self {
+        Self {
+            controller: Mutex::new(fresh_controller(factory.as_ref())),
+            factory,
+            beams: reads.beams,
+            range_max: reads.range_max,
+            scans: reads.scans,
+            needs_odometry: memory || reads.scans > 1,
+            history: ScanHistory::new(reads.scans, CONTROL_PERIOD_S),
         }
     }
 
     /// The observation of `ranges`, `state` and `goal` with the run's earlier scans, which
     /// the scan joins, taken at `odometry` (needed by a policy that reads more than one
-    /// scan).
+    /// scan, and by a scan memory).
     fn observe(
         &mut self,
         ranges: Vec<f32>,
@@ -213,21 +240,29 @@ impl NativeNavigator {
         odometry: Option<[f32; 3]>,
     ) -> PyResult<Observation> {
         let mut obs = observation(ranges, self.range_max, state, goal);
+        if !self.needs_odometry {
+            return Ok(obs);
+        }
+        let pose = odometry.ok_or_else(|| {
+            value_error(format!(
+                "odometry: this navigator reads {} scans{} and the robot's motion between \
+                 them: pass odometry=(x, y, heading) with every scan",
+                self.scans,
+                if self.scans == 1 {
+                    " into its memory"
+                } else {
+                    ""
+                }
+            ))
+        })?;
+        if let Some(x) = pose.iter().find(|x| !x.is_finite()) {
+            return Err(value_error(format!("odometry: {x} is not finite")));
+        }
+        obs.odometry = pose;
         if self.scans > 1 {
-            let pose = odometry.ok_or_else(|| {
-                value_error(format!(
-                    "odometry: this navigator's policies read {} scans and the robot's motion \
-                     between them: pass odometry=(x, y, heading) with every scan",
-                    self.scans
-                ))
-            })?;
-            if let Some(x) = pose.iter().find(|x| !x.is_finite()) {
-                return Err(value_error(format!("odometry: {x} is not finite")));
-            }
             if self.history.is_empty() {
                 self.history.restart(&obs.scan.ranges, pose);
             }
-            obs.odometry = pose;
             obs.history = self.history.past_scans();
             self.history.push(&obs.scan.ranges, pose);
         }
@@ -235,12 +270,12 @@ impl NativeNavigator {
     }
 
     fn act_on(&mut self, py: Python<'_>, obs: Observation) -> PyResult<[f32; 2]> {
-        let driver = &mut self.driver;
-        py.detach(|| match driver {
-            Driver::Hierarchy(n) => n.act(&obs),
-            Driver::Baseline(b) => b.act(&obs),
-        })
-        .map_err(value_error)
+        let controller = self.controller.get_mut().map_err(value_error)?;
+        let pose = obs.odometry;
+        let action = py
+            .detach(|| controller.act(&obs, pose))
+            .map_err(value_error)?;
+        Ok([action.v, action.w])
     }
 
     /// A sensor's scan resampled to the policy's beams (no return: the trained range).
@@ -266,6 +301,15 @@ impl NativeNavigator {
     }
 }
 
+/// A new controller of `factory`, ready for a run (a deployed robot has no map route).
+fn fresh_controller(
+    factory: &dyn ControllerFactory<Observation>,
+) -> Box<dyn Controller<Observation>> {
+    let mut controller = factory.make();
+    controller.reset(0, None);
+    controller
+}
+
 /// The model card beside `path` and the range its policy was trained with.
 fn card_and_range(path: &Path) -> PyResult<(ModelCard, f32)> {
     let card = ModelCard::load_beside(path).map_err(value_error)?;
@@ -278,46 +322,78 @@ impl NativeNavigator {
     /// EC-HRL or HRL: the high-level policy `high` choosing the weights of the low level `low`.
     #[staticmethod]
     fn hierarchy(high: PathBuf, low: PathBuf) -> PyResult<Self> {
-        let (card, range_max) = card_and_range(&low)?;
-        let high_card = ModelCard::load_beside(&high).map_err(value_error)?;
+        let reads = Reads::of(&[&low, &high])?;
         let navigator = Navigator::load_hierarchy(&high, &low, &device()?).map_err(value_error)?;
-        let scans = card
-            .observation
-            .scans_needed()
-            .max(high_card.observation.scans_needed());
         Ok(Self::new(
-            Driver::Hierarchy(Box::new(navigator)),
-            card.beams,
-            range_max,
-            scans,
+            Box::new(LearnedFactory::new(navigator)),
+            reads,
+            false,
         ))
     }
 
     /// The low level alone under fixed skill weights (each clipped to `[0, 0.2]`).
     #[staticmethod]
     fn low_level(low: PathBuf, weights: [f32; WEIGHT_COUNT]) -> PyResult<Self> {
-        let (card, range_max) = card_and_range(&low)?;
+        let reads = Reads::of(&[&low])?;
         let controller = LowLevelController::load(&low, &device()?).map_err(value_error)?;
-        let driver = Driver::Hierarchy(Box::new(Navigator::with_fixed_weights(
-            controller,
-            SkillWeights::clamped(weights),
-        )));
-        let scans = card.observation.scans_needed();
-        Ok(Self::new(driver, card.beams, range_max, scans))
+        let navigator = Navigator::with_fixed_weights(controller, SkillWeights::clamped(weights));
+        Ok(Self::new(
+            Box::new(LearnedFactory::new(navigator)),
+            reads,
+            false,
+        ))
     }
 
     /// A flat baseline (LONG or GRING).
     #[staticmethod]
     fn baseline(path: PathBuf) -> PyResult<Self> {
-        let (card, range_max) = card_and_range(&path)?;
-        let controller = BaselineController::load(&path, &device()?).map_err(value_error)?;
+        let mut reads = Reads::of(&[&path])?;
         // LONG and GRING keep their own stack of scans.
+        reads.scans = 1;
+        let controller = BaselineController::load(&path, &device()?).map_err(value_error)?;
         Ok(Self::new(
-            Driver::Baseline(controller),
-            card.beams,
-            range_max,
-            1,
+            Box::new(LearnedFactory::new(controller)),
+            reads,
+            false,
         ))
+    }
+
+    /// A learned method of `nav-eval` by its name (`ec-hrl`, `hrl-memory`, ...) from the
+    /// models folder `models`, set up as `nav-eval` sets it up by default; `weights` are
+    /// the fixed skill weights of the `low-level*` methods. Methods that follow the map's
+    /// A* route need the map and are not available here.
+    #[staticmethod]
+    fn method(name: &str, models: PathBuf, weights: [f32; WEIGHT_COUNT]) -> PyResult<Self> {
+        let method = <Method as clap::ValueEnum>::from_str(name, false)
+            .map_err(|_| value_error(format!("method: {name:?} is not a method of nav-eval")))?;
+        let spec = method.driver.spec();
+        let Some((file, _)) = spec.model else {
+            return Err(value_error(format!(
+                "method: {name} has no policy (a model-free method)"
+            )));
+        };
+        if method.guide == Guide::Route {
+            return Err(value_error(format!(
+                "method: {name} follows the A* route on the map, which a navigator does not have \
+                 (use its -memory or plain form)"
+            )));
+        }
+        let policy = models.join(file);
+        let low = models.join(LOW_LEVEL_FILE);
+        let reads = match method.driver {
+            Driver::Long | Driver::Gring => Reads {
+                scans: 1,
+                ..Reads::of(&[&policy])?
+            },
+            _ if spec.over_low_level => Reads::of(&[&low, &policy])?,
+            _ => Reads::of(&[&policy])?,
+        };
+        let options = MethodOptions {
+            low_level_weights: SkillWeights::clamped(weights),
+            ..MethodOptions::default()
+        };
+        let factory = method.load(&models, &options).map_err(value_error)?;
+        Ok(Self::new(factory, reads, method.guide == Guide::Memory))
     }
 
     /// Beams of the scan the policies read.
@@ -335,10 +411,7 @@ impl NativeNavigator {
     /// The skill weights chosen at the last `act` (`None` for a flat baseline).
     #[getter]
     fn weights(&self) -> Option<[f32; WEIGHT_COUNT]> {
-        match &self.driver {
-            Driver::Hierarchy(n) => Some(n.weights().0),
-            Driver::Baseline(_) => None,
-        }
+        self.controller.lock().ok()?.skill_weights()
     }
 
     /// Scans its policies read: above 1, `act` and `act_scan` need the odometry pose of
@@ -348,13 +421,18 @@ impl NativeNavigator {
         self.scans
     }
 
-    /// Forgets the run's state (hold counter, scan history): call at the start of a run.
+    /// Forgets the run's state (hold counter, scan history, scan memory): call at the start
+    /// of a run.
     fn reset(&mut self) {
         self.history = ScanHistory::new(self.scans, CONTROL_PERIOD_S);
-        match &mut self.driver {
-            Driver::Hierarchy(n) => n.reset(),
-            Driver::Baseline(b) => b.reset(),
-        }
+        self.controller = Mutex::new(fresh_controller(self.factory.as_ref()));
+    }
+
+    /// Whether every action needs the odometry pose of its scan (policies that read more
+    /// than one scan, or a scan memory).
+    #[getter]
+    fn needs_odometry(&self) -> bool {
+        self.needs_odometry
     }
 
     /// `(v, w)` for a simulator-layout observation: `beams` ranges over the full turn from

@@ -227,6 +227,42 @@ impl NativeVecEnv {
         batch.arrays(py, self.worlds)
     }
 
+    /// Starts the next episode of every world `i` with `mask[i]` (its seed
+    /// `episode_seed(base_seed, i, e + 1)` after episode `e`); the others are left as they are
+    /// and have zero rows in the arrays.
+    fn reset_some<'py>(
+        &mut self,
+        py: Python<'py>,
+        mask: PyReadonlyArray1<'py, bool>,
+    ) -> PyResult<BatchArrays<'py>> {
+        let n = self.worlds;
+        if mask.shape() != [n] {
+            return Err(value_error(format!(
+                "reset_mask: shape {:?}, expected ({n},)",
+                mask.shape()
+            )));
+        }
+        let mask = mask.as_slice().map_err(value_error)?;
+        let (envs, spec) = (&mut self.envs, &self.spec);
+        let batch = py
+            .detach(|| -> Result<ObsBatch, String> {
+                let observations = envs.reset_some(mask).map_err(|e| e.to_string())?;
+                let mut batch = ObsBatch::default();
+                for obs in &observations {
+                    batch.push(spec, obs.as_ref())?;
+                }
+                Ok(batch)
+            })
+            .map_err(value_error)?;
+        for (world, _) in mask.iter().enumerate().filter(|(_, on)| **on) {
+            self.episodes[world] += 1;
+            self.weights[world] =
+                spec.weights
+                    .for_episode(episode_seed(self.base_seed, world, self.episodes[world]));
+        }
+        batch.arrays(py, n)
+    }
+
     /// Steps world `i` with `actions[i]` where `active[i]`; a finished episode is reset at
     /// once (its first observation is in the reset arrays, its flag set).
     fn step<'py>(

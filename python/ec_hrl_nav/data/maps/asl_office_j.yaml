@@ -1,0 +1,1 @@
+../../../../maps/asl_office_j.yaml

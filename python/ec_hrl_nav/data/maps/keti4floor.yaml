@@ -1,0 +1,1 @@
+../../../../maps/keti4floor.yaml
