@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The Python tests: a fresh virtual environment outside the checkout, the test requirements,
-# the wheel built by maturin and installed, then pytest. Usage: scripts/test-python.sh [PYTEST ARGS]
+# the portable wheel built (scripts/build-wheel.sh) and installed, mypy --strict on the
+# package and its examples, then pytest. Usage: scripts/test-python.sh [PYTEST ARGS]
 # VENV=DIR reuses (or creates) that environment; PYTHON picks the interpreter (default python3).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -14,9 +15,8 @@ fi
 "$venv/bin/python" -m pip install --quiet -r python/requirements-test.txt
 wheels="$(mktemp -d)"
 trap 'rm -rf "$wheels"' EXIT
-# The release profile (pyproject.toml) shares its compiled dependencies with the release
-# binaries and `cargo test --workspace --release` (crates/workspace-hack).
-(cd python && "$venv/bin/maturin" build --release --quiet --out "$wheels")
+# The portable wheel, as users get it (manylinux2014, abi3, linked with zig).
+VENV="$venv" scripts/build-wheel.sh "$wheels"
 "$venv/bin/python" -m pip install --quiet --force-reinstall --no-deps "$wheels"/*.whl
 # test_package.py installs this wheel into a fresh environment without a Rust toolchain.
 EC_HRL_NAV_WHEEL="$(ls "$wheels"/*.whl)"

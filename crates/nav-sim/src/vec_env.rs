@@ -195,11 +195,20 @@ impl Shared {
     }
 }
 
+/// Rounds the calling thread runs alone after one in which it waited for the helpers
+/// longer than it worked itself (the helpers are short of cores, taken by other programs);
+/// then the helpers are tried again.
+const SOLO_ROUNDS: u32 = 64;
+
 /// `N` independent worlds, stepped on a fixed number of threads.
+///
+/// The results do not depend on the thread count, nor on which thread steps which world.
 #[derive(Debug)]
 pub struct VecEnv {
     shared: Arc<Shared>,
     helpers: Vec<JoinHandle<()>>,
+    /// Rounds still to run on the calling thread alone (see [`SOLO_ROUNDS`]).
+    solo_rounds: u32,
 }
 
 impl VecEnv {
@@ -258,7 +267,11 @@ impl VecEnv {
                     .map_err(EnvError::Thread)
             })
             .collect::<Result<_, _>>()?;
-        Ok(Self { shared, helpers })
+        Ok(Self {
+            shared,
+            helpers,
+            solo_rounds: 0,
+        })
     }
 
     /// Number of worlds.
@@ -372,6 +385,18 @@ impl VecEnv {
     fn run_round(&mut self, command: impl Fn(usize) -> Command) -> Vec<Result<Outcome, EnvError>> {
         let shared = &*self.shared;
         let n = shared.slots.len();
+        if self.helpers.is_empty() || self.solo_rounds > 0 {
+            // No round is published: the helpers' claims stay as they are.
+            self.solo_rounds = self.solo_rounds.saturating_sub(1);
+            return (0..n)
+                .map(|w| {
+                    let mut slot = shared.slot(w);
+                    slot.command = command(w);
+                    slot.run(w, shared.base_seed);
+                    slot.outcome.take().expect("the world ran this round")
+                })
+                .collect();
+        }
         for w in 0..n {
             shared.slot(w).command = command(w);
         }
@@ -379,7 +404,9 @@ impl VecEnv {
         if shared.parked.load(Ordering::SeqCst) > 0 {
             self.helpers.iter().for_each(|h| h.thread().unpark());
         }
+        let started = Instant::now();
         shared.work(0, round);
+        let worked = started.elapsed();
         let end = usize::try_from(round)
             .unwrap_or(usize::MAX)
             .saturating_mul(n);
@@ -392,6 +419,9 @@ impl VecEnv {
                 }
             }
             std::hint::spin_loop();
+        }
+        if started.elapsed() > worked * 2 {
+            self.solo_rounds = SOLO_ROUNDS;
         }
         (0..n)
             .map(|w| {
