@@ -18,6 +18,8 @@ trap 'rm -rf "$wheels"' EXIT
 # The portable wheel, as users get it (manylinux2014, abi3, linked with zig).
 VENV="$venv" scripts/build-wheel.sh "$wheels"
 "$venv/bin/python" -m pip install --quiet --force-reinstall --no-deps "$wheels"/*.whl
+# Type hints: mypy --strict on the package, its examples and its build backend (pyproject.toml).
+(cd python && "$venv/bin/mypy" --no-incremental --cache-dir=/dev/null)
 # test_package.py installs this wheel into a fresh environment without a Rust toolchain.
 EC_HRL_NAV_WHEEL="$(ls "$wheels"/*.whl)"
 export EC_HRL_NAV_WHEEL

@@ -29,7 +29,7 @@ import json
 import math
 import os
 import sys
-from typing import Any, Dict, Mapping, Optional, Sequence, SupportsFloat, Tuple, Union
+from typing import Any, Dict, Mapping, Optional, Sequence, SupportsFloat, Tuple, Union, cast
 
 import gymnasium as gym
 import numpy as np
@@ -90,7 +90,7 @@ def native_arguments(scenario: Optional[PathLike] = None, config: Config = None,
 def observation_space(limits: Limits, ec_features: bool) -> spaces.Dict:
     """The ``Dict`` observation space of one world (see the module docs)."""
     v_min, v_max, w_max, beams, range_max = limits
-    parts = {
+    parts: Dict[str, spaces.Space[Any]] = {
         "scan": spaces.Box(0.0, range_max, (beams,), np.float32),
         "state": spaces.Box(np.array([v_min, -w_max], np.float32),
                             np.array([v_max, w_max], np.float32), dtype=np.float32),
@@ -123,7 +123,22 @@ def _why_no_window() -> Optional[str]:
     return None
 
 
-class NavEnv(gym.Env):  # type: ignore[type-arg]
+# Observations as Dict[str, Any]: gymnasium types a spaces.Dict as a Space of dicts of spaces.
+def _writable_folder(folder: PathLike) -> str:
+    """``folder``, created if missing; a ValueError naming ``record`` where it cannot be
+    written."""
+    path = os.fspath(folder)
+    try:
+        os.makedirs(path, exist_ok=True)
+    except OSError as e:
+        raise ValueError(f"record: the folder {os.path.abspath(path)} cannot be created: "
+                         f"{e.strerror}") from e
+    if not os.access(path, os.W_OK | os.X_OK):
+        raise ValueError(f"record: the folder {os.path.abspath(path)} cannot be written")
+    return path
+
+
+class NavEnv(gym.Env[Dict[str, Any], npt.ArrayLike]):
     """The navigation simulator as a Gymnasium environment (see the module docs).
 
     ``NavEnv()`` runs on randomised training maps with the skill weights drawn per episode
@@ -134,14 +149,18 @@ class NavEnv(gym.Env):  # type: ignore[type-arg]
     same seed and actions give the same observations bit for bit, as in the Rust
     ``NavEnv``. ``render_mode`` is ``None``, ``"rgb_array"`` (``render()`` returns the frame)
     or ``"human"`` (frames shown with matplotlib at every reset and step, where a display
-    exists). Copies and pickles rebuild the env from its arguments.
+    exists). ``record`` is a folder where every episode is written as an MCAP file of ROS 2
+    messages, ``episode-SEED.mcap`` (``/scan``, ``/odom``, ``/cmd_vel``, ``/tf``,
+    ``/pedestrians``; Foxglove opens them), finished at the next reset or at ``close()``.
+    Copies and pickles rebuild the env from its arguments.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 5}
 
     def __init__(self, scenario: Optional[PathLike] = None, config: Config = None,
                  weights: Optional[Sequence[float]] = None, ec_features: bool = False,
-                 render_mode: Optional[str] = None, pixels_per_metre: float = 20.0) -> None:
+                 render_mode: Optional[str] = None, pixels_per_metre: float = 20.0,
+                 record: Optional[PathLike] = None) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode: {render_mode!r} is not one of "
                              f"{self.metadata['render_modes']} or None")
@@ -150,9 +169,11 @@ class NavEnv(gym.Env):  # type: ignore[type-arg]
         # What the env needs to rebuild itself (pickling, deep copies, subprocess vector envs).
         self._init_kwargs = dict(scenario=scenario, config=config, weights=weights,
                                  ec_features=ec_features, render_mode=render_mode,
-                                 pixels_per_metre=pixels_per_metre)
+                                 pixels_per_metre=pixels_per_metre, record=record)
         self._native = _native.NativeEnv(ec_features=bool(ec_features),
                                          **native_arguments(scenario, config, weights))
+        if record is not None:
+            self._native.record_to(os.fspath(_writable_folder(record)))
         limits: Limits = self._native.limits
         self.observation_space = observation_space(limits, ec_features)
         self.action_space = action_space(limits)
@@ -188,7 +209,9 @@ class NavEnv(gym.Env):  # type: ignore[type-arg]
             episode = int(self.np_random.integers(_SEED_SPACE))
         self._episode_seed = episode
         obs: Observation = self._native.reset(episode)
-        info = {"episode_seed": episode, "noise_sigma": float(self._native.noise_sigma),
+        # The native env has a noise_sigma from its first reset on.
+        info = {"episode_seed": episode,
+                "noise_sigma": float(cast(float, self._native.noise_sigma)),
                 "source": self._native.source_name}
         if self.render_mode == "human":
             self._show()
@@ -244,7 +267,9 @@ class NavEnv(gym.Env):  # type: ignore[type-arg]
         plt.pause(1.0 / float(self.metadata["render_fps"]))
 
     def close(self) -> None:
-        """Closes the ``"human"`` window, if one is open."""
+        """Writes the running episode's recording (with ``record``) and closes the
+        ``"human"`` window, if one is open."""
+        self._native.finish_recording()
         if self._window:
             import matplotlib.pyplot as plt
 

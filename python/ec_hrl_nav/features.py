@@ -1,12 +1,17 @@
 """The EC features (variation rate and entropy of environment structure, Eqs. 1-3) of
 LaserScan-style scans held in numpy arrays."""
 
+from __future__ import annotations
+
 import numpy as np
+import numpy.typing as npt
 
 from . import _native
 
 
-def ec_features(ranges, angle_min, angle_increment, range_max, directions=36, neighbourhood=7):
+def ec_features(ranges: npt.ArrayLike, angle_min: float, angle_increment: float,
+                range_max: float, directions: int = 36,
+                neighbourhood: int = 7) -> npt.NDArray[np.float32]:
     """The ``2 * directions`` EC features ``[v_0 .. v_{n-1}, h_0 .. h_{n-1}]`` of a scan.
 
     ``ranges`` is one scan (1-D, giving a 1-D result) or a batch of scans with one scan per

@@ -10,15 +10,25 @@ concatenated into a trunk of dense layers with ReLUs between them; the first hal
 output is the Gaussian mean, whose ``tanh`` is scaled to the action bounds.
 """
 
+from __future__ import annotations
+
 import json
 import re
+from typing import TYPE_CHECKING, Any, Dict, List, Tuple
 
 import numpy as np
+import numpy.typing as npt
+
+if TYPE_CHECKING:
+    from .shipped import PathLike
 
 _PARAM = re.compile(r"^net\.(?:encoders\.(\d+)\.(convs|dense)|(trunk))\.(\d+)\.(weight|bias)$")
 
+_F64 = npt.NDArray[np.float64]
+_Layer = Dict[str, _F64]  # "weight" and "bias"
 
-def _load(path):
+
+def _load(path: PathLike) -> Tuple[Dict[str, npt.NDArray[Any]], Dict[str, str]]:
     from safetensors import safe_open
     from safetensors.numpy import load_file
 
@@ -34,24 +44,25 @@ def _load(path):
 class NumpyPolicy:
     """The forward pass of an exported policy; ``act`` takes encoded observations."""
 
-    def __init__(self, path):
+    def __init__(self, path: PathLike) -> None:
         tensors, metadata = _load(path)
         self.path = path
         self.stage = metadata["stage"]
-        self.layout = json.loads(metadata["layout"])
-        self.card = json.loads(metadata["card"])
+        self.layout: Dict[str, Any] = json.loads(metadata["layout"])
+        self.card: Dict[str, Any] = json.loads(metadata["card"])
         self.action_low = np.asarray(json.loads(metadata["action_low"]), dtype=np.float64)
         self.action_high = np.asarray(json.loads(metadata["action_high"]), dtype=np.float64)
         segments = self.layout["segments"]
-        self.encoders = [{"convs": [], "dense": []} for _ in segments]
-        trunk = {}
-        groups = {}
+        self.encoders: List[Dict[str, List[_Layer]]] = [{"convs": [], "dense": []}
+                                                        for _ in segments]
+        trunk: List[_Layer] = []
+        groups: Dict[Tuple[Any, ...], Dict[int, _Layer]] = {}
         for name, value in tensors.items():
             m = _PARAM.match(name)
             if m is None:
                 raise ValueError(f"{path}: unexpected tensor {name!r}")
             segment, kind, is_trunk, index, part = m.groups()
-            key = ("trunk",) if is_trunk else (int(segment), kind)
+            key: Tuple[Any, ...] = ("trunk",) if is_trunk else (int(segment), kind)
             groups.setdefault(key, {}).setdefault(int(index), {})[part] = value.astype(np.float64)
         for key, layers in groups.items():
             ordered = [layers[i] for i in sorted(layers)]
@@ -65,10 +76,10 @@ class NumpyPolicy:
         if not trunk:
             raise ValueError(f"{path}: no trunk layers")
         self.trunk = trunk
-        self.observation_len = sum(s["len"] for s in segments)
+        self.observation_len: int = sum(s["len"] for s in segments)
         self.action_dim = len(self.action_low)
 
-    def _stored(self, obs):
+    def _stored(self, obs: _F64) -> List[_F64]:
         """The fixed part of each segment's encoder: sector pooling."""
         parts, start = [], 0
         for s in self.layout["segments"]:
@@ -84,16 +95,16 @@ class NumpyPolicy:
         return parts
 
     @staticmethod
-    def _conv(x, layer, stride):
+    def _conv(x: _F64, layer: _Layer, stride: int) -> _F64:
         weight, bias = layer["weight"], layer["bias"]  # [out, in, kernel], [out]
         kernel = weight.shape[2]
         steps = (x.shape[2] - kernel) // stride + 1
         index = np.arange(steps)[:, None] * stride + np.arange(kernel)[None, :]
         windows = x[:, :, index]  # [batch, in, steps, kernel]
-        y = np.einsum("bcsk,ock->bos", windows, weight) + bias[None, :, None]
+        y: _F64 = np.einsum("bcsk,ock->bos", windows, weight) + bias[None, :, None]
         return np.maximum(y, 0.0)
 
-    def _encode(self, segment, x):
+    def _encode(self, segment: int, x: _F64) -> _F64:
         enc = self.encoders[segment]
         spec = self.layout["segments"][segment]["encoder"]
         if enc["convs"]:
@@ -105,10 +116,10 @@ class NumpyPolicy:
             x = np.maximum(x @ layer["weight"][0] + layer["bias"][0], 0.0)
         return x
 
-    def act(self, observation):
+    def act(self, observation: npt.ArrayLike) -> npt.NDArray[np.float32]:
         """Deterministic actions ``tanh(mean)``, scaled to the bounds, for one encoded
         observation (1-D) or a batch (2-D)."""
-        obs = np.asarray(observation, dtype=np.float32)
+        obs: npt.NDArray[Any] = np.asarray(observation, dtype=np.float32)
         single = obs.ndim == 1
         obs = np.atleast_2d(obs).astype(np.float64)
         if obs.ndim != 2 or obs.shape[1] != self.observation_len:
@@ -124,5 +135,6 @@ class NumpyPolicy:
                 x = np.maximum(x, 0.0)
         squashed = np.tanh(x[:, :self.action_dim])
         low, high = self.action_low, self.action_high
-        actions = (low + (np.clip(squashed, -1.0, 1.0) + 1.0) * 0.5 * (high - low)).astype(np.float32)
+        actions: npt.NDArray[np.float32] = (
+            low + (np.clip(squashed, -1.0, 1.0) + 1.0) * 0.5 * (high - low)).astype(np.float32)
         return actions[0] if single else actions

@@ -9,7 +9,7 @@ import json
 import math
 import os
 from pathlib import Path
-from typing import Any, Dict, List, Mapping, Optional, Sequence
+from typing import Any, Dict, List, Mapping, Optional, Sequence, overload
 
 import numpy as np
 import numpy.typing as npt
@@ -29,6 +29,14 @@ METHOD_FILES = {
 
 FloatArray = npt.NDArray[np.float32]
 """A float32 numpy array."""
+
+
+@overload
+def _numbers(argument: str, values: None, count: int) -> None: ...
+
+
+@overload
+def _numbers(argument: str, values: Sequence[float], count: int) -> List[float]: ...
 
 
 def _numbers(argument: str, values: Optional[Sequence[float]], count: int) -> Optional[List[float]]:

@@ -19,7 +19,7 @@ from __future__ import annotations
 import importlib.resources
 import os
 from pathlib import Path
-from typing import List, Union
+from typing import List, Union, cast
 
 PathLike = Union[str, "os.PathLike[str]"]
 """A file system path or a shipped name."""
@@ -32,7 +32,8 @@ def data_root() -> Path:
     """The folder of the shipped data (it mirrors a checkout: ``configs/``, ``maps/``,
     ``models/``); a working folder for the command-line tools that read those paths."""
     root = importlib.resources.files("ec_hrl_nav") / "data"
-    path = Path(os.fspath(root))  # an installed wheel is a folder on disk
+    # An installed wheel is a folder on disk: ``root`` is a path (typed as a Traversable).
+    path = Path(os.fspath(cast("os.PathLike[str]", root)))
     if not path.is_dir():
         raise FileNotFoundError(f"the package's data folder {path} is missing: the package was "
                                 "built without it (reinstall the wheel)")

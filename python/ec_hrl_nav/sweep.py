@@ -19,6 +19,8 @@ a cluster. On a cluster, every node needs the binaries at ``--bin-dir`` (or on i
 that all nodes share.
 """
 
+from __future__ import annotations
+
 import argparse
 import json
 import math
@@ -27,11 +29,24 @@ import shutil
 import subprocess
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING, Any, Dict, List, Optional, Sequence, Tuple, cast
 
-try:
+if sys.version_info >= (3, 11):
     import tomllib
-except ImportError:  # Python < 3.11
+else:  # Python < 3.11
     import tomli as tomllib
+
+if TYPE_CHECKING:
+    from .shipped import PathLike
+
+Job = Dict[str, Any]
+"""One run's settings (``jobs_for``)."""
+
+Result = Dict[str, Any]
+"""One run's summary (``run_one``): config, seed, state, commands and evaluation rows."""
+
+Row = Dict[str, Any]
+"""One row of a table (``flatten``, ``aggregate``)."""
 
 HIGH_LEVELS = ("ec_hrl", "hrl")
 """Stages that train a high level over a frozen low level."""
@@ -45,7 +60,7 @@ METRICS = ("success_rate", "collision_rate", "timeout_rate", "path_length_all_m"
 """The numbers of the table, per run and as mean and spread over seeds."""
 
 
-def write_atomic(path, text):
+def write_atomic(path: PathLike, text: str) -> None:
     """Writes ``text`` to ``path`` through a temporary file and a rename."""
     path = Path(path)
     tmp = path.with_name(path.name + ".tmp")
@@ -53,7 +68,7 @@ def write_atomic(path, text):
     os.replace(tmp, path)
 
 
-def find_binary(name, bin_dir=None):
+def find_binary(name: str, bin_dir: Optional[PathLike] = None) -> str:
     """The path of ``nav-train`` or ``nav-eval``: in ``bin_dir``, on ``PATH``, or in the
     checkout's release build folder."""
     candidates = []
@@ -73,17 +88,17 @@ def find_binary(name, bin_dir=None):
         f"`cargo build --release --bin {name}` or give --bin-dir")
 
 
-def read_stage(config):
+def read_stage(config: PathLike) -> str:
     """The training stage a config file names."""
     with open(config, "rb") as f:
         data = tomllib.load(f)
     stage = data.get("stage")
     if stage not in EVAL_METHOD:
         raise ValueError(f"{config}: field `stage`: {stage!r} is not one of {sorted(EVAL_METHOD)}")
-    return stage
+    return cast(str, stage)  # one of EVAL_METHOD's keys
 
 
-def run_state(run_dir, stage):
+def run_state(run_dir: PathLike, stage: str) -> str:
     """``finished``, ``killed`` (a checkpoint, no final policy) or ``new``."""
     run_dir = Path(run_dir)
     if (run_dir / f"{stage}.policy").is_file() and (run_dir / f"{stage}.card.json").is_file():
@@ -93,7 +108,8 @@ def run_state(run_dir, stage):
     return "new"
 
 
-def train_command(nav_train, config, seed, run_dir, stage, state, low_level=None):
+def train_command(nav_train: str, config: PathLike, seed: int, run_dir: PathLike, stage: str,
+                  state: str, low_level: Optional[PathLike] = None) -> List[str]:
     """The ``nav-train`` command that brings the run to its end."""
     if state == "killed":
         return [nav_train, "--resume", str(run_dir)]
@@ -103,7 +119,8 @@ def train_command(nav_train, config, seed, run_dir, stage, state, low_level=None
     return cmd
 
 
-def models_folder(run_dir, stage, low_level, resolved_cwd):
+def models_folder(run_dir: PathLike, stage: str, low_level: Optional[PathLike],
+                  resolved_cwd: PathLike) -> Path:
     """A folder laid out as ``nav-eval --models`` expects, with the run's policy (and, for a
     high level, the low level it was trained over)."""
     run_dir = Path(run_dir)
@@ -123,7 +140,7 @@ def models_folder(run_dir, stage, low_level, resolved_cwd):
     return models
 
 
-def run_one(job):
+def run_one(job: Job) -> Result:
     """Trains (or resumes, or skips) one run and evaluates it; returns its summary rows."""
     run_dir = Path(job["run_dir"])
     stage = job["stage"]
@@ -160,7 +177,7 @@ def run_one(job):
             "rows": rows}
 
 
-def flatten(result, row):
+def flatten(result: Result, row: Dict[str, Any]) -> Row:
     """One table row of a run's summary."""
     out = {"config": result["config"], "seed": result["seed"], "scenario": row["scenario"],
            "protocol": row["protocol"], "runs": row["runs"]}
@@ -171,17 +188,17 @@ def flatten(result, row):
     return out
 
 
-def aggregate(results):
+def aggregate(results: Sequence[Result]) -> Tuple[List[Row], List[Row]]:
     """Per-seed rows and, per config, scenario and protocol, mean and spread over seeds."""
     rows = sorted((flatten(r, row) for r in results for row in r["rows"]),
                   key=lambda r: (r["config"], r["scenario"], r["protocol"], r["seed"]))
-    groups = {}
+    groups: Dict[Tuple[str, str, str], List[Row]] = {}
     for r in rows:
         groups.setdefault((r["config"], r["scenario"], r["protocol"]), []).append(r)
     summary = []
     for (config, scenario, protocol), members in groups.items():
-        entry = {"config": config, "scenario": scenario, "protocol": protocol,
-                 "seeds": [m["seed"] for m in members]}
+        entry: Row = {"config": config, "scenario": scenario, "protocol": protocol,
+                      "seeds": [m["seed"] for m in members]}
         for metric in METRICS:
             values = [float(m[metric]) for m in members]
             mean = sum(values) / len(values)
@@ -193,7 +210,7 @@ def aggregate(results):
     return rows, summary
 
 
-def markdown(rows, summary):
+def markdown(rows: Sequence[Row], summary: Sequence[Row]) -> str:
     """The table as Markdown: per-seed rows, then mean +- std [min, max] per group."""
     head = "| config | seed | scenario | protocol | runs | " + " | ".join(METRICS) + " |"
     lines = ["## Per seed", "", head, "|" + "---|" * (5 + len(METRICS))]
@@ -212,7 +229,7 @@ def markdown(rows, summary):
     return "\n".join(lines) + "\n"
 
 
-def jobs_for(args):
+def jobs_for(args: argparse.Namespace) -> Tuple[List[Job], Path]:
     """One job per (config, seed)."""
     nav_train = find_binary("nav-train", args.bin_dir)
     nav_eval = find_binary("nav-eval", args.bin_dir)
@@ -233,7 +250,7 @@ def jobs_for(args):
     return jobs, out
 
 
-def sweep(args):
+def sweep(args: argparse.Namespace) -> Tuple[List[Result], List[Row], List[Row]]:
     """Runs the sweep; returns ``(rows, summary)`` and writes the tables."""
     import ray
 
@@ -242,7 +259,7 @@ def sweep(args):
     out.mkdir(parents=True, exist_ok=True)
     started_here = not ray.is_initialized()
     if started_here:
-        kwargs = {"include_dashboard": False, "log_to_driver": False}
+        kwargs: Dict[str, Any] = {"include_dashboard": False, "log_to_driver": False}
         if args.address:
             kwargs["address"] = args.address
         else:
@@ -262,7 +279,7 @@ def sweep(args):
     return results, rows, summary
 
 
-def parse_args(argv=None):
+def parse_args(argv: Optional[Sequence[str]] = None) -> argparse.Namespace:
     """The command line (see the module docs)."""
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -283,7 +300,8 @@ def parse_args(argv=None):
     return p.parse_args(argv)
 
 
-def main(argv=None):
+def main(argv: Optional[Sequence[str]] = None) -> None:
+    """Runs the sweep of the command line ``argv`` and prints the table."""
     args = parse_args(argv)
     results, rows, summary = sweep(args)
     for r in results:

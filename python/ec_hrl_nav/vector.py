@@ -40,7 +40,7 @@ VecStep = Tuple[Observation, npt.NDArray[np.float64], npt.NDArray[np.bool_],
 """What ``step`` returns: observations, rewards, terminated, truncated, info."""
 
 
-class NavVectorEnv(gym.vector.VectorEnv):  # type: ignore[type-arg]
+class NavVectorEnv(gym.vector.VectorEnv[Observation, npt.ArrayLike, npt.NDArray[Any]]):
     """``num_envs`` worlds on ``threads`` threads; the other arguments are ``NavEnv``'s.
 
     ``reset(seed=s)`` takes one integer (the base seed of all worlds); per-world seed lists

@@ -17,21 +17,26 @@
 Prints one JSON line per measurement.
 """
 
+from __future__ import annotations
+
 import argparse
 import json
 import statistics
 import subprocess
 import sys
 import time
+from typing import Any, Callable, Dict, List
 
 import numpy as np
 
 from ec_hrl_nav import NavEnv, NavVectorEnv
 
-COMMANDS = np.float32([[0.5, 0.0], [0.4, 0.3], [0.3, -0.3], [0.5, 0.1]])  # as step_rate.rs
+# The command cycle of step_rate.rs.
+COMMANDS = np.array([[0.5, 0.0], [0.4, 0.3], [0.3, -0.3], [0.5, 0.1]], dtype=np.float32)
 
 
-def single(args):
+def single(args: argparse.Namespace) -> None:
+    """The ``single`` measurement: ``NavEnv`` with the command cycle of ``step_rate``."""
     env = NavEnv(scenario=args.scenario, weights=[0.1] * 5)
     seed = 0
     env.reset(seed=seed)
@@ -40,7 +45,7 @@ def single(args):
     start = time.perf_counter()
     for k in range(args.steps):
         _, reward, terminated, truncated, _ = env.step(commands[k % len(commands)])
-        total += reward
+        total += float(reward)
         if terminated or truncated:
             seed += 1
             resets += 1
@@ -51,7 +56,8 @@ def single(args):
                       "steps_per_s": round(args.steps / seconds), "reward_sum": round(total, 3)}))
 
 
-def vector(args):
+def vector(args: argparse.Namespace) -> None:
+    """The ``vector`` measurement: ``NavVectorEnv`` on each of ``--threads``."""
     rng = np.random.default_rng(0)
     actions = np.stack([rng.uniform(0, 0.5, (64, args.worlds)),
                         rng.uniform(-0.64, 0.64, (64, args.worlds))], axis=2).astype(np.float32)
@@ -71,12 +77,13 @@ def vector(args):
         del venv
 
 
-def pairs(args):
+def pairs(args: argparse.Namespace) -> None:
+    """The ``pairs`` measurement: ``single`` against the Rust ``step_rate``, in turns."""
     scenario = ["--scenario", args.scenario] if args.scenario else []
     rust_cmd = [args.rust_bin, "--steps", str(args.steps), *scenario]
     python_cmd = [sys.executable, __file__, "single", "--steps", str(args.steps), *scenario]
-    run = lambda cmd: json.loads(subprocess.run(cmd, check=True, capture_output=True,
-                                                text=True).stdout.strip().splitlines()[-1])
+    run: Callable[[List[str]], Dict[str, Any]] = lambda cmd: json.loads(subprocess.run(
+        cmd, check=True, capture_output=True, text=True).stdout.strip().splitlines()[-1])
     rust, python = [], []
     for k in range(args.pairs):
         first, second = (rust_cmd, python_cmd) if k % 2 == 0 else (python_cmd, rust_cmd)
@@ -96,7 +103,8 @@ def pairs(args):
                       "ratios": [round(x, 2) for x in ratios]}))
 
 
-def main():
+def main() -> None:
+    """Runs the measurement the command line names."""
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("mode", choices=["single", "vector", "pairs"])
     p.add_argument("--steps", type=int, default=20000)

@@ -9,10 +9,13 @@ Writes OUT.png (return per episode and its moving mean, over environment steps) 
 OUT.json (the episodes' steps, returns, lengths and outcomes, and the wall time).
 """
 
+from __future__ import annotations
+
 import argparse
 import json
 import os
 import time
+from typing import Any, Dict, List, Mapping, SupportsFloat
 
 import numpy as np
 
@@ -20,11 +23,13 @@ import numpy as np
 class EpisodeLog:
     """Collects every finished episode of a single env."""
 
-    def __init__(self):
-        self.episodes = []
+    def __init__(self) -> None:
+        self.episodes: List[Dict[str, Any]] = []
         self.ret, self.length = 0.0, 0
 
-    def on_step(self, step, reward, terminated, truncated, info):
+    def on_step(self, step: int, reward: SupportsFloat, terminated: bool, truncated: bool,
+                info: Mapping[str, Any]) -> None:
+        """Adds a step's reward; at an episode's end, records the episode."""
         self.ret += float(reward)
         self.length += 1
         if terminated or truncated:
@@ -34,7 +39,8 @@ class EpisodeLog:
             self.ret, self.length = 0.0, 0
 
 
-def main():
+def main() -> None:
+    """Trains, then writes the figure and the record."""
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--steps", type=int, default=5000)
     p.add_argument("--seed", type=int, default=0)
@@ -51,12 +57,16 @@ def main():
     torch.set_num_threads(1)
     # The low level's training setup: training maps, a crash ends the episode, weights drawn
     # per episode and observed; episodes capped at 200 steps to see several in a short run.
-    env = gym.wrappers.FlattenObservation(
+    env: gym.Env[Any, Any] = gym.wrappers.FlattenObservation(
         NavEnv(config={"crash": "end_episode", "max_steps": 200}))
     log = EpisodeLog()
 
-    class Record(BaseCallback):
-        def _on_step(self):
+    # Where SB3 is not installed (as in CI), BaseCallback is Any, which strict mypy refuses
+    # to subclass.
+    class Record(BaseCallback):  # type: ignore[misc, unused-ignore]
+        """Hands every step to ``log``."""
+
+        def _on_step(self) -> bool:
             info = self.locals["infos"][0]
             log.on_step(self.num_timesteps, self.locals["rewards"][0],
                         bool(self.locals["dones"][0]) and not info.get("TimeLimit.truncated", False),

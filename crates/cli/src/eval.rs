@@ -10,14 +10,15 @@ use bench::figure::{DrawnPath, TrajectoryFigure, svg_to_png, trajectory_svg};
 use bench::mcnemar::{PairedTest, paired_tests};
 use bench::protocol::Protocol;
 use bench::runner::{
-    ControllerFactory, EvalConfig, EvalEnv, RunRecord, evaluate, evaluate_both, outcomes,
-    run_observed,
+    Controller, ControllerFactory, EvalConfig, EvalEnv, RunRecord, evaluate, evaluate_both,
+    outcomes, run_observed,
 };
 use bench::scenario::TestScenario;
 use bench::social::{MethodMetrics, RunMetrics, method_metrics};
 use bench::stats::{RunOutcome, Summary, summarize};
 use bench::suite::{Suite, SuiteRow, evaluate_suite, summarize_suite};
 use fileio::write_atomic;
+use nav_record::{Episode, Frame, Scan};
 use nav_sim::env::Observation;
 use std::collections::HashMap;
 use std::path::Path;
@@ -37,6 +38,8 @@ pub struct EvalPlan<'a> {
     pub figure_failures: usize,
     /// How many runs per method to write as animated GIFs.
     pub animate: usize,
+    /// Where to write the first runs of every method as MCAP recordings, and how many.
+    pub record: Option<(&'a Path, usize)>,
     /// Folder for figures.
     pub out: &'a Path,
 }
@@ -154,9 +157,19 @@ where
                 write_atomic(&plan.out.join(format!("{file}.svg")), svg.as_bytes())?;
                 write_atomic(&plan.out.join(format!("{file}.png")), &png)?;
             }
+            let file = format!("{name}-{protocol}-{}", selected.method.name());
             if plan.animate > 0 {
-                let file = format!("{name}-{protocol}-{}", selected.method.name());
                 animate(scenario, selected.factory.as_ref(), &config, plan, &file)?;
+            }
+            if let Some((dir, count)) = plan.record {
+                record(
+                    scenario,
+                    selected.factory.as_ref(),
+                    &config,
+                    count.min(plan.runs),
+                    dir,
+                    &file,
+                )?;
             }
             results.summaries.push(summary);
         }
@@ -236,6 +249,33 @@ where
     Ok(records)
 }
 
+/// Runs the first `count` runs of `factory` again, exactly as the evaluation ran them, each
+/// with its own simulator and controller, in parallel: `each` runs run `run` with them
+/// (`what` names the job in errors).
+fn rerun<S>(
+    scenario: &S,
+    factory: &dyn ControllerFactory<Observation>,
+    config: &EvalConfig,
+    count: usize,
+    what: &str,
+    each: impl Fn(usize, &mut S::Env, &mut dyn Controller<Observation>) -> Result<()> + Sync,
+) -> Result<()>
+where
+    S: TestScenario,
+    S::Env: EvalEnv<Observation = Observation>,
+{
+    use rayon::prelude::*;
+    (0..count)
+        .into_par_iter()
+        .try_for_each(|run| -> Result<()> {
+            let mut env = scenario
+                .make_env(config.protocol)
+                .with_context(|| what.to_string())?;
+            let mut controller = factory.make();
+            each(run, &mut env, controller.as_mut()).with_context(|| format!("{what}, run {run}"))
+        })
+}
+
 /// Runs the first `plan.animate` runs of `factory` again, exactly as the evaluation ran them,
 /// and writes each as `{file}-run{k}.gif`.
 fn animate<S>(
@@ -249,35 +289,89 @@ where
     S: TestScenario,
     S::Env: EvalEnv<Observation = Observation> + Animated,
 {
-    use rayon::prelude::*;
-    (0..plan.animate.min(plan.runs))
-        .into_par_iter()
-        .try_for_each(|run| -> Result<()> {
-            let mut env = scenario
-                .make_env(config.protocol)
-                .with_context(|| format!("animating {file}"))?;
-            let mut controller = factory.make();
+    let count = plan.animate.min(plan.runs);
+    rerun(
+        scenario,
+        factory,
+        config,
+        count,
+        &format!("animating {file}"),
+        |run, env, controller| {
             let mut frames = Vec::new();
             run_observed(
-                &mut env,
-                controller.as_mut(),
+                env,
+                controller,
                 config,
                 run,
                 &mut |env, controller, report| {
                     frames.push(env.frame(controller.skill_weights(), report.crashed));
                 },
-            )
-            .with_context(|| format!("animating run {run} of {file}"))?;
+            )?;
             let gif = animation_gif(
                 &scenario.layout(),
                 &env.footprint(),
                 &frames,
                 &AnimationStyle::default(),
-            )
-            .with_context(|| format!("animating run {run} of {file}"))?;
+            )?;
             write_atomic(&plan.out.join(format!("{file}-run{run}.gif")), &gif)?;
             Ok(())
-        })
+        },
+    )
+}
+
+/// Runs the first `count` runs of `factory` again, exactly as the evaluation ran them, and
+/// writes each as `dir/{file}-run{k}.mcap` (ROS 2 messages, `nav_record`).
+fn record<S>(
+    scenario: &S,
+    factory: &dyn ControllerFactory<Observation>,
+    config: &EvalConfig,
+    count: usize,
+    dir: &Path,
+    file: &str,
+) -> Result<()>
+where
+    S: TestScenario,
+    S::Env: EvalEnv<Observation = Observation> + Animated,
+{
+    rerun(
+        scenario,
+        factory,
+        config,
+        count,
+        &format!("recording {file}"),
+        |run, env, controller| {
+            let mut episode = Episode::new(&dir.join(format!("{file}-run{run}.mcap")))?;
+            let mut failed = None;
+            let period = nav_record::period_ns(env.dt());
+            run_observed(env, controller, config, run, &mut |env, _, report| {
+                if failed.is_some() {
+                    return;
+                }
+                let state = env.frame(None, report.crashed);
+                let scan = &env.observation().scan;
+                let frame = Frame {
+                    time_ns: period * (episode.steps() as u64 + 1),
+                    pose: state.pose,
+                    velocity: report.velocity,
+                    command: report.velocity,
+                    scan: Scan {
+                        angle_min: scan.angle_min,
+                        angle_increment: scan.angle_increment,
+                        range_min: 0.0,
+                        range_max: scan.range_max,
+                        ranges: &scan.ranges,
+                    },
+                    pedestrians: &state.pedestrians,
+                };
+                failed = episode.record(&frame).err();
+            })?;
+            if let Some(e) = failed {
+                return Err(e.into());
+            }
+            episode.finish()?;
+            Ok(())
+        },
+    )
 }
 
 /// Evaluates every method of `methods` on every layout of `suite` (`plan.runs` runs per
@@ -439,6 +533,7 @@ mod tests {
             figure_runs: 0,
             figure_failures: 0,
             animate: 0,
+            record: None,
             out: &out,
         };
         let err = evaluate_scenario("corridor", &scenario, &methods, &plan).unwrap_err();

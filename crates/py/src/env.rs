@@ -10,6 +10,8 @@ use pyo3::intern;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
+use nav_record::{Episode, Frame, Scan, period_ns};
+
 use crate::frame::{FrameScene, render_frame};
 use crate::source::EnvSpec;
 use crate::value_error;
@@ -117,6 +119,42 @@ pub struct NativeEnv {
     spec: EnvSpec,
     env: NavEnv,
     weights: SkillWeights,
+    /// Where every episode is recorded (`None`: nowhere).
+    record_dir: Option<PathBuf>,
+    /// The running episode's recording.
+    recording: Option<Episode>,
+}
+
+impl NativeEnv {
+    /// Records the current state with the command `command` given for it, when recording.
+    fn record(&mut self, observation: &Observation, command: [f32; 2]) -> PyResult<()> {
+        let Some(episode) = &mut self.recording else {
+            return Ok(());
+        };
+        let pose = self.env.robot_pose().unwrap_or([0.0; 3]);
+        let pedestrians: Vec<([f32; 2], f32)> = self
+            .env
+            .pedestrians()
+            .iter()
+            .map(|p| (p.position, p.radius))
+            .collect();
+        let scan = &observation.scan;
+        let frame = Frame {
+            time_ns: period_ns(self.env.config().dt) * episode.steps() as u64,
+            pose,
+            velocity: observation.velocity,
+            command,
+            scan: Scan {
+                angle_min: scan.angle_min,
+                angle_increment: scan.angle_increment,
+                range_min: 0.0,
+                range_max: scan.range_max,
+                ranges: &scan.ranges,
+            },
+            pedestrians: &pedestrians,
+        };
+        episode.record(&frame).map_err(value_error)
+    }
 }
 
 #[pymethods]
@@ -138,6 +176,8 @@ impl NativeEnv {
             weights: spec.weights.for_episode(0),
             spec,
             env,
+            record_dir: None,
+            recording: None,
         })
     }
 
@@ -177,7 +217,31 @@ impl NativeEnv {
             })
             .map_err(value_error)?;
         self.weights = self.spec.weights.for_episode(seed);
+        self.finish_recording()?;
+        if let Some(dir) = &self.record_dir {
+            self.recording =
+                Some(Episode::new(&dir.join(format!("episode-{seed}.mcap"))).map_err(value_error)?);
+            self.record(&obs, [0.0, 0.0])?;
+        }
         observation_dict(py, &obs, ec, &self.weights)
+    }
+
+    /// Records every episode from the next reset on as `dir/episode-SEED.mcap` (ROS 2
+    /// messages, `nav_record`), or (`None`) stops recording after the running episode.
+    #[pyo3(signature = (dir = None))]
+    fn record_to(&mut self, dir: Option<PathBuf>) {
+        self.record_dir = dir;
+    }
+
+    /// Writes the running episode's recording, if any; returns its path.
+    fn finish_recording(&mut self) -> PyResult<Option<PathBuf>> {
+        match self.recording.take() {
+            Some(episode) => episode
+                .finish()
+                .map(Some)
+                .map_err(|e| pyo3::exceptions::PyOSError::new_err(e.to_string())),
+            None => Ok(None),
+        }
     }
 
     /// Applies the action `(v, w)` (anything numpy makes a float32 array of shape (2,) of)
@@ -216,6 +280,7 @@ impl NativeEnv {
         info.set_item(intern!(py, "path_length"), i.path_length)?;
         info.set_item(intern!(py, "steps"), i.steps)?;
         let reward = step.reward.weighted(self.weights.0);
+        self.record(&step.observation, [v, w])?;
         Ok((obs, reward, step.terminated, step.truncated, info))
     }
 

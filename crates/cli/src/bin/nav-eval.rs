@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use anyhow::{Result, bail};
+use anyhow::{Context, Result, bail};
 use bench::protocol::Protocol;
 use clap::{Parser, ValueEnum};
 use hrl::weights::SkillWeights;
@@ -115,6 +115,18 @@ struct Args {
     /// Runs per method (the first K) written as animated GIFs (scenarios only).
     #[arg(long, default_value_t = 0, value_name = "K", conflicts_with = "suite", value_parser = clap::value_parser!(u64).range(0..=1000), help_heading = "Output")]
     animate: u64,
+    /// Folder for MCAP recordings of the first runs of every method (ROS 2 messages:
+    /// /scan, /odom, /cmd_vel, /tf, /pedestrians; Foxglove opens them; scenarios only).
+    #[arg(
+        long,
+        value_name = "DIR",
+        conflicts_with = "suite",
+        help_heading = "Output"
+    )]
+    record: Option<PathBuf>,
+    /// With --record: runs per method recorded (the first K).
+    #[arg(long, default_value_t = 1, value_name = "K", requires = "record", value_parser = clap::value_parser!(u64).range(1..=1000), help_heading = "Output")]
+    record_runs: u64,
 }
 
 /// The `--turn-in-place` setting: an angle in degrees, or `off` (`None`).
@@ -208,6 +220,10 @@ fn run(args: Args) -> Result<()> {
     } else {
         SCENARIO_RUNS
     };
+    if let Some(dir) = &args.record {
+        fileio::create_dir_all(dir)
+            .with_context(|| format!("--record {} cannot be written", dir.display()))?;
+    }
     let plan = EvalPlan {
         runs: args.runs.unwrap_or(default_runs) as usize,
         seed: args.seed,
@@ -215,6 +231,10 @@ fn run(args: Args) -> Result<()> {
         figure_runs: args.figure_runs as usize,
         figure_failures: args.figure_failures as usize,
         animate: args.animate as usize,
+        record: args
+            .record
+            .as_deref()
+            .map(|dir| (dir, args.record_runs as usize)),
         out: &args.out,
     };
     target.evaluate(
