@@ -10,8 +10,12 @@ deviation, minimum and maximum) over seeds, per config, scenario and protocol.
 
 Usage::
 
-    python -m ec_hrl_nav.sweep --configs configs/low_level.toml configs/ec_hrl.toml \\
-        --seeds 0 1 2 --out runs/sweep [--address auto] [--eval-runs 100]
+    python -m ec_hrl_nav.sweep --configs low_level ec_hrl --seeds 0 1 2 --out runs/sweep \\
+        [--address auto] [--eval-runs 100]
+
+``--configs`` takes shipped training configs by name (``ec_hrl_nav.shipped.configs()``) or
+config files; with names the sweep runs from any folder (the binaries ``nav-train`` and
+``nav-eval`` on ``PATH`` or in ``--bin-dir``).
 
 ``--address`` is Ray's: none starts a local instance; ``auto`` or ``ray://HEAD:10001`` joins
 a cluster. On a cluster, every node needs the binaries at ``--bin-dir`` (or on its
@@ -30,6 +34,8 @@ import subprocess
 import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Dict, List, Optional, Sequence, Tuple, cast
+
+from . import shipped
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -235,8 +241,8 @@ def jobs_for(args: argparse.Namespace) -> Tuple[List[Job], Path]:
     nav_eval = find_binary("nav-eval", args.bin_dir)
     out = Path(args.out).resolve()
     jobs = []
-    for config in args.configs:
-        config = Path(config).resolve()
+    for name in args.configs:
+        config = shipped.config(name).resolve()
         stage = read_stage(config)
         for seed in args.seeds:
             jobs.append({
@@ -245,13 +251,13 @@ def jobs_for(args: argparse.Namespace) -> Tuple[List[Job], Path]:
                 "nav_eval": nav_eval, "eval_runs": args.eval_runs, "eval_seed": args.eval_seed,
                 "protocol": args.protocol, "scenario": args.scenario,
                 "low_level": str(Path(args.low_level).resolve()) if args.low_level else None,
-                "cwd": str(Path(args.cwd).resolve()),
+                "cwd": str(Path(args.cwd or shipped.data_root()).resolve()),
             })
     return jobs, out
 
 
 def sweep(args: argparse.Namespace) -> Tuple[List[Result], List[Row], List[Row]]:
-    """Runs the sweep; returns ``(rows, summary)`` and writes the tables."""
+    """Runs the sweep; returns ``(results, rows, summary)`` and writes the tables."""
     import ray
 
     os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
@@ -283,7 +289,9 @@ def parse_args(argv: Optional[Sequence[str]] = None) -> argparse.Namespace:
     """The command line (see the module docs)."""
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--configs", nargs="+", required=True, help="training config files")
+    p.add_argument("--configs", nargs="+", required=True,
+                   help="training config files, or names of shipped ones (low_level, "
+                        "buildings/ec_hrl, ...: ec_hrl_nav.shipped.configs())")
     p.add_argument("--seeds", nargs="+", type=int, required=True, help="training seeds")
     p.add_argument("--out", default="runs/sweep", help="folder of the run folders and tables")
     p.add_argument("--low-level", help="low-level policy for high-level configs (else the config's)")
@@ -292,8 +300,9 @@ def parse_args(argv: Optional[Sequence[str]] = None) -> argparse.Namespace:
     p.add_argument("--scenario", help="nav-eval --scenario (default: corridor and mall)")
     p.add_argument("--protocol", default="paper", choices=["paper", "strict", "both"])
     p.add_argument("--bin-dir", help="folder holding nav-train and nav-eval")
-    p.add_argument("--cwd", default=".", help="working folder of the runs (the checkout: configs "
-                   "name maps and models relative to it)")
+    p.add_argument("--cwd", default=None,
+                   help="working folder of the runs, where nav-eval finds configs/scenarios "
+                        "(default: the package's data folder, which mirrors a checkout)")
     p.add_argument("--address", help="Ray cluster address (default: a local instance)")
     p.add_argument("--num-cpus", type=int, default=None, help="CPUs of a local Ray instance")
     p.add_argument("--cpus-per-run", type=float, default=1.0, help="CPUs Ray reserves per run")

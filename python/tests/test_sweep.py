@@ -67,3 +67,19 @@ def test_sweep_trains_resumes_skips_and_tabulates(binaries, tmp_path):
     assert {r["state"] for r in results} == {"finished"}
     assert all(r["commands"] == [] for r in results)
     assert rows_again == rows
+
+
+def test_shipped_config_names_resolve_from_any_folder(binaries, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    args = sweep_module.parse_args(["--configs", "smoke", "buildings/ec_hrl", "--seeds", "0",
+                                    "--bin-dir", binaries, "--out", str(tmp_path / "out")])
+    jobs, _ = sweep_module.jobs_for(args)
+    data = sweep_module.shipped.data_root().resolve()
+    assert [job["name"] for job in jobs] == ["smoke", "ec_hrl"]
+    assert all(job["config"].startswith(str(data)) for job in jobs)
+    # nav-eval runs where the shipped scenarios are.
+    assert all(job["cwd"] == str(data) for job in jobs)
+    assert (data / "configs" / "scenarios" / "corridor.toml").is_file()
+    with pytest.raises(FileNotFoundError, match="config: 'no_such'.*shipped: "):
+        sweep_module.jobs_for(sweep_module.parse_args(
+            ["--configs", "no_such", "--seeds", "0", "--bin-dir", binaries]))
