@@ -43,7 +43,7 @@ use nav_plan::grid::GridError;
 use nav_plan::planner::{CoarsePlanner, PlannerConfig, disc_clear, dist, path_length};
 
 /// Longest straight start-goal distance a difficulty may ask for, in metres.
-pub const MAX_DISTANCE_M: f32 = 40.0;
+pub const MAX_DISTANCE_M: f32 = 60.0;
 /// Shortest straight start-goal distance a difficulty may ask for, in metres.
 pub const MIN_DISTANCE_M: f32 = 5.0;
 /// Largest route-to-straight-line ratio a difficulty may ask for.
@@ -915,8 +915,8 @@ mod tests {
         let cases = [
             (
                 LayoutFamily::Office,
-                difficulty([10.0, 45.0], [1.0, 2.0]),
-                "beyond 40",
+                difficulty([10.0, 65.0], [1.0, 2.0]),
+                "beyond 60",
             ),
             (
                 LayoutFamily::Office,

@@ -247,3 +247,20 @@ fn a_crowd_table_scales_the_pedestrians_and_sets_the_crowd_of_every_layout() {
         assert!(e.contains(expected), "{table}: {e}");
     }
 }
+
+#[test]
+fn the_far_office_tiers_load_with_goals_40_to_60_m_away() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/suites");
+    for (file, layouts) in [
+        ("validation-far-office.toml", 10),
+        ("test-far-office.toml", 11),
+    ] {
+        let suite = Suite::load(&root.join(file), &EnvConfig::default()).unwrap();
+        assert_eq!(suite.layouts.len(), layouts, "{file}");
+        for layout in &suite.layouts {
+            let generated = layout.generated();
+            assert_eq!(generated.family, LayoutFamily::Office);
+            assert!((40.0..=60.0).contains(&generated.straight_m), "{file}");
+        }
+    }
+}
