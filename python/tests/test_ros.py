@@ -42,3 +42,25 @@ def test_commands_from_scans():
     logic.on_odometry(3.8, 0.1, quaternion(0.3), 0.2, 0.0)
     stop = logic.on_scan(scan)
     assert stop.reached and stop.linear == 0.0 and stop.angular == 0.0
+
+
+def test_the_node_feeds_the_scan_memory_the_odometry_pose_of_every_scan():
+    navigator = Navigator.from_models("low-level", MODELS / "memory", memory=True)
+    logic = ScanNavigator(navigator, goal_radius=0.5)
+    scan = SimpleNamespace(ranges=np.full(360, 4.0, np.float32).tolist(), angle_min=-math.pi,
+                           angle_increment=2 * math.pi / 360, range_min=0.1, range_max=20.0)
+    logic.set_goal(6.0, 2.0)
+    commands = []
+    for k in range(5):
+        logic.on_odometry(0.1 * k, 0.0, quaternion(0.05 * k), 0.3, 0.1)
+        c = logic.on_scan(scan)
+        assert math.isfinite(c.linear) and math.isfinite(c.angular)
+        commands.append((c.linear, c.angular))
+    # The same scans at the same poses straight into the navigator: the same commands.
+    navigator.reset()
+    for k in range(5):
+        pose = (0.1 * k, 0.0, 0.05 * k)
+        goal = goal_in_robot_frame(pose, (6.0, 2.0))
+        v, w = navigator.act_scan(scan.ranges, scan.angle_min, scan.angle_increment, 0.1, 20.0,
+                                  0.3, 0.1, goal, odometry=pose)
+        assert (float(v), float(w)) == pytest.approx(commands[k])
