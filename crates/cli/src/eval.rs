@@ -18,7 +18,7 @@ use bench::social::{MethodMetrics, RunMetrics, method_metrics};
 use bench::stats::{RunOutcome, Summary, summarize};
 use bench::suite::{Suite, SuiteRow, evaluate_suite, summarize_suite};
 use fileio::write_atomic;
-use nav_record::{Episode, Frame, Scan};
+use nav_record::{Episode, Frame};
 use nav_sim::env::Observation;
 use std::collections::HashMap;
 use std::path::Path;
@@ -348,19 +348,12 @@ where
                     return;
                 }
                 let state = env.frame(None, report.crashed);
-                let scan = &env.observation().scan;
                 let frame = Frame {
                     time_ns: period * (episode.steps() as u64 + 1),
                     pose: state.pose,
                     velocity: report.velocity,
                     command: report.velocity,
-                    scan: Scan {
-                        angle_min: scan.angle_min,
-                        angle_increment: scan.angle_increment,
-                        range_min: 0.0,
-                        range_max: scan.range_max,
-                        ranges: &scan.ranges,
-                    },
+                    scan: &env.observation().scan,
                     pedestrians: &state.pedestrians,
                 };
                 failed = episode.record(&frame).err();

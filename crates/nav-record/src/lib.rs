@@ -15,6 +15,7 @@ use std::io::Cursor;
 use std::path::{Path, PathBuf};
 
 use mcap::records::MessageHeader;
+use nav_plan::scan::LaserScan;
 
 pub mod cdr;
 
@@ -31,25 +32,11 @@ pub struct Frame<'a> {
     pub velocity: [f32; 2],
     /// The command the robot was given at this step `(v, w)`.
     pub command: [f32; 2],
-    /// The scan taken at `pose`.
-    pub scan: Scan<'a>,
+    /// The scan taken at `pose` (a sensor with no minimum range: `range_min` is recorded
+    /// as 0).
+    pub scan: &'a LaserScan,
     /// Pedestrians: centre and radius (m).
     pub pedestrians: &'a [([f32; 2], f32)],
-}
-
-/// A scan as `sensor_msgs/LaserScan` carries it.
-#[derive(Debug, Clone, Copy)]
-pub struct Scan<'a> {
-    /// Direction of the first beam from the heading (rad).
-    pub angle_min: f32,
-    /// Angle between beams, counter-clockwise (rad).
-    pub angle_increment: f32,
-    /// The shortest range the sensor reports (m).
-    pub range_min: f32,
-    /// The range of no return (m).
-    pub range_max: f32,
-    /// The ranges (m).
-    pub ranges: &'a [f32],
 }
 
 /// Why an episode could not be recorded.
@@ -201,7 +188,6 @@ impl Episode {
                 [
                     frame.scan.angle_min,
                     frame.scan.angle_increment,
-                    frame.scan.range_min,
                     frame.scan.range_max,
                 ]
                 .iter()
@@ -220,7 +206,7 @@ impl Episode {
 }
 
 fn scan_message(frame: &Frame<'_>, ns: u64) -> Vec<u8> {
-    let s = &frame.scan;
+    let s = frame.scan;
     let beams = s.ranges.len().max(1) as f32;
     let mut m = Cdr::default();
     m.header(ns, ROBOT_FRAME)
@@ -229,9 +215,9 @@ fn scan_message(frame: &Frame<'_>, ns: u64) -> Vec<u8> {
         .f32(s.angle_increment)
         .f32(0.0)
         .f32(0.0)
-        .f32(s.range_min)
+        .f32(0.0)
         .f32(s.range_max)
-        .f32_sequence(s.ranges)
+        .f32_sequence(&s.ranges)
         .f32_sequence(&[]);
     m.into_bytes()
 }
@@ -318,19 +304,13 @@ fn marker(m: &mut Cdr, ns: u64, id: i32, action: i32, (centre, radius): ([f32; 2
 mod tests {
     use super::*;
 
-    fn frame<'a>(k: u64, ranges: &'a [f32], pedestrians: &'a [([f32; 2], f32)]) -> Frame<'a> {
+    fn frame<'a>(k: u64, scan: &'a LaserScan, pedestrians: &'a [([f32; 2], f32)]) -> Frame<'a> {
         Frame {
             time_ns: period_ns(0.2) * k,
             pose: [1.0, 2.0, 0.5],
             velocity: [0.3, 0.1],
             command: [0.3, 0.1],
-            scan: Scan {
-                angle_min: -std::f32::consts::PI,
-                angle_increment: std::f32::consts::TAU / ranges.len() as f32,
-                range_min: 0.0,
-                range_max: 25.0,
-                ranges,
-            },
+            scan,
             pedestrians,
         }
     }
@@ -340,7 +320,7 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("nav-record-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join("run.mcap");
-        let ranges = [3.0f32; 8];
+        let ranges = LaserScan::empty(8, 25.0);
         let walkers = [([4.0, 5.0], 0.25)];
         let mut episode = Episode::new(&path).unwrap();
         for k in 1..=3 {
@@ -366,7 +346,7 @@ mod tests {
     fn a_value_that_is_not_finite_is_an_error_naming_the_field_and_step() {
         let path = std::env::temp_dir().join("nav-record-never-written.mcap");
         let mut episode = Episode::new(&path).unwrap();
-        let ranges = [3.0f32; 4];
+        let ranges = LaserScan::empty(4, 25.0);
         episode.record(&frame(1, &ranges, &[])).unwrap();
         let mut bad = frame(2, &ranges, &[]);
         bad.pose[1] = f32::NAN;

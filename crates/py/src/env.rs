@@ -10,7 +10,7 @@ use pyo3::intern;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use nav_record::{Episode, Frame, Scan, period_ns};
+use nav_record::{Episode, Frame, period_ns};
 
 use crate::frame::{FrameScene, render_frame};
 use crate::source::EnvSpec;
@@ -138,19 +138,12 @@ impl NativeEnv {
             .iter()
             .map(|p| (p.position, p.radius))
             .collect();
-        let scan = &observation.scan;
         let frame = Frame {
             time_ns: period_ns(self.env.config().dt) * episode.steps() as u64,
             pose,
             velocity: observation.velocity,
             command,
-            scan: Scan {
-                angle_min: scan.angle_min,
-                angle_increment: scan.angle_increment,
-                range_min: 0.0,
-                range_max: scan.range_max,
-                ranges: &scan.ranges,
-            },
+            scan: &observation.scan,
             pedestrians: &pedestrians,
         };
         episode.record(&frame).map_err(value_error)
