@@ -77,7 +77,7 @@ fn bad_suites_are_rejected_with_the_entry_and_the_problem() {
     assert!(e.contains("seed 3 is listed twice"), "{e}");
     let e = problem(&entry("maze", "[-3]", "[6, 9]", "[1, 2]"));
     assert!(e.contains("-3"), "{e}");
-    let e = problem(&entry("maze", "[1]", "[6, 60]", "[1, 2]"));
+    let e = problem(&entry("maze", "[1]", "[6, 70]", "[1, 2]"));
     assert!(
         e.contains("entry 1: maze layouts: impossible difficulty"),
         "{e}"
