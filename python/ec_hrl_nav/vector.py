@@ -89,8 +89,9 @@ class NavVectorEnv(gym.vector.VectorEnv[Observation, npt.ArrayLike, npt.NDArray[
         return obs
 
     def _hand_out(self, obs: Observation) -> Observation:
-        """Keeps a copy of ``obs`` (the last observation of every world) and returns it."""
-        self._last = {k: v.copy() for k, v in obs.items()}
+        """Remembers ``obs`` (the last observation of every world, copied only when a
+        reset_mask needs it) and returns it."""
+        self._last = obs
         return obs
 
     def reset(self, *, seed: Optional[int] = None,

@@ -30,32 +30,31 @@ impl Cdr {
         }
     }
 
+    /// A little-endian scalar's bytes, aligned to its size.
+    fn scalar<const N: usize>(&mut self, bytes: [u8; N]) -> &mut Self {
+        self.align(N);
+        self.bytes.extend_from_slice(&bytes);
+        self
+    }
+
     /// A `uint32`.
     pub fn u32(&mut self, x: u32) -> &mut Self {
-        self.align(4);
-        self.bytes.extend_from_slice(&x.to_le_bytes());
-        self
+        self.scalar(x.to_le_bytes())
     }
 
     /// An `int32`.
     pub fn i32(&mut self, x: i32) -> &mut Self {
-        self.align(4);
-        self.bytes.extend_from_slice(&x.to_le_bytes());
-        self
+        self.scalar(x.to_le_bytes())
     }
 
     /// A `float32`.
     pub fn f32(&mut self, x: f32) -> &mut Self {
-        self.align(4);
-        self.bytes.extend_from_slice(&x.to_le_bytes());
-        self
+        self.scalar(x.to_le_bytes())
     }
 
     /// A `float64`.
     pub fn f64(&mut self, x: f64) -> &mut Self {
-        self.align(8);
-        self.bytes.extend_from_slice(&x.to_le_bytes());
-        self
+        self.scalar(x.to_le_bytes())
     }
 
     /// A `bool`.

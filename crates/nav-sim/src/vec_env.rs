@@ -314,12 +314,7 @@ impl VecEnv {
     /// Steps world `i` with `actions[i]`; a world whose episode ends is reset at once.
     /// `actions` must have exactly one entry per world.
     pub fn step(&mut self, actions: &[[f32; 2]]) -> Result<Vec<VecStep>, EnvError> {
-        if actions.len() != self.len() {
-            return Err(EnvError::ActionCount {
-                worlds: self.len(),
-                actions: actions.len(),
-            });
-        }
+        self.check_count(actions.len())?;
         self.run_round(|w| Command::Step(actions[w]))
             .into_iter()
             .map(|outcome| match outcome? {
@@ -338,12 +333,7 @@ impl VecEnv {
         &mut self,
         actions: &[Option<[f32; 2]>],
     ) -> Result<Vec<Option<VecStep>>, EnvError> {
-        if actions.len() != self.len() {
-            return Err(EnvError::ActionCount {
-                worlds: self.len(),
-                actions: actions.len(),
-            });
-        }
+        self.check_count(actions.len())?;
         self.run_round(|w| actions[w].map_or(Command::Idle, Command::Step))
             .into_iter()
             .map(|outcome| match outcome? {
@@ -358,12 +348,7 @@ impl VecEnv {
     /// current one stands (episode `e + 1` of world `i` is `episode_seed(base_seed, i, e + 1)`);
     /// the others are left as they are and get `None`. `mask` must have one entry per world.
     pub fn reset_some(&mut self, mask: &[bool]) -> Result<Vec<Option<Observation>>, EnvError> {
-        if mask.len() != self.len() {
-            return Err(EnvError::ActionCount {
-                worlds: self.len(),
-                actions: mask.len(),
-            });
-        }
+        self.check_count(mask.len())?;
         self.run_round(|w| {
             if mask[w] {
                 Command::Next
@@ -378,6 +363,18 @@ impl VecEnv {
             Outcome::Step(_) => unreachable!("a reset round gives reset outcomes"),
         })
         .collect()
+    }
+
+    /// An error unless `given` (actions or mask entries) is one per world.
+    fn check_count(&self, given: usize) -> Result<(), EnvError> {
+        if given == self.len() {
+            Ok(())
+        } else {
+            Err(EnvError::ActionCount {
+                worlds: self.len(),
+                actions: given,
+            })
+        }
     }
 
     /// Gives every world its command, runs the round on all threads and collects the
