@@ -8,7 +8,7 @@ use nav_sim::env::Observation;
 
 use crate::recovery::{RecoveryState, StuckRecovery};
 use crate::runner::{Action, Controller, ControllerError, ControllerFactory};
-use nav_plan::explored::{Explorer, ExplorerConfig, ExplorerError};
+use nav_plan::explored::{Explorer, ExplorerConfig, ExplorerCounts, ExplorerError};
 use nav_plan::route::{LookaheadError, PlannedRoute, RouteFollower};
 
 /// A loaded policy that drives the robot from observations alone: [`Navigator`] (the
@@ -286,6 +286,13 @@ impl<D: LearnedDriver> Controller<Observation> for LearnedController<D> {
 
     fn skill_weights(&self) -> Option<[f32; 5]> {
         self.driver.skill_weights()
+    }
+
+    fn guide_counts(&self) -> Option<ExplorerCounts> {
+        match &self.route {
+            Some(RouteSource::Memory(explorer)) => Some(explorer.counts()),
+            _ => None,
+        }
     }
 }
 

@@ -7,6 +7,7 @@
 
 use crate::protocol::Protocol;
 use crate::stats::RunOutcome;
+use nav_plan::explored::ExplorerCounts;
 use nav_plan::route::PlannedRoute;
 use rayon::prelude::*;
 
@@ -42,6 +43,11 @@ pub trait Controller<O: ?Sized>: Send {
     /// The skill weights the controller's high level chose for its last command, for
     /// methods that have them (`None` by default).
     fn skill_weights(&self) -> Option<[f32; 5]> {
+        None
+    }
+    /// What the controller's scan memory planned in this run so far, for methods that have
+    /// one (`None` by default).
+    fn guide_counts(&self) -> Option<ExplorerCounts> {
         None
     }
 }
@@ -155,6 +161,9 @@ pub struct RunRecord {
     pub route_length_m: Option<f64>,
     /// Control period of the run in seconds.
     pub dt_s: f64,
+    /// What the controller's scan memory planned ([`Controller::guide_counts`]), for methods
+    /// that have one.
+    pub guide_counts: Option<ExplorerCounts>,
 }
 
 /// An evaluation that could not run.
@@ -396,12 +405,13 @@ fn run_forked<E: EvalEnv>(
             }
             let mut branch = recording.clone();
             branch.push(&strict_report, strict_env.robot_pose(), Protocol::Strict);
-            strict = Some(branch.finish(&ends, Protocol::Strict));
+            strict = Some(branch.finish(&ends, Protocol::Strict, controller.guide_counts()));
             fork = false;
         }
         recording.push(&report, env.robot_pose(), config.protocol);
     }
-    Ok((recording.finish(&ends, config.protocol), strict))
+    let counts = controller.guide_counts();
+    Ok((recording.finish(&ends, config.protocol, counts), strict))
 }
 
 /// What a finished run's record takes besides its steps.
@@ -472,7 +482,12 @@ impl Recording {
     }
 
     /// The record of the run as it stands.
-    fn finish(self, ends: &RunEnds, protocol: Protocol) -> RunRecord {
+    fn finish(
+        self,
+        ends: &RunEnds,
+        protocol: Protocol,
+        guide_counts: Option<ExplorerCounts>,
+    ) -> RunRecord {
         let ended_by_crash = self.crashes > 0 && protocol.ends_at_first_crash();
         RunRecord {
             run: ends.run,
@@ -494,6 +509,7 @@ impl Recording {
             velocities: self.velocities,
             route_length_m: ends.route_length_m,
             dt_s: ends.dt_s,
+            guide_counts,
         }
     }
 }

@@ -74,6 +74,21 @@ pub struct RunMetrics {
     pub standing_still_s: f64,
     /// Simulated duration of the run, in seconds.
     pub duration_s: f64,
+    /// Routes the scan memory planned (`*-memory` methods; `None` for the others).
+    #[serde(default)]
+    pub memory_plans: Option<u32>,
+    /// Of those, plans that found no route.
+    #[serde(default)]
+    pub memory_no_route: Option<u32>,
+    /// Plans whose route needed the fallback inflation.
+    #[serde(default)]
+    pub memory_fallback_routes: Option<u32>,
+    /// Plans that proposed a detour and waited.
+    #[serde(default)]
+    pub memory_detours_waited: Option<u32>,
+    /// Detours taken (the route abandoned for a longer one).
+    #[serde(default)]
+    pub memory_detours_taken: Option<u32>,
 }
 
 impl RunMetrics {
@@ -105,6 +120,7 @@ impl RunMetrics {
                 l / o.path_length_m.max(l)
             }
         });
+        let counts = record.guide_counts;
         let standing = record
             .velocities
             .iter()
@@ -130,6 +146,11 @@ impl RunMetrics {
             angular_jerk: mean_abs_jerk(record.velocities.iter().map(|v| v[1]), dt),
             standing_still_s: standing as f64 * dt,
             duration_s: f64::from(o.steps) * dt,
+            memory_plans: counts.map(|c| c.plans),
+            memory_no_route: counts.map(|c| c.no_route),
+            memory_fallback_routes: counts.map(|c| c.fallback_routes),
+            memory_detours_waited: counts.map(|c| c.detours_waited),
+            memory_detours_taken: counts.map(|c| c.detours_taken),
         }
     }
 }
@@ -310,7 +331,8 @@ pub fn csv(methods: &[MethodMetrics]) -> String {
 pub const RUNS_CSV_HEADER: &str = "method,scenario,protocol,run,success,crashes,\
 pedestrian_crashes,wall_crashes,min_pedestrian_gap_m,time_within_0_45_m_s,time_within_1_2_m_s,\
 spl,route_length_m,path_length_m,linear_jerk,angular_jerk,standing_still_s,duration_s,\
-robot_drove_in_crashes,walked_into_robot_crashes";
+robot_drove_in_crashes,walked_into_robot_crashes,memory_plans,memory_no_route,\
+memory_fallback_routes,memory_detours_waited,memory_detours_taken";
 
 /// One method's runs as CSV rows (no header; see [`RUNS_CSV_HEADER`]).
 pub fn runs_csv(method: &str, scenario: &str, protocol: Protocol, runs: &[RunMetrics]) -> String {
@@ -318,7 +340,7 @@ pub fn runs_csv(method: &str, scenario: &str, protocol: Protocol, runs: &[RunMet
     for r in runs {
         let _ = writeln!(
             out,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             csv::text(method),
             csv::text(scenario),
             protocol,
@@ -339,9 +361,19 @@ pub fn runs_csv(method: &str, scenario: &str, protocol: Protocol, runs: &[RunMet
             csv::number(r.duration_s),
             r.robot_drove_in_crashes,
             r.walked_into_robot_crashes,
+            count(r.memory_plans),
+            count(r.memory_no_route),
+            count(r.memory_fallback_routes),
+            count(r.memory_detours_waited),
+            count(r.memory_detours_taken),
         );
     }
     out
+}
+
+/// A count for a CSV cell: empty where there is none.
+fn count(n: Option<u32>) -> String {
+    n.map_or_else(String::new, |n| n.to_string())
 }
 
 /// One JSON object per line: `T`'s fields (no field of these types can fail to serialise).
@@ -405,6 +437,7 @@ mod tests {
             velocities: vec![[0.5, 0.0], [0.5, 1.0], [0.0, 1.0], [0.0, 0.0], [0.5, 0.0]],
             route_length_m: Some(8.0),
             dt_s: 0.5,
+            guide_counts: None,
         }
     }
 

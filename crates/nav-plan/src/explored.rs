@@ -40,6 +40,19 @@ pub struct ExplorerConfig {
     /// space is as good as space seen free, the plain free-space assumption; at most
     /// [`MAX_ENTRY_COST`]).
     pub unseen_cost: f32,
+    /// Cells nearer than this to a wall in the memory cost more on a route (m; 0: off), so
+    /// that routes keep to the middle of doors and corridors and swing wide round wall ends,
+    /// where the footprint's tail (0.7 m behind the robot's origin) would otherwise cut the
+    /// corner. At most [`MAX_CLEARANCE_M`].
+    pub clearance_m: f32,
+    /// The extra cost of a cell at a wall, falling linearly to 0 at `clearance_m`: a cell at
+    /// distance d costs `1 + clearance_cost * (1 - d / clearance_m)` times its length (times
+    /// `unseen_cost` where unseen; capped at [`MAX_ENTRY_COST`]). From 0 to `MAX_ENTRY_COST - 1`.
+    pub clearance_cost: f32,
+    /// Where the memory leaves no way at the planner's inflation (a door that a scan's noise
+    /// narrowed), plan again keeping only this clearance (m; 0: off, else below the
+    /// planner's inflation).
+    pub fallback_inflation_m: f32,
     /// A new route every this many steps.
     pub replan_every: u32,
     /// A new route longer than what is left of the current one by more than this is a detour
@@ -68,6 +81,9 @@ impl Default for ExplorerConfig {
             detour_m: 10.0,
             detour_patience: 3,
             unseen_cost: 1.0,
+            clearance_m: 0.0,
+            clearance_cost: 0.0,
+            fallback_inflation_m: 0.0,
         }
     }
 }
@@ -98,6 +114,9 @@ fn planner_over_memory_default<'de, D: Deserializer<'de>>(
 
 /// The most steps between two plans of the memory.
 pub const MAX_REPLAN_EVERY: u32 = 10_000;
+
+/// The largest `clearance_m` (m).
+pub const MAX_CLEARANCE_M: f32 = 5.0;
 
 /// The most plans in a row a detour may wait for.
 pub const MAX_DETOUR_PATIENCE: u32 = 1000;
@@ -140,6 +159,22 @@ pub enum ExplorerError {
         "scan memory field `unseen_cost` is {0}: it must be a number from 1 to {MAX_ENTRY_COST}"
     )]
     UnseenCost(f32),
+    /// `clearance_cost` is not a number from 0 to MAX_ENTRY_COST - 1.
+    #[error(
+        "scan memory field `clearance_cost` is {0}: it must be a number from 0 to {max}",
+        max = MAX_ENTRY_COST - 1.0
+    )]
+    ClearanceCost(f32),
+    /// `fallback_inflation_m` is not 0 or a number from 0 to below the planner's inflation.
+    #[error(
+        "scan memory field `fallback_inflation_m` is {value}: it must be 0 (off) or a number above 0 and below the planner's inflation, {inflation} m"
+    )]
+    FallbackInflation {
+        /// The value given.
+        value: f32,
+        /// The planner's inflation.
+        inflation: f32,
+    },
 }
 
 impl ExplorerConfig {
@@ -152,6 +187,7 @@ impl ExplorerConfig {
             ("clear_reach_m", self.clear_reach_m, true, 100.0),
             ("clear_short_m", self.clear_short_m, true, 10.0),
             ("detour_m", self.detour_m, true, 1000.0),
+            ("clearance_m", self.clearance_m, true, MAX_CLEARANCE_M),
         ];
         for (field, value, zero, max) in lengths {
             let low_ok = if zero { value >= 0.0 } else { value > 0.0 };
@@ -172,6 +208,16 @@ impl ExplorerConfig {
         }
         if !(1.0..=MAX_ENTRY_COST).contains(&self.unseen_cost) {
             return Err(ExplorerError::UnseenCost(self.unseen_cost));
+        }
+        if !(0.0..=MAX_ENTRY_COST - 1.0).contains(&self.clearance_cost) {
+            return Err(ExplorerError::ClearanceCost(self.clearance_cost));
+        }
+        let fallback = self.fallback_inflation_m;
+        if !(fallback == 0.0 || (fallback > 0.0 && fallback < self.planner.inflation)) {
+            return Err(ExplorerError::FallbackInflation {
+                value: fallback,
+                inflation: self.planner.inflation,
+            });
         }
         Ok(self.planner.validate()?)
     }
@@ -295,6 +341,21 @@ impl ExploredMap {
     }
 }
 
+/// What the explorer's planning did in one run, for diagnosing runs that fail.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct ExplorerCounts {
+    /// Routes planned (every [`ExplorerConfig::replan_every`] steps).
+    pub plans: u32,
+    /// Plans that found no route, the last one staying.
+    pub no_route: u32,
+    /// Plans whose route needed the fallback inflation.
+    pub fallback_routes: u32,
+    /// Plans that proposed a detour and were held back by the patience.
+    pub detours_waited: u32,
+    /// Detours taken: the route was abandoned for one more than `detour_m` longer.
+    pub detours_taken: u32,
+}
+
 /// A route source for a robot without a map: it remembers the run's scans
 /// ([`ExploredMap`]), plans a route to the goal on them every few steps, and steers along it
 /// with a [`RouteFollower`]; where no route is found it keeps the last one, a much longer
@@ -310,6 +371,8 @@ pub struct Explorer {
     since_plan: u32,
     /// Plans in a row that proposed a detour not yet taken.
     detours_proposed: u32,
+    /// The run's counts so far.
+    counts: ExplorerCounts,
 }
 
 impl Explorer {
@@ -323,6 +386,7 @@ impl Explorer {
             map: None,
             since_plan: 0,
             detours_proposed: 0,
+            counts: ExplorerCounts::default(),
         })
     }
 
@@ -331,7 +395,13 @@ impl Explorer {
         self.map = None;
         self.since_plan = 0;
         self.detours_proposed = 0;
+        self.counts = ExplorerCounts::default();
         self.follower.reset(None);
+    }
+
+    /// What planning did in this run so far.
+    pub fn counts(&self) -> ExplorerCounts {
+        self.counts
     }
 
     /// The run's memory so far (none before its first step).
@@ -360,15 +430,22 @@ impl Explorer {
         if self.since_plan >= self.cfg.replan_every {
             // Where the memory leaves no way (pedestrians seen across a corridor), the last
             // route stays: it was free before they came.
-            if let Some(route) = plan(map, robot, goal_world, &self.cfg) {
-                let detour = self.follower.distance_to_go(robot).is_some_and(|left| {
-                    path_length(robot, &route.waypoints) > left + self.cfg.detour_m
-                });
-                if detour && self.detours_proposed < self.cfg.detour_patience {
-                    self.detours_proposed += 1;
-                } else {
-                    self.follower.reset(Some(&route));
-                    self.detours_proposed = 0;
+            self.counts.plans += 1;
+            match plan(map, robot, goal_world, &self.cfg) {
+                None => self.counts.no_route += 1,
+                Some((route, fallback)) => {
+                    self.counts.fallback_routes += u32::from(fallback);
+                    let detour = self.follower.distance_to_go(robot).is_some_and(|left| {
+                        path_length(robot, &route.waypoints) > left + self.cfg.detour_m
+                    });
+                    if detour && self.detours_proposed < self.cfg.detour_patience {
+                        self.detours_proposed += 1;
+                        self.counts.detours_waited += 1;
+                    } else {
+                        self.counts.detours_taken += u32::from(detour);
+                        self.follower.reset(Some(&route));
+                        self.detours_proposed = 0;
+                    }
                 }
             }
             self.since_plan = 0;
@@ -379,16 +456,48 @@ impl Explorer {
 }
 
 /// A route from `robot` to `goal` on `map`, both moved to a free cell nearby where they are
-/// not in one; `None` when there is none.
+/// not in one; where there is none, one planned with the fallback inflation (when set), and
+/// then `true` with it; `None` when neither finds one.
 fn plan(
     map: &ExploredMap,
     robot: [f32; 2],
     goal: [f32; 2],
     cfg: &ExplorerConfig,
+) -> Option<(PlannedRoute, bool)> {
+    let walls = map.occupancy();
+    if let Some(route) = plan_on(&walls, map, robot, goal, cfg, &cfg.planner) {
+        return Some((route, false));
+    }
+    (cfg.fallback_inflation_m > 0.0).then_some(())?;
+    let narrow = PlannerConfig {
+        inflation: cfg.fallback_inflation_m,
+        ..cfg.planner
+    };
+    plan_on(&walls, map, robot, goal, cfg, &narrow).map(|route| (route, true))
+}
+
+/// [`plan`] on `walls` (the memory's occupancy) with the planner settings `planner`.
+fn plan_on(
+    walls: &OccupancyGrid,
+    map: &ExploredMap,
+    robot: [f32; 2],
+    goal: [f32; 2],
+    cfg: &ExplorerConfig,
+    planner: &PlannerConfig,
 ) -> Option<PlannedRoute> {
-    let mut planner = CoarsePlanner::new(&map.occupancy(), &cfg.planner);
-    if cfg.unseen_cost > 1.0 {
-        planner = planner.with_entry_costs(|p| if map.is_seen(p) { 1.0 } else { cfg.unseen_cost });
+    let mut planner = CoarsePlanner::new(walls, planner);
+    let keeps_clear = cfg.clearance_m > 0.0 && cfg.clearance_cost > 0.0;
+    if cfg.unseen_cost > 1.0 || keeps_clear {
+        planner = planner.with_entry_costs(|planner, p| {
+            let unseen = if map.is_seen(p) { 1.0 } else { cfg.unseen_cost };
+            let near = if keeps_clear {
+                let closeness = 1.0 - planner.wall_distance(p) / cfg.clearance_m;
+                1.0 + cfg.clearance_cost * closeness.max(0.0)
+            } else {
+                1.0
+            };
+            unseen * near
+        });
     }
     let snap = |p: [f32; 2]| {
         if planner.is_free(p) {
@@ -540,6 +649,80 @@ mod tests {
         // ... and the third takes it.
         let (_, angle) = explorer.steer_for(goal, &wall, origin);
         assert!(angle > 0.3, "{angle}");
+        let counts = explorer.counts();
+        assert_eq!(
+            counts,
+            ExplorerCounts {
+                plans: 4,
+                no_route: 0,
+                fallback_routes: 0,
+                detours_waited: 2,
+                detours_taken: 1,
+            }
+        );
+        explorer.reset();
+        assert_eq!(explorer.counts(), ExplorerCounts::default());
+    }
+
+    /// Where the route from (0, 0) to (10, 0) crosses x = 5, through a door `width` wide
+    /// centred at y = 3 in a wall along x = 5, planned with `cfg`; `None` without a route.
+    fn door_crossing(cfg: &ExplorerConfig, width: f32) -> Option<f32> {
+        let mut map = ExploredMap::around([0.0, 0.0], [10.0, 0.0], cfg).expect("finite");
+        // The wall runs across the whole memory (30 m on each side).
+        for k in 0..=1600 {
+            let y = -40.0 + k as f32 * 0.05;
+            if (y - 3.0).abs() <= 0.5 * width {
+                continue;
+            }
+            for x in [4.95, 5.05] {
+                if let Some(i) = map.index_at([x, y]) {
+                    map.evidence[i] = MAX_EVIDENCE;
+                    map.seen[i] = true;
+                }
+            }
+        }
+        let (route, _) = plan(&map, [0.0, 0.0], [10.0, 0.0], cfg)?;
+        let mut from = route.start;
+        for &to in &route.waypoints {
+            if from[0] < 5.0 && to[0] >= 5.0 {
+                let t = (5.0 - from[0]) / (to[0] - from[0]);
+                return Some(from[1] + t * (to[1] - from[1]));
+            }
+            from = to;
+        }
+        panic!("the route never crosses the wall: {:?}", route.waypoints);
+    }
+
+    #[test]
+    fn a_clearance_cost_takes_the_route_through_the_middle_of_a_door() {
+        let plain = ExplorerConfig::default();
+        let y = door_crossing(&plain, 2.2).expect("a route");
+        // The shortest route grazes the lower jamb at the inflation's distance.
+        assert!(y < 2.7, "plain route crosses at y = {y}");
+        let clear = ExplorerConfig {
+            clearance_m: 1.1,
+            clearance_cost: 3.0,
+            ..plain
+        };
+        let y = door_crossing(&clear, 2.2).expect("a route");
+        assert!(
+            (y - 3.0).abs() < 0.3,
+            "route keeping clear crosses at y = {y}"
+        );
+    }
+
+    #[test]
+    fn a_door_too_narrow_for_the_inflation_is_passed_with_the_fallback_inflation() {
+        let plain = ExplorerConfig::default();
+        assert_eq!(door_crossing(&plain, 1.2), None);
+        let fallback = ExplorerConfig {
+            fallback_inflation_m: 0.3,
+            ..plain
+        };
+        let y = door_crossing(&fallback, 1.2).expect("a route at 0.3 m");
+        assert!((y - 3.0).abs() < 0.6, "crosses at y = {y}");
+        // A wall without a door stays closed.
+        assert_eq!(door_crossing(&fallback, 0.0), None);
     }
 
     #[test]
@@ -555,6 +738,12 @@ mod tests {
         assert!(bad(|c| c.unseen_cost = 0.5).contains("unseen_cost"));
         assert!(bad(|c| c.detour_m = -1.0).contains("detour_m"));
         assert!(bad(|c| c.unseen_cost = f32::NAN).contains("unseen_cost"));
+        assert!(bad(|c| c.clearance_m = 6.0).contains("clearance_m"));
+        assert!(bad(|c| c.clearance_m = f32::NAN).contains("clearance_m"));
+        assert!(bad(|c| c.clearance_cost = -1.0).contains("clearance_cost"));
+        assert!(bad(|c| c.clearance_cost = 20.0).contains("clearance_cost"));
+        assert!(bad(|c| c.fallback_inflation_m = 0.5).contains("fallback_inflation_m"));
+        assert!(bad(|c| c.fallback_inflation_m = -0.1).contains("fallback_inflation_m"));
         assert!(bad(|c| c.planner.inflation = -1.0).contains("inflation"));
         // Bounds that keep a run's work proportional to what was asked.
         assert!(bad(|c| c.margin_m = 1e9).contains("at most 200"));

@@ -257,17 +257,18 @@ impl CoarsePlanner {
         planner
     }
 
-    /// This planner with routes that weigh each cell by `cost_at` its centre: a path entering
-    /// the cell pays its step times that factor, so [`CoarsePlanner::path`] prefers cheap
-    /// cells where the detour is worth it. Factors are clamped to [1, [`MAX_ENTRY_COST`]]
-    /// (1 where not a number), so the A* heuristic, a path's length at unit cost, stays
-    /// admissible.
+    /// This planner with routes that weigh each cell by `cost_at(self, centre)`: a path
+    /// entering the cell pays its step times that factor, so [`CoarsePlanner::path`] prefers
+    /// cheap cells where the detour is worth it. Factors are clamped to [1,
+    /// [`MAX_ENTRY_COST`]] (1 where not a number), so the A* heuristic, a path's length at unit
+    /// cost, stays admissible. `cost_at` may ask this planner about the cell (e.g.
+    /// [`CoarsePlanner::wall_distance`]).
     /// Which cells are free, and the lengths of [`CoarsePlanner::path_lengths_from`], do not
     /// change.
-    pub fn with_entry_costs(mut self, cost_at: impl Fn([f32; 2]) -> f32) -> Self {
-        self.entry_cost = (0..self.width * self.height)
+    pub fn with_entry_costs(mut self, cost_at: impl Fn(&Self, [f32; 2]) -> f32) -> Self {
+        let costs = (0..self.width * self.height)
             .map(|i| {
-                let factor = cost_at(self.centre_of(i as u32));
+                let factor = cost_at(&self, self.centre_of(i as u32));
                 let factor = if factor.is_nan() {
                     1.0
                 } else {
@@ -276,6 +277,7 @@ impl CoarsePlanner {
                 (factor * f32::from(UNIT_ENTRY_COST)).round() as u16
             })
             .collect();
+        self.entry_cost = costs;
         self
     }
 
@@ -504,6 +506,13 @@ impl CoarsePlanner {
             Some(i) => (self.clearance[i] as f32 - 1.0).max(0.0) * self.cfg.cell,
             None => 0.0,
         }
+    }
+
+    /// About how far `p` lies from the nearest wall (an occupied coarse cell or the map's
+    /// border), in metres: the distance to [`CoarsePlanner::nearby_wall_point`], so within
+    /// half a cell's diagonal of the true one; 0 outside the map.
+    pub fn wall_distance(&self, p: [f32; 2]) -> f32 {
+        self.nearby_wall_point(p).map_or(0.0, |q| dist(p, q))
     }
 
     /// The point nearest to `p` on the occupied coarse cells within `reach` cells (chessboard)
@@ -1295,7 +1304,7 @@ mod tests {
         let plain = CoarsePlanner::new(&open, &cfg);
         let straight = plain.path(from, to).unwrap();
         assert!(straight.iter().all(|w| (w[1] - 3.0).abs() < 0.2));
-        let unit = CoarsePlanner::new(&open, &cfg).with_entry_costs(|_| f32::NAN);
+        let unit = CoarsePlanner::new(&open, &cfg).with_entry_costs(|_, _| f32::NAN);
         assert_eq!(unit.path(from, to).unwrap(), straight);
         // A dear band across the middle, cheap only near the top wall: the path goes round.
         let band = |p: [f32; 2]| {
@@ -1305,7 +1314,7 @@ mod tests {
                 1.0
             }
         };
-        let round = CoarsePlanner::new(&open, &cfg).with_entry_costs(band);
+        let round = CoarsePlanner::new(&open, &cfg).with_entry_costs(|_, p| band(p));
         let path = round.path(from, to).unwrap();
         assert!(
             path.iter()
