@@ -1,6 +1,7 @@
 //! Trajectories drawn on the map as SVG (the layout of the paper's Fig. 7), and the same
 //! drawing rasterised to PNG.
 
+use nav_plan::explored::MemorySnapshot;
 use nav_sim::render::xml_escape;
 use nav_sim::walls::WallBox;
 use std::fmt::Write;
@@ -47,6 +48,9 @@ pub struct TrajectoryFigure<'a> {
     pub goal: ([f32; 2], f32),
     /// Trajectories, each in its own colour.
     pub paths: &'a [DrawnPath<'a>],
+    /// A scan memory to draw under the paths: its wall cells in orange, its route as a dotted
+    /// black line.
+    pub memory: Option<&'a MemorySnapshot>,
 }
 
 /// Pixels per metre of the drawing, chosen so the longer side is about 1000 px.
@@ -99,6 +103,31 @@ pub fn trajectory_svg(fig: &TrajectoryFigure<'_>) -> String {
         );
     }
     out.push_str("</g>\n");
+    if let Some(memory) = fig.memory {
+        let side = memory.cell_m * s;
+        out.push_str(r##"<g fill="#f28e2b" fill-opacity="0.6" stroke="none">"##);
+        for &w in &memory.walls {
+            if w[0] < lo[0] || w[0] > hi[0] || w[1] < lo[1] || w[1] > hi[1] {
+                continue;
+            }
+            let (x, y) = px(w);
+            let _ = write!(
+                out,
+                r#"<rect x="{:.2}" y="{:.2}" width="{side:.2}" height="{side:.2}"/>"#,
+                x - 0.5 * side,
+                y - 0.5 * side
+            );
+        }
+        out.push_str("</g>\n");
+        if !memory.route.is_empty() {
+            out.push_str(r##"<polyline fill="none" stroke="#111" stroke-width="1.5" stroke-dasharray="2 3" points=""##);
+            for &p in &memory.route {
+                let (x, y) = px(p);
+                let _ = write!(out, "{x:.1},{y:.1} ");
+            }
+            out.push_str("\"/>\n");
+        }
+    }
     for (i, path) in fig.paths.iter().enumerate() {
         let colour = COLOURS[i % COLOURS.len()];
         let dash = if path.success {
@@ -231,6 +260,7 @@ mod tests {
             start: [1.0, 2.0],
             goal: ([9.0, 4.0], 0.5),
             paths: &[],
+            memory: None,
         });
         let png = svg_to_png(&svg).unwrap();
         assert_eq!(&png[1..4], b"PNG");
@@ -295,6 +325,7 @@ mod tests {
             start: [1.0, 2.0],
             goal: ([9.0, 9.0], 1.0),
             paths: &paths,
+            memory: None,
         });
         assert!(svg.starts_with("<svg"));
         assert!(svg.trim_end().ends_with("</svg>"));
@@ -305,6 +336,29 @@ mod tests {
         assert_eq!(svg.matches("stroke-dasharray").count(), 1);
         assert!(svg.contains("100.0,828.0 500.0,828.0 900.0,128.0"));
         assert!(svg.contains(r#"r="100.0""#), "goal ring of 1 m");
+    }
+
+    #[test]
+    fn a_memory_is_drawn_as_wall_cells_and_a_dotted_route() {
+        let memory = MemorySnapshot {
+            walls: vec![[5.05, 5.05], [5.05, 5.15], [50.0, 50.0]],
+            cell_m: 0.1,
+            route: vec![[1.0, 2.0], [4.0, 2.0]],
+        };
+        let svg = trajectory_svg(&TrajectoryFigure {
+            title: "m",
+            walls: &[],
+            view: [[0.0, 0.0], [10.0, 10.0]],
+            start: [1.0, 2.0],
+            goal: ([9.0, 9.0], 1.0),
+            paths: &[],
+            memory: Some(&memory),
+        });
+        // 100 px per metre: a 10 px square centred on (505, 28 + 495); the cell outside the
+        // view is left out.
+        assert!(svg.contains(r#"<rect x="500.00" y="518.00" width="10.00" height="10.00"/>"#));
+        assert_eq!(svg.matches(r#"width="10.00""#).count(), 2);
+        assert!(svg.contains(r#"stroke-dasharray="2 3" points="100.0,828.0 400.0,828.0 ""#));
     }
 
     #[test]

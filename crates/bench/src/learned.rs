@@ -8,7 +8,7 @@ use nav_sim::env::Observation;
 
 use crate::recovery::{RecoveryState, StuckRecovery};
 use crate::runner::{Action, Controller, ControllerError, ControllerFactory};
-use nav_plan::explored::{Explorer, ExplorerConfig, ExplorerCounts, ExplorerError};
+use nav_plan::explored::{Explorer, ExplorerConfig, ExplorerCounts, ExplorerError, MemorySnapshot};
 use nav_plan::route::{LookaheadError, PlannedRoute, RouteFollower};
 
 /// A loaded policy that drives the robot from observations alone: [`Navigator`] (the
@@ -244,6 +244,16 @@ struct LearnedController<D> {
     steered: Option<Observation>,
 }
 
+impl<D> LearnedController<D> {
+    /// The run's scan memory, for controllers that explore.
+    fn explorer(&self) -> Option<&Explorer> {
+        match &self.route {
+            Some(RouteSource::Memory(explorer)) => Some(explorer),
+            _ => None,
+        }
+    }
+}
+
 impl<D: LearnedDriver> Controller<Observation> for LearnedController<D> {
     fn reset(&mut self, _run_seed: u64, route: Option<&PlannedRoute>) {
         // The deployed policies are deterministic: nothing to seed.
@@ -289,10 +299,11 @@ impl<D: LearnedDriver> Controller<Observation> for LearnedController<D> {
     }
 
     fn guide_counts(&self) -> Option<ExplorerCounts> {
-        match &self.route {
-            Some(RouteSource::Memory(explorer)) => Some(explorer.counts()),
-            _ => None,
-        }
+        self.explorer().map(|e| e.counts())
+    }
+
+    fn memory_snapshot(&self) -> Option<MemorySnapshot> {
+        self.explorer()?.snapshot()
     }
 }
 

@@ -7,7 +7,7 @@
 
 use crate::protocol::Protocol;
 use crate::stats::RunOutcome;
-use nav_plan::explored::ExplorerCounts;
+use nav_plan::explored::{ExplorerCounts, MemorySnapshot};
 use nav_plan::route::PlannedRoute;
 use rayon::prelude::*;
 
@@ -48,6 +48,11 @@ pub trait Controller<O: ?Sized>: Send {
     /// What the controller's scan memory planned in this run so far, for methods that have
     /// one (`None` by default).
     fn guide_counts(&self) -> Option<ExplorerCounts> {
+        None
+    }
+    /// What the controller's scan memory holds now (walls and route), for methods that have
+    /// one (`None` by default).
+    fn memory_snapshot(&self) -> Option<MemorySnapshot> {
         None
     }
 }
@@ -164,6 +169,9 @@ pub struct RunRecord {
     /// What the controller's scan memory planned ([`Controller::guide_counts`]), for methods
     /// that have one.
     pub guide_counts: Option<ExplorerCounts>,
+    /// For a run that failed: what the controller's scan memory held at its end
+    /// ([`Controller::memory_snapshot`]), drawn in its failure figure.
+    pub memory: Option<MemorySnapshot>,
 }
 
 /// An evaluation that could not run.
@@ -405,13 +413,15 @@ fn run_forked<E: EvalEnv>(
             }
             let mut branch = recording.clone();
             branch.push(&strict_report, strict_env.robot_pose(), Protocol::Strict);
-            strict = Some(branch.finish(&ends, Protocol::Strict, controller.guide_counts()));
+            strict = Some(branch.finish(&ends, Protocol::Strict, &*controller));
             fork = false;
         }
         recording.push(&report, env.robot_pose(), config.protocol);
     }
-    let counts = controller.guide_counts();
-    Ok((recording.finish(&ends, config.protocol, counts), strict))
+    Ok((
+        recording.finish(&ends, config.protocol, &*controller),
+        strict,
+    ))
 }
 
 /// What a finished run's record takes besides its steps.
@@ -481,13 +491,18 @@ impl Recording {
         self.done = report.done || report.reached_goal || crash_ends_run;
     }
 
-    /// The record of the run as it stands.
-    fn finish(
+    /// The record of the run as it stands, with what `controller` can tell of it.
+    fn finish<O: ?Sized>(
         self,
         ends: &RunEnds,
         protocol: Protocol,
-        guide_counts: Option<ExplorerCounts>,
+        controller: &dyn Controller<O>,
     ) -> RunRecord {
+        let memory = if self.success {
+            None
+        } else {
+            controller.memory_snapshot()
+        };
         let ended_by_crash = self.crashes > 0 && protocol.ends_at_first_crash();
         RunRecord {
             run: ends.run,
@@ -509,7 +524,8 @@ impl Recording {
             velocities: self.velocities,
             route_length_m: ends.route_length_m,
             dt_s: ends.dt_s,
-            guide_counts,
+            guide_counts: controller.guide_counts(),
+            memory,
         }
     }
 }

@@ -438,6 +438,7 @@ mod tests {
             route_length_m: Some(8.0),
             dt_s: 0.5,
             guide_counts: None,
+            memory: None,
         }
     }
 

@@ -476,6 +476,11 @@ fn figure<S: TestScenario>(title: &str, scenario: &S, records: &[RunRecord]) -> 
         start: layout.start,
         goal: (layout.goal, layout.goal_radius),
         paths: &paths,
+        // A failed run drawn alone shows what its scan memory held at its end.
+        memory: match records {
+            [only] if !only.outcome.success => only.memory.as_ref(),
+            _ => None,
+        },
     })
 }
 

@@ -319,6 +319,26 @@ impl ExploredMap {
             .expect("the memory's size, resolution and origin were checked when it was made")
     }
 
+    /// The centres of the cells taken for walls.
+    pub fn wall_centres(&self) -> Vec<[f32; 2]> {
+        let r = self.resolution;
+        (0..self.evidence.len())
+            .filter(|&k| self.evidence[k] >= OCCUPIED_AT)
+            .map(|k| {
+                let (ix, iy) = (k % self.width, k / self.width);
+                [
+                    self.origin[0] + (ix as f32 + 0.5) * r,
+                    self.origin[1] + (iy as f32 + 0.5) * r,
+                ]
+            })
+            .collect()
+    }
+
+    /// Side of a cell (m).
+    pub fn resolution(&self) -> f32 {
+        self.resolution
+    }
+
     /// Whether the memory holds a wall at `p` (false outside it).
     pub fn is_wall(&self, p: [f32; 2]) -> bool {
         self.index_at(p)
@@ -339,6 +359,18 @@ impl ExploredMap {
         let (ix, iy) = (fx as usize, fy as usize);
         (ix < self.width && iy < self.height).then_some(iy * self.width + ix)
     }
+}
+
+/// What the memory held at one moment, for drawing a run: the cells it takes for walls and
+/// the route being followed.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct MemorySnapshot {
+    /// Centres of the cells taken for walls (m).
+    pub walls: Vec<[f32; 2]>,
+    /// Side of a cell (m).
+    pub cell_m: f32,
+    /// The route being followed, from the point it was planned at (empty without one).
+    pub route: Vec<[f32; 2]>,
 }
 
 /// What the explorer's planning did in one run, for diagnosing runs that fail.
@@ -402,6 +434,16 @@ impl Explorer {
     /// What planning did in this run so far.
     pub fn counts(&self) -> ExplorerCounts {
         self.counts
+    }
+
+    /// The memory's walls and the route being followed now (none before the first step).
+    pub fn snapshot(&self) -> Option<MemorySnapshot> {
+        let map = self.map.as_ref()?;
+        Some(MemorySnapshot {
+            walls: map.wall_centres(),
+            cell_m: map.resolution(),
+            route: self.follower.route_points().to_vec(),
+        })
     }
 
     /// The run's memory so far (none before its first step).
@@ -612,11 +654,18 @@ mod tests {
         let beams = 720;
         let scan = wall_ahead_scan(beams);
         let mut explorer = Explorer::new(2.0, ExplorerConfig::default()).expect("lookahead");
+        assert_eq!(explorer.snapshot(), None);
         // The goal 6 m straight ahead.
         let (_, angle) = explorer.steer_for((6.0, 0.0), &scan, [0.0, 0.0, 0.0]);
         assert!(angle > 0.3, "steers left round the wall's end, got {angle}");
         let map = explorer.map().expect("made at the first step");
         assert!(map.is_wall([2.05, 0.0]));
+        // The snapshot holds the wall's cells and the route round its upper end.
+        let snapshot = explorer.snapshot().expect("after the first step");
+        assert!(snapshot.walls.iter().all(|w| (w[0] - 2.05).abs() < 0.15));
+        assert!(snapshot.walls.len() > 30, "{}", snapshot.walls.len());
+        assert_eq!(snapshot.route.first(), Some(&[0.0, 0.0]));
+        assert!(snapshot.route.iter().any(|p| p[1] > 1.5));
         // Without the wall the route goes straight at the goal.
         let mut open = Explorer::new(2.0, ExplorerConfig::default()).expect("lookahead");
         let (_, angle) =

@@ -142,6 +142,11 @@ impl RouteFollower {
         self.lookahead_m
     }
 
+    /// The route being followed, from the point it was planned at (empty without one).
+    pub fn route_points(&self) -> &[[f32; 2]] {
+        &self.line.points
+    }
+
     /// Starts a run along `route` (none: the goal is steered for).
     pub fn reset(&mut self, route: Option<&PlannedRoute>) {
         match route.filter(|r| !r.waypoints.is_empty()) {
