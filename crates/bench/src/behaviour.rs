@@ -109,7 +109,7 @@ mod tests {
             clearances_m: clearances,
             route_length_m: None,
             dt_s: 0.2,
-            guide_counts: None,
+            memory_counts: None,
             memory: None,
         }
     }

@@ -298,7 +298,7 @@ impl<D: LearnedDriver> Controller<Observation> for LearnedController<D> {
         self.driver.skill_weights()
     }
 
-    fn guide_counts(&self) -> Option<ExplorerCounts> {
+    fn memory_counts(&self) -> Option<ExplorerCounts> {
         self.explorer().map(|e| e.counts())
     }
 

@@ -47,7 +47,7 @@ pub trait Controller<O: ?Sized>: Send {
     }
     /// What the controller's scan memory planned in this run so far, for methods that have
     /// one (`None` by default).
-    fn guide_counts(&self) -> Option<ExplorerCounts> {
+    fn memory_counts(&self) -> Option<ExplorerCounts> {
         None
     }
     /// What the controller's scan memory holds now (walls and route), for methods that have
@@ -166,9 +166,9 @@ pub struct RunRecord {
     pub route_length_m: Option<f64>,
     /// Control period of the run in seconds.
     pub dt_s: f64,
-    /// What the controller's scan memory planned ([`Controller::guide_counts`]), for methods
+    /// What the controller's scan memory planned ([`Controller::memory_counts`]), for methods
     /// that have one.
-    pub guide_counts: Option<ExplorerCounts>,
+    pub memory_counts: Option<ExplorerCounts>,
     /// For a run that failed: what the controller's scan memory held at its end
     /// ([`Controller::memory_snapshot`]), drawn in its failure figure.
     pub memory: Option<MemorySnapshot>,
@@ -524,7 +524,7 @@ impl Recording {
             velocities: self.velocities,
             route_length_m: ends.route_length_m,
             dt_s: ends.dt_s,
-            guide_counts: controller.guide_counts(),
+            memory_counts: controller.memory_counts(),
             memory,
         }
     }

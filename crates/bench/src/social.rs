@@ -74,20 +74,16 @@ pub struct RunMetrics {
     pub standing_still_s: f64,
     /// Simulated duration of the run, in seconds.
     pub duration_s: f64,
-    /// Routes the scan memory planned (`*-memory` methods; `None` for the others).
-    #[serde(default)]
+    /// Routes the scan memory planned (`*-memory` methods; `None` for the others, and where a
+    /// record written before these fields is read).
     pub memory_plans: Option<u32>,
     /// Of those, plans that found no route.
-    #[serde(default)]
     pub memory_no_route: Option<u32>,
     /// Plans whose route needed the fallback inflation.
-    #[serde(default)]
     pub memory_fallback_routes: Option<u32>,
     /// Plans that proposed a detour and waited.
-    #[serde(default)]
     pub memory_detours_waited: Option<u32>,
     /// Detours taken (the route abandoned for a longer one).
-    #[serde(default)]
     pub memory_detours_taken: Option<u32>,
 }
 
@@ -120,7 +116,7 @@ impl RunMetrics {
                 l / o.path_length_m.max(l)
             }
         });
-        let counts = record.guide_counts;
+        let counts = record.memory_counts;
         let standing = record
             .velocities
             .iter()
@@ -437,7 +433,7 @@ mod tests {
             velocities: vec![[0.5, 0.0], [0.5, 1.0], [0.0, 1.0], [0.0, 0.0], [0.5, 0.0]],
             route_length_m: Some(8.0),
             dt_s: 0.5,
-            guide_counts: None,
+            memory_counts: None,
             memory: None,
         }
     }

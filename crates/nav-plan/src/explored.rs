@@ -510,7 +510,9 @@ fn plan(
     if let Some(route) = plan_on(&walls, map, robot, goal, cfg, &cfg.planner) {
         return Some((route, false));
     }
-    (cfg.fallback_inflation_m > 0.0).then_some(())?;
+    if cfg.fallback_inflation_m <= 0.0 {
+        return None;
+    }
     let narrow = PlannerConfig {
         inflation: cfg.fallback_inflation_m,
         ..cfg.planner
