@@ -9,6 +9,7 @@ use serde::{Deserialize, Serialize};
 use crate::baseline::Baseline;
 use crate::error::HrlError;
 use crate::observation::{Level, ObservationConfig, ObservationEncoder};
+use crate::weights::{SkillWeights, WEIGHT_COUNT};
 
 /// Which agent a run trains.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -130,6 +131,13 @@ pub struct HighLevelConfig {
     /// under which a crash whose pose is restored costs the high level nothing but time: a
     /// deviation when above 0).
     pub crash_cost: f32,
+    /// Weights the high level chooses around (a deviation from the paper when set): its
+    /// action moves them by at most 0.1 each way ([`SkillWeights::decided`]), so an
+    /// untrained high level drives the low level near these weights. Left out: the paper's
+    /// high level, whose action is the weights.
+    ///
+    /// [`SkillWeights::decided`]: crate::weights::SkillWeights::decided
+    pub prior_weights: Option<[f32; WEIGHT_COUNT]>,
 }
 
 impl Default for HighLevelConfig {
@@ -139,6 +147,7 @@ impl Default for HighLevelConfig {
             hold: 1,
             hindsight_goals: 0,
             crash_cost: 0.0,
+            prior_weights: None,
         }
     }
 }
@@ -228,6 +237,10 @@ pub struct ValidationConfig {
     pub runs: usize,
     /// The crash rule of the validation runs (default the paper's).
     pub protocol: ValidationProtocol,
+    /// Score the untrained policy too, before the first step, so that a checkpoint is kept
+    /// as the best only where it beats where training started (for a high level with
+    /// `prior_weights`: about the low level under those weights).
+    pub at_start: bool,
 }
 
 /// The crash rule of validation runs.
@@ -248,6 +261,7 @@ impl Default for ValidationConfig {
             suite: PathBuf::new(),
             runs: 1,
             protocol: ValidationProtocol::default(),
+            at_start: false,
         }
     }
 }
@@ -365,6 +379,11 @@ impl TrainConfig {
                 "must be a finite number in [0, 1000] (reward off a step with a crash)",
             );
         }
+        if let Some(prior) = &self.high_level.prior_weights
+            && let Err(problem) = SkillWeights::checked(prior)
+        {
+            return bad("high_level.prior_weights", &problem);
+        }
         if self.validation.every > 0 {
             if self.validation.suite.as_os_str().is_empty() {
                 return bad(
@@ -377,6 +396,12 @@ impl TrainConfig {
             }
         }
         let high = self.stage.is_high_level();
+        if self.high_level.prior_weights.is_some() && !high {
+            return bad(
+                "high_level.prior_weights",
+                "applies to the high levels only (they choose the weights)",
+            );
+        }
         if self.high_level.hindsight_goals > 0 && !high {
             return bad(
                 "high_level.hindsight_goals",
@@ -553,6 +578,22 @@ mod tests {
                 .unwrap_err()
                 .to_string()
                 .contains("hindsight_goals")
+        );
+        c.high_level.hindsight_goals = 0;
+        // A prior is checked weight by weight, and only a high level may have one.
+        c.high_level.prior_weights = Some([0.05, 0.2, 0.2, 0.05, 0.05]);
+        let err = c.validate().unwrap_err().to_string();
+        assert!(
+            err.contains("prior_weights") && err.contains("high levels"),
+            "{err}"
+        );
+        c.stage = Stage::EcHrl;
+        c.validate().unwrap();
+        c.high_level.prior_weights = Some([0.05, 0.2, 0.25, 0.05, f32::NAN]);
+        let err = c.validate().unwrap_err().to_string();
+        assert!(
+            err.contains("prior_weights") && err.contains("0.25"),
+            "{err}"
         );
     }
 }

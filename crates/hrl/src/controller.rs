@@ -81,6 +81,8 @@ enum WeightSource {
         encoder: Box<ObservationEncoder>,
         policy: Arc<Policy>,
         hold: usize,
+        /// The weights its actions move (none: its actions are the weights).
+        prior: Option<SkillWeights>,
     },
 }
 
@@ -129,7 +131,11 @@ impl Navigator {
         };
         let encoder = card.encoder(level)?;
         let low = LowLevelController::load(low_path, device)?;
-        Ok(Self::hierarchy(low, encoder, Arc::new(policy), card.hold))
+        let navigator = Self::hierarchy(low, encoder, Arc::new(policy), card.hold);
+        Ok(match card.prior() {
+            Some(prior) => navigator.with_prior(prior),
+            None => navigator,
+        })
     }
 
     /// The hierarchy from loaded parts.
@@ -145,12 +151,22 @@ impl Navigator {
                 encoder: Box::new(encoder),
                 policy,
                 hold: hold.max(1),
+                prior: None,
             },
             current: SkillWeights([0.0; WEIGHT_COUNT]),
             steps_left: 0,
             decisions: 0,
             scratch: Vec::new(),
         }
+    }
+
+    /// The hierarchy with its high level's actions moving `prior` (as its model card's
+    /// `prior_weights` says); fixed weights stay as they are.
+    pub fn with_prior(mut self, prior: SkillWeights) -> Self {
+        if let WeightSource::HighLevel { prior: slot, .. } = &mut self.source {
+            *slot = Some(prior);
+        }
+        self
     }
 
     /// Forget the hold state (call at the start of every run).
@@ -176,6 +192,7 @@ impl Navigator {
             encoder,
             policy,
             hold,
+            prior,
         } = &self.source
         {
             if self.steps_left == 0 {
@@ -184,7 +201,7 @@ impl Navigator {
                 let w = policy.act_batch(&self.scratch, 1)?;
                 let mut raw = [0.0; WEIGHT_COUNT];
                 raw.copy_from_slice(&w);
-                self.current = SkillWeights::clamped(raw);
+                self.current = SkillWeights::decided(raw, prior.as_ref());
                 self.steps_left = *hold;
                 self.decisions += 1;
             }

@@ -12,7 +12,7 @@ use crate::baseline::BaselineEncoder;
 use crate::config::{Stage, StageKind};
 use crate::error::HrlError;
 use crate::observation::{Level, ObservationConfig, ObservationEncoder};
-use crate::weights::{WEIGHT_COUNT, WEIGHT_MAX};
+use crate::weights::{SkillWeights, WEIGHT_COUNT, WEIGHT_MAX};
 use nav_sim::lidar::MAX_BEAMS;
 
 /// Largest forward speed a card may give, in m/s (indoor mobile robots stay well below).
@@ -76,6 +76,10 @@ pub struct ModelCard {
     pub beams: usize,
     /// Steps a high-level decision is held for (1 for the low level).
     pub hold: usize,
+    /// The weights a high level's actions move ([`crate::weights::SkillWeights::decided`];
+    /// absent: its actions are the weights, as in the paper).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub prior_weights: Option<[f32; WEIGHT_COUNT]>,
     /// Where it came from.
     pub provenance: Provenance,
 }
@@ -174,7 +178,21 @@ impl ModelCard {
                 self.hold, self.stage
             ));
         }
+        if let Some(prior) = &self.prior_weights {
+            if !self.stage.is_high_level() {
+                return Err(format!(
+                    "prior_weights: only a high level chooses weights (this is a {} policy)",
+                    self.stage
+                ));
+            }
+            SkillWeights::checked(prior).map_err(|problem| format!("prior_weights: {problem}"))?;
+        }
         Ok(())
+    }
+
+    /// The weights the high level's actions move (none for the paper's high level).
+    pub fn prior(&self) -> Option<SkillWeights> {
+        self.prior_weights.map(SkillWeights)
     }
 
     /// Loads the policy at `path` with the card beside it, checking that the policy reads the
@@ -297,7 +315,14 @@ mod tests {
         std::fs::write(&policy, b"").unwrap();
         type Spoil = fn(&mut ModelCard);
         let card_path = ModelCard::path_beside(&policy);
-        let bad: [(&str, Spoil); 12] = [
+        let bad: [(&str, Spoil); 14] = [
+            ("prior_weights", |c| {
+                c.prior_weights = Some([0.1, 0.1, 0.3, 0.1, 0.1])
+            }),
+            ("prior_weights", |c| {
+                c.stage = Stage::LowLevel;
+                c.prior_weights = Some([0.1; WEIGHT_COUNT]);
+            }),
             ("robot.v_max", |c| c.robot.v_max = 0.0),
             ("robot.v_max", |c| c.robot.v_max = -0.5),
             ("robot.v_max", |c| c.robot.v_max = 50.0),

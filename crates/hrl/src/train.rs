@@ -140,6 +140,8 @@ enum TrainedLevel {
         episodes: Vec<Vec<ClosedDecision>>,
         /// Reward off a step with a crash (`high_level.crash_cost`).
         crash_cost: f32,
+        /// The weights its actions move (`high_level.prior_weights`).
+        prior: Option<SkillWeights>,
     },
     /// A flat baseline: commands straight from its policy, its own reward, and a scan
     /// history per world.
@@ -186,6 +188,7 @@ impl TrainedLevel {
                 scratch: Vec::new(),
                 episodes: vec![Vec::new(); n],
                 crash_cost: config.high_level.crash_cost,
+                prior: config.high_level.prior_weights.map(SkillWeights),
             },
         })
     }
@@ -266,12 +269,13 @@ impl TrainedLevel {
                 low,
                 weights,
                 scratch,
+                prior,
                 ..
             } => {
                 for (w, a) in weights.iter_mut().zip(&actions) {
                     let mut raw = [0.0; WEIGHT_COUNT];
                     raw.copy_from_slice(a);
-                    *w = SkillWeights::clamped(raw);
+                    *w = SkillWeights::decided(raw, prior.as_ref());
                 }
                 let obs: Vec<&Observation> = observations.iter().collect();
                 low.act_batch(&obs, weights, scratch)
@@ -409,6 +413,10 @@ pub fn train_claimed(
             });
         }
         let mut training = TrainingLoop::start(config, run, resume, commit)?;
+        if let Some(validate) = validate.as_deref_mut() {
+            // Due here only for a fresh run with `validation.at_start`.
+            training.validate_if_due(validate, false)?;
+        }
         while !training.budget_reached() {
             if stop.load(Ordering::Relaxed) {
                 training.save_checkpoint(false)?;
@@ -532,6 +540,7 @@ impl<'a> TrainingLoop<'a> {
             next_checkpoint: (steps / config.checkpoint_every + 1) * config.checkpoint_every,
             next_validation: match config.validation.every {
                 0 => u64::MAX,
+                _ if steps == 0 && config.validation.at_start => 0,
                 every => (steps / every + 1) * every,
             },
         };
@@ -832,6 +841,7 @@ impl<'a> TrainingLoop<'a> {
             robot: config.env.robot,
             beams: config.env.lidar.beams,
             hold: self.hold,
+            prior_weights: config.high_level.prior_weights,
             provenance: Provenance {
                 config: config.to_toml(),
                 seed: config.seed,
@@ -1108,6 +1118,43 @@ mod tests {
         assert_eq!(log.lines().count(), 4, "{log}");
         let best = ModelCard::load_beside(&dir.join("low_level.best.policy")).unwrap();
         assert_eq!(best.provenance.env_steps, 160);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn validation_at_start_keeps_the_untrained_policy_until_training_beats_it() {
+        let dir = std::env::temp_dir().join(format!("hrl-at-start-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let mut config = smoke_config();
+        config.validation.every = 80;
+        config.validation.suite = "suite.toml".into();
+        config.validation.at_start = true;
+        let run = RunDir::new(&dir);
+        let stop = AtomicBool::new(false);
+        // The start scores best, a later tie does not replace it.
+        let mut scores = [0.4, 0.2, 0.4, 0.3].into_iter();
+        let mut seen = Vec::new();
+        let mut validate = |policy: &std::path::Path| {
+            let card = ModelCard::load_beside(policy).map_err(|e| e.to_string())?;
+            seen.push(card.provenance.env_steps);
+            Ok(ValidationScore {
+                success: scores.next().ok_or("too many validations")?,
+                collision: 0.1,
+            })
+        };
+        train(
+            &config,
+            &run,
+            false,
+            "test",
+            &stop,
+            &mut |_, _| {},
+            Some(&mut validate),
+        )
+        .unwrap();
+        assert_eq!(seen, vec![0, 80, 160, 240]);
+        let best = ModelCard::load_beside(&dir.join("low_level.best.policy")).unwrap();
+        assert_eq!(best.provenance.env_steps, 0);
         std::fs::remove_dir_all(&dir).unwrap();
     }
 

@@ -54,6 +54,23 @@ impl SkillWeights {
         }))
     }
 
+    /// The weights a high level's action `raw` (each in `[0, 0.2]`) chooses: `raw` itself
+    /// without a prior; with one, the prior moved by `raw - 0.1`, so that the middle of the
+    /// policy's range is the prior and its reach is 0.1 either side of it. Clamped as
+    /// [`SkillWeights::clamped`].
+    pub fn decided(raw: [f32; WEIGHT_COUNT], prior: Option<&SkillWeights>) -> Self {
+        match prior {
+            None => Self::clamped(raw),
+            Some(prior) => {
+                let mut moved = prior.0;
+                for (w, r) in moved.iter_mut().zip(raw) {
+                    *w += r - WEIGHT_MAX / 2.0;
+                }
+                Self::clamped(moved)
+            }
+        }
+    }
+
     /// The weights as the low level sees them: mapped linearly to `[-0.5, 0.5]`.
     pub fn normalised(&self) -> [f32; WEIGHT_COUNT] {
         self.0.map(|x| x / WEIGHT_MAX - 0.5)
@@ -97,6 +114,20 @@ mod tests {
             assert_eq!(w, SkillWeights::sample(&mut b));
             assert!(w.0.iter().all(|x| (0.0..=WEIGHT_MAX).contains(x)));
             assert!(w.normalised().iter().all(|x| (-0.5..=0.5).contains(x)));
+        }
+    }
+
+    #[test]
+    fn a_prior_is_the_middle_of_the_high_levels_range() {
+        let prior = SkillWeights([0.05, 0.2, 0.2, 0.05, 0.0]);
+        let middle = [WEIGHT_MAX / 2.0; WEIGHT_COUNT];
+        assert_eq!(SkillWeights::decided(middle, Some(&prior)), prior);
+        assert_eq!(SkillWeights::decided(middle, None).0, middle);
+        // 0.1 either side of the prior, clipped to the weights' range.
+        let moved = SkillWeights::decided([0.0, 0.2, 0.15, 0.2, f32::NAN], Some(&prior));
+        let expected = [0.0, 0.2, 0.2, 0.15, 0.0];
+        for (got, want) in moved.0.iter().zip(expected) {
+            assert!((got - want).abs() < 1e-6, "{:?}", moved.0);
         }
     }
 

@@ -54,6 +54,9 @@ fn every_stage_trains_and_the_hierarchy_drives() {
         config.high_level.low_level_policy = low_policy.clone();
         // One high level with hindsight relabelling, one without.
         config.high_level.hindsight_goals = if stage == Stage::EcHrl { 2 } else { 0 };
+        // HRL chooses around a prior: its weights stay within 0.1 of it.
+        let prior = (stage == Stage::Hrl).then_some([0.0, 0.2, 0.2, 0.0, 0.0]);
+        config.high_level.prior_weights = prior;
         let run = run_to_end(&config, &root.join(stage.name()));
         let high_policy = run.policy_path(stage.name());
         let device = config.device.device().unwrap();
@@ -69,11 +72,19 @@ fn every_stage_trains_and_the_hierarchy_drives() {
                 weights.iter().all(|x| (0.0..=0.2).contains(x)),
                 "{weights:?}"
             );
+            if let Some(prior) = prior {
+                let near = weights
+                    .iter()
+                    .zip(prior)
+                    .all(|(w, p)| (w - p).abs() <= 0.1001);
+                assert!(near, "{weights:?} is not within 0.1 of the prior {prior:?}");
+            }
             obs = env.step([v, w]).unwrap().observation;
         }
         assert_eq!(navigator.decisions(), 20, "hold 1 decides every step");
         // The same policy holding each decision for 3 steps decides at steps 0, 3, 6, 9.
         let (card, policy) = ModelCard::load_policy(&high_policy, &device).unwrap();
+        assert_eq!(card.prior_weights, prior);
         let StageKind::Level(level) = card.stage.kind() else {
             panic!("{stage} is a level of the hierarchy");
         };
