@@ -6,6 +6,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::{Context, Result, bail};
+use bench::learned::RotationShim;
 use bench::protocol::Protocol;
 use bench::runner::EvalConfig;
 use bench::suite::{Suite, evaluate_suite, summarize_suite};
@@ -17,7 +18,7 @@ use hrl::weights::SkillWeights;
 use nav_sim::config::EnvConfig;
 
 use crate::eval::eval_config;
-use crate::methods::{Driver, FIXED_WEIGHTS, Guide, GuideSetup, Method};
+use crate::methods::{Driver, FIXED_WEIGHTS, Guide, GuideSetup, Method, TurnInPlace};
 use crate::provenance::source_commit;
 use indicatif::{ProgressBar, ProgressStyle};
 use sac::DeviceChoice;
@@ -173,8 +174,8 @@ pub fn run(args: TrainArgs) -> Result<Finish> {
 }
 
 /// Scores a policy of the run on the config's validation suite: the mapless method of its
-/// stage (along the A* route, with the run's lookahead and without turning in place, when
-/// the run trains with a route goal), under `validation.protocol` (the paper's by default),
+/// stage (along the A* route, with the run's lookahead, turning in place as `nav-eval` does
+/// by default only with `validation.turn_in_place`, when the run trains with a route goal), under `validation.protocol` (the paper's by default),
 /// `validation.runs` runs per layout on fixed episode seeds (the same episodes at every
 /// validation and in every run, so that scores compare).
 struct SuiteValidator {
@@ -182,6 +183,7 @@ struct SuiteValidator {
     driver: Driver,
     low_level: PathBuf,
     lookahead_m: Option<f32>,
+    shim: Option<RotationShim>,
     eval: EvalConfig,
 }
 
@@ -203,11 +205,24 @@ impl SuiteValidator {
         };
         let suite = Suite::load(&config.validation.suite, &env)
             .context("the validation suite of the config's [validation] table (`suite`)")?;
+        let lookahead_m = config.env.route_goal.map(|r| r.lookahead_m);
+        let shim = match lookahead_m {
+            Some(_) if config.validation.turn_in_place => {
+                let turn = TurnInPlace::default();
+                Some(RotationShim::for_robot(
+                    &env,
+                    turn.above_deg,
+                    turn.below_deg,
+                )?)
+            }
+            _ => None,
+        };
         Ok(Some(Self {
             suite,
+            shim,
             driver: Driver::of_stage(config.stage),
             low_level: config.high_level.low_level_policy.clone(),
-            lookahead_m: config.env.route_goal.map(|r| r.lookahead_m),
+            lookahead_m,
             eval: eval_config(
                 config.validation.runs,
                 VALIDATION_SEED,
@@ -231,7 +246,7 @@ impl SuiteValidator {
                 policy,
                 &self.low_level,
                 guide,
-                None,
+                self.shim,
                 SkillWeights(FIXED_WEIGHTS),
                 None,
             )

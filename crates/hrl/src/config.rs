@@ -241,6 +241,10 @@ pub struct ValidationConfig {
     /// as the best only where it beats where training started (for a high level with
     /// `prior_weights`: about the low level under those weights).
     pub at_start: bool,
+    /// Validation runs along a route turn in place toward its point once it lies far off
+    /// the heading, as `nav-eval`'s route and memory methods do by default (off: the
+    /// policy's own commands alone, as the models trained before this option were kept).
+    pub turn_in_place: bool,
 }
 
 /// The crash rule of validation runs.
@@ -262,6 +266,7 @@ impl Default for ValidationConfig {
             runs: 1,
             protocol: ValidationProtocol::default(),
             at_start: false,
+            turn_in_place: false,
         }
     }
 }
