@@ -15,6 +15,7 @@ use hrl::config::{Stage, TrainConfig, ValidationProtocol};
 use hrl::run::{MetricsRow, RunDir};
 use hrl::train::{Finish, RunClaim, ValidateFn, ValidationScore, train_claimed};
 use hrl::weights::SkillWeights;
+use nav_plan::explored::ExplorerConfig;
 use nav_sim::config::EnvConfig;
 
 use crate::eval::eval_config;
@@ -174,8 +175,9 @@ pub fn run(args: TrainArgs) -> Result<Finish> {
 }
 
 /// Scores a policy of the run on the config's validation suite: the mapless method of its
-/// stage (along the A* route, with the run's lookahead, turning in place as `nav-eval` does
-/// by default only with `validation.turn_in_place`, when the run trains with a route goal), under `validation.protocol` (the paper's by default),
+/// stage (along the A* route, or with `validation.memory` along the scan memory's routes,
+/// with the run's lookahead, turning in place as `nav-eval` does by default only with
+/// `validation.turn_in_place`, when the run trains with a route goal), under `validation.protocol` (the paper's by default),
 /// `validation.runs` runs per layout on fixed episode seeds (the same episodes at every
 /// validation and in every run, so that scores compare).
 struct SuiteValidator {
@@ -184,6 +186,7 @@ struct SuiteValidator {
     low_level: PathBuf,
     lookahead_m: Option<f32>,
     shim: Option<RotationShim>,
+    memory: Option<ExplorerConfig>,
     eval: EvalConfig,
 }
 
@@ -220,6 +223,7 @@ impl SuiteValidator {
         Ok(Some(Self {
             suite,
             shim,
+            memory: config.validation.memory,
             driver: Driver::of_stage(config.stage),
             low_level: config.high_level.low_level_policy.clone(),
             lookahead_m,
@@ -236,7 +240,11 @@ impl SuiteValidator {
 
     /// Success and collision rates of the policy at `policy` over the whole suite.
     fn score(&mut self, policy: &Path) -> Result<ValidationScore, String> {
-        let guide = self.lookahead_m.map_or(GuideSetup::Goal, GuideSetup::Route);
+        let guide = match (self.lookahead_m, self.memory) {
+            (Some(lookahead), Some(memory)) => GuideSetup::Memory(lookahead, memory),
+            (Some(lookahead), None) => GuideSetup::Route(lookahead),
+            (None, _) => GuideSetup::Goal,
+        };
         let label = Method::of(self.driver, Guide::Goal).default_label();
         let label = label.as_str();
         let factory = self

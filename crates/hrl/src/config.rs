@@ -10,6 +10,7 @@ use crate::baseline::Baseline;
 use crate::error::HrlError;
 use crate::observation::{Level, ObservationConfig, ObservationEncoder};
 use crate::weights::{SkillWeights, WEIGHT_COUNT};
+use nav_plan::explored::ExplorerConfig;
 
 /// Which agent a run trains.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -245,6 +246,10 @@ pub struct ValidationConfig {
     /// the heading, as `nav-eval`'s route and memory methods do by default (off: the
     /// policy's own commands alone, as the models trained before this option were kept).
     pub turn_in_place: bool,
+    /// Validation runs navigate with the scan memory of these settings (the `*-memory`
+    /// methods of `nav-eval`, no map) in place of the A* route; only with `env.route_goal`
+    /// (the policy steers for route points). Left out: along the A* route.
+    pub memory: Option<ExplorerConfig>,
 }
 
 /// The crash rule of validation runs.
@@ -267,6 +272,7 @@ impl Default for ValidationConfig {
             protocol: ValidationProtocol::default(),
             at_start: false,
             turn_in_place: false,
+            memory: None,
         }
     }
 }
@@ -398,6 +404,17 @@ impl TrainConfig {
             }
             if self.validation.runs == 0 {
                 return bad("validation.runs", "must be at least 1");
+            }
+            if let Some(memory) = &self.validation.memory {
+                if self.env.route_goal.is_none() {
+                    return bad(
+                        "validation.memory",
+                        "needs env.route_goal (the scan memory's routes give the policy its goal points)",
+                    );
+                }
+                if let Err(e) = memory.validate() {
+                    return bad("validation.memory", &e.to_string());
+                }
             }
         }
         let high = self.stage.is_high_level();
@@ -600,5 +617,37 @@ mod tests {
             err.contains("prior_weights") && err.contains("0.25"),
             "{err}"
         );
+    }
+
+    #[test]
+    fn validation_with_the_scan_memory_reads_its_table_and_needs_a_route_goal() {
+        let text = "stage = \"ec_hrl\"\nsteps = 10\n[env.route_goal]\nlookahead_m = 2.0\n\
+                    [validation]\nevery = 10\nsuite = \"s.toml\"\n\
+                    [validation.memory]\nfallback_inflation_m = 0.3\n";
+        let mut c = TrainConfig::from_toml_str(text).unwrap();
+        let memory = c.validation.memory.expect("the table was given");
+        assert_eq!(memory.fallback_inflation_m, 0.3);
+        // Fields left out keep the memory's defaults.
+        assert_eq!(memory.replan_every, ExplorerConfig::default().replan_every);
+        c.validate().unwrap();
+        c.validation.memory = Some(ExplorerConfig {
+            fallback_inflation_m: 0.7,
+            ..memory
+        });
+        let err = c.validate().unwrap_err().to_string();
+        assert!(
+            err.contains("validation.memory") && err.contains("fallback_inflation_m"),
+            "{err}"
+        );
+        c.validation.memory = Some(memory);
+        c.env.route_goal = None;
+        let err = c.validate().unwrap_err().to_string();
+        assert!(
+            err.contains("validation.memory") && err.contains("route_goal"),
+            "{err}"
+        );
+        let unknown = text.replace("fallback_inflation_m", "fallback_m");
+        let err = TrainConfig::from_toml_str(&unknown).unwrap_err();
+        assert!(err.contains("fallback_m"), "{err}");
     }
 }
