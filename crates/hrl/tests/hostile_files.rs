@@ -211,7 +211,7 @@ proptest! {
 #[test]
 fn every_shipped_training_config_loads_and_validates() {
     let mut checked = 0;
-    for dir in ["configs", "configs/buildings"] {
+    for dir in ["configs", "configs/buildings", "configs/crowds"] {
         for entry in std::fs::read_dir(repo().join(dir)).unwrap() {
             let path = entry.unwrap().path();
             if path.extension().is_some_and(|e| e == "toml") {
@@ -224,5 +224,5 @@ fn every_shipped_training_config_loads_and_validates() {
             }
         }
     }
-    assert!(checked >= 10, "{checked}");
+    assert!(checked >= 17, "{checked}");
 }
