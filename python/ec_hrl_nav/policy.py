@@ -110,7 +110,10 @@ class Policy:
         return int(self._native.observation_len)
 
     def act(self, observation: npt.ArrayLike) -> FloatArray:
-        """Deterministic actions for encoded observations: one (1-D) or a batch (2-D)."""
+        """Deterministic actions for encoded observations: one (1-D) or a batch (2-D). A
+        high level's actions are its skill weights, or, where its card has
+        ``prior_weights``, the amounts (``action - 0.1``) by which it moves those weights
+        (``Navigator`` applies them)."""
         obs = np.asarray(observation, dtype=np.float32)
         if obs.ndim not in (1, 2) or obs.shape[-1] != self.observation_len:
             raise ValueError(f"observation: expected (..., {self.observation_len}) values, "
