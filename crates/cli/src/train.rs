@@ -177,9 +177,10 @@ pub fn run(args: TrainArgs) -> Result<Finish> {
 /// Scores a policy of the run on the config's validation suite: the mapless method of its
 /// stage (along the A* route, or with `validation.memory` along the scan memory's routes,
 /// with the run's lookahead, turning in place as `nav-eval` does by default only with
-/// `validation.turn_in_place`, when the run trains with a route goal), under `validation.protocol` (the paper's by default),
-/// `validation.runs` runs per layout on fixed episode seeds (the same episodes at every
-/// validation and in every run, so that scores compare).
+/// `validation.turn_in_place`, when the run trains with a route goal), under
+/// `validation.protocol` (the paper's by default), `validation.runs` runs per layout on fixed
+/// episode seeds (the same episodes at every validation and in every run, so that scores
+/// compare).
 struct SuiteValidator {
     suite: Suite,
     driver: Driver,
