@@ -1080,19 +1080,19 @@ mod tests {
         std::fs::remove_dir_all(&dir).unwrap();
     }
 
-    #[test]
-    fn validation_keeps_the_best_policy_and_logs_every_score() {
-        let dir = std::env::temp_dir().join(format!("hrl-validation-{}", std::process::id()));
+    /// A smoke run validated every 80 steps (first at step 0 with `at_start`) by a scorer
+    /// that hands out `scores` in turn: the steps it scored, the step of the policy kept as
+    /// the best, and `validation.csv`.
+    fn scripted_validation(name: &str, at_start: bool, scores: &[f64]) -> (Vec<u64>, u64, String) {
+        let dir = std::env::temp_dir().join(format!("hrl-{name}-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         let mut config = smoke_config();
         config.validation.every = 80;
         config.validation.suite = "suite.toml".into();
+        config.validation.at_start = at_start;
         let run = RunDir::new(&dir);
         let stop = AtomicBool::new(false);
-        // Without an evaluator, validation is refused.
-        let err = train(&config, &run, false, "test", &stop, &mut |_, _| {}, None).unwrap_err();
-        assert!(err.to_string().contains("validation.every"), "{err}");
-        let mut scores = [0.2, 0.5, 0.3].into_iter();
+        let mut scores = scores.iter().copied();
         let mut seen = Vec::new();
         let mut validate = |policy: &std::path::Path| {
             let card = ModelCard::load_beside(policy).map_err(|e| e.to_string())?;
@@ -1113,49 +1113,41 @@ mod tests {
         )
         .unwrap();
         assert_eq!(finish, Finish::Completed);
-        assert_eq!(seen, vec![80, 160, 240]);
         let log = std::fs::read_to_string(run.validation_path()).unwrap();
-        assert_eq!(log.lines().count(), 4, "{log}");
         let best = ModelCard::load_beside(&dir.join("low_level.best.policy")).unwrap();
-        assert_eq!(best.provenance.env_steps, 160);
         std::fs::remove_dir_all(&dir).unwrap();
+        (seen, best.provenance.env_steps, log)
     }
 
     #[test]
-    fn validation_at_start_keeps_the_untrained_policy_until_training_beats_it() {
-        let dir = std::env::temp_dir().join(format!("hrl-at-start-{}", std::process::id()));
+    fn validation_keeps_the_best_policy_and_logs_every_score() {
+        // Without an evaluator, validation is refused.
+        let dir = std::env::temp_dir().join(format!("hrl-no-validator-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         let mut config = smoke_config();
         config.validation.every = 80;
         config.validation.suite = "suite.toml".into();
-        config.validation.at_start = true;
-        let run = RunDir::new(&dir);
         let stop = AtomicBool::new(false);
+        let run = RunDir::new(&dir);
+        let err = train(&config, &run, false, "test", &stop, &mut |_, _| {}, None).unwrap_err();
+        assert!(err.to_string().contains("validation.every"), "{err}");
+        let _ = std::fs::remove_dir_all(&dir);
+        let (seen, best, log) = scripted_validation("validation", false, &[0.2, 0.5, 0.3]);
+        assert_eq!(seen, vec![80, 160, 240]);
+        assert_eq!(log.lines().count(), 4, "{log}");
+        assert_eq!(best, 160);
+    }
+
+    #[test]
+    fn validation_at_start_keeps_the_untrained_policy_until_training_beats_it() {
         // The start scores best, a later tie does not replace it.
-        let mut scores = [0.4, 0.2, 0.4, 0.3].into_iter();
-        let mut seen = Vec::new();
-        let mut validate = |policy: &std::path::Path| {
-            let card = ModelCard::load_beside(policy).map_err(|e| e.to_string())?;
-            seen.push(card.provenance.env_steps);
-            Ok(ValidationScore {
-                success: scores.next().ok_or("too many validations")?,
-                collision: 0.1,
-            })
-        };
-        train(
-            &config,
-            &run,
-            false,
-            "test",
-            &stop,
-            &mut |_, _| {},
-            Some(&mut validate),
-        )
-        .unwrap();
+        let (seen, best, log) = scripted_validation("at-start", true, &[0.4, 0.2, 0.4, 0.3]);
         assert_eq!(seen, vec![0, 80, 160, 240]);
-        let best = ModelCard::load_beside(&dir.join("low_level.best.policy")).unwrap();
-        assert_eq!(best.provenance.env_steps, 0);
-        std::fs::remove_dir_all(&dir).unwrap();
+        assert!(
+            log.lines().nth(1).is_some_and(|row| row.starts_with("0,")),
+            "{log}"
+        );
+        assert_eq!(best, 0);
     }
 
     #[test]
