@@ -131,11 +131,7 @@ impl Navigator {
         };
         let encoder = card.encoder(level)?;
         let low = LowLevelController::load(low_path, device)?;
-        let navigator = Self::hierarchy(low, encoder, Arc::new(policy), card.hold);
-        Ok(match card.prior() {
-            Some(prior) => navigator.with_prior(prior),
-            None => navigator,
-        })
+        Ok(Self::hierarchy(low, encoder, Arc::new(policy), card.hold).with_prior(card.prior()))
     }
 
     /// The hierarchy from loaded parts.
@@ -161,10 +157,11 @@ impl Navigator {
     }
 
     /// The hierarchy with its high level's actions moving `prior` (as its model card's
-    /// `prior_weights` says); fixed weights stay as they are.
-    pub fn with_prior(mut self, prior: SkillWeights) -> Self {
+    /// `prior_weights` says; `None`: its actions are the weights); fixed weights stay as
+    /// they are.
+    pub fn with_prior(mut self, prior: Option<SkillWeights>) -> Self {
         if let WeightSource::HighLevel { prior: slot, .. } = &mut self.source {
-            *slot = Some(prior);
+            *slot = prior;
         }
         self
     }
