@@ -13,23 +13,26 @@ fn scenarios() -> PathBuf {
 }
 
 /// The corridor scenario with `extra` appended, written to a temporary file whose map path
-/// points at the shipped map.
-fn corridor_with(extra: &str, tag: &str) -> PathBuf {
+/// points at the shipped map. The file is deleted when the returned path is dropped.
+fn corridor_with(extra: &str, tag: &str) -> tempfile::TempPath {
     let text = std::fs::read_to_string(scenarios().join("corridor.toml")).unwrap();
     let map = scenarios().join("../../maps/keti4floor.yaml");
     let text = text.replace(
         "map = \"../../maps/keti4floor.yaml\"",
         &format!("map = {:?}", map.to_string_lossy()),
     );
-    let file = std::env::temp_dir().join(format!("crowd-{tag}-{}.toml", std::process::id()));
+    let file = tempfile::Builder::new()
+        .prefix(&format!("crowd-{tag}-"))
+        .suffix(".toml")
+        .tempfile()
+        .unwrap()
+        .into_temp_path();
     std::fs::write(&file, format!("{text}\n{extra}\n")).unwrap();
     file
 }
 
 fn load(file: &Path) -> Result<Scenario, nav_sim::scenario::ScenarioError> {
-    let scenario = Scenario::load(file, &EnvConfig::default());
-    std::fs::remove_file(file).unwrap();
-    scenario
+    Scenario::load(file, &EnvConfig::default())
 }
 
 #[test]
