@@ -6,6 +6,9 @@
 //! `cargo test -p nav-sim --test hostile_inputs -- --ignored` (`PROPTEST_CASES` sets the cases).
 //! (The concrete faults they look for have fast tests in `map_loader.rs` and `scenarios.rs`.)
 
+mod common;
+
+use common::scratch_folder;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
@@ -33,22 +36,6 @@ const CASE_TIME: Duration = Duration::from_secs(10);
 /// Peak resident memory the whole sweep may reach: a small multiple of the largest map the
 /// cases can hold, nowhere near the gigabytes their headers claim.
 const PEAK_MEMORY: u64 = 1 << 30;
-
-/// A fresh folder for one case's files, named after the kind of file and the test (tests run
-/// on parallel threads, each named after its test), and the guard that deletes it when
-/// dropped (keep it alive while the files are used).
-fn folder(kind: &str) -> (tempfile::TempDir, PathBuf) {
-    let test = std::thread::current()
-        .name()
-        .unwrap_or("main")
-        .replace("::", "-");
-    let guard = tempfile::Builder::new()
-        .prefix(&format!("nav-sim-hostile-{kind}-{test}-"))
-        .tempdir()
-        .unwrap();
-    let dir = guard.path().to_path_buf();
-    (guard, dir)
-}
 
 /// The process's peak resident memory in bytes, from `/proc/self/status` (Linux; `None`
 /// elsewhere, where the sweeps check time and errors only).
@@ -345,7 +332,7 @@ fn scenario_file() -> impl Strategy<Value = String> {
 
 /// A random PGM image behind a good YAML file.
 fn pgm_case(pgm: &[u8], unknown_is_occupied: bool) -> Result<(), TestCaseError> {
-    let (_guard, dir) = folder("pgm");
+    let (_guard, dir) = scratch_folder("hostile-pgm");
     let frame = MapFrame {
         unknown_is_occupied,
         ..MapFrame::default()
@@ -355,7 +342,7 @@ fn pgm_case(pgm: &[u8], unknown_is_occupied: bool) -> Result<(), TestCaseError> 
 
 /// A random map YAML file in front of a good image, its resolution scaled by `factor`.
 fn yaml_case(yaml: &str, factor: f32) -> Result<(), TestCaseError> {
-    let (_guard, dir) = folder("yaml");
+    let (_guard, dir) = scratch_folder("hostile-yaml");
     let pgm = b"P5 4 3 255\n\x00\xff\x80\x00\xff\x80\x00\xff\x80\x00\xff\x80";
     let frame = MapFrame {
         resolution_factor: factor,
@@ -366,7 +353,7 @@ fn yaml_case(yaml: &str, factor: f32) -> Result<(), TestCaseError> {
 
 /// A random scenario file on a tiny map: a valid scenario or an error naming a field.
 fn scenario_case(text: &str) -> Result<(), TestCaseError> {
-    let (_guard, dir) = folder("scenario");
+    let (_guard, dir) = scratch_folder("hostile-scenario");
     write_tiny_map(&dir);
     let file = dir.join("s.toml");
     std::fs::write(&file, text).unwrap();

@@ -1,19 +1,11 @@
 //! The ROS map loader on good and broken files.
 
+mod common;
+
+use common::scratch_folder;
 use std::path::PathBuf;
 
 use nav_sim::ros_map::{MapFrame, load_ros_map};
-
-/// A fresh folder for one test's files, and the guard that deletes it when dropped (keep it
-/// alive while the files are used).
-fn folder(name: &str) -> (tempfile::TempDir, PathBuf) {
-    let guard = tempfile::Builder::new()
-        .prefix(&format!("nav-sim-map-{name}-"))
-        .tempdir()
-        .unwrap();
-    let dir = guard.path().to_path_buf();
-    (guard, dir)
-}
 
 const YAML: &str = "image: m.pgm\nresolution: 0.05\norigin: [-1.0, 2.0, 0.0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196 # comment\n";
 
@@ -25,7 +17,7 @@ fn write(dir: &std::path::Path, yaml: &str, pgm: &[u8]) -> PathBuf {
 }
 
 fn error_of(name: &str, yaml: &str, pgm: &[u8]) -> String {
-    let (_guard, dir) = folder(name);
+    let (_guard, dir) = scratch_folder(&format!("map-{name}"));
     load_ros_map(&write(&dir, yaml, pgm), &MapFrame::default())
         .unwrap_err()
         .to_string()
@@ -38,7 +30,7 @@ fn binary_and_ascii_maps_load_with_rows_flipped() {
     p5.extend_from_slice(&[0, 255, 205, 255, 255, 0]);
     let p2 = b"P2\n3 2\n255\n0 255 205\n255 255 0\n".to_vec();
     for (name, pgm) in [("p5", p5), ("p2", p2)] {
-        let (_guard, dir) = folder(name);
+        let (_guard, dir) = scratch_folder(&format!("map-{name}"));
         let grid = load_ros_map(&write(&dir, YAML, &pgm), &MapFrame::default()).unwrap();
         assert_eq!((grid.width(), grid.height()), (3, 2));
         assert_eq!(grid.resolution(), 0.05);
@@ -60,7 +52,7 @@ fn binary_and_ascii_maps_load_with_rows_flipped() {
 #[test]
 fn negate_swaps_black_and_white() {
     let yaml = YAML.replace("negate: 0", "negate: 1");
-    let (_guard, dir) = folder("negate");
+    let (_guard, dir) = scratch_folder("map-negate");
     let grid = load_ros_map(
         &write(&dir, &yaml, b"P2 2 1 255 0 255"),
         &MapFrame::default(),
@@ -130,7 +122,7 @@ fn broken_files_give_errors_naming_file_and_field() {
             "{name}: {msg}"
         );
     }
-    let (_guard, dir) = folder("noimage");
+    let (_guard, dir) = scratch_folder("map-noimage");
     std::fs::write(dir.join("m.yaml"), YAML).unwrap();
     let msg = load_ros_map(&dir.join("m.yaml"), &MapFrame::default())
         .unwrap_err()
@@ -199,7 +191,7 @@ fn pgm_files_are_read_within_their_declared_size() {
     // Bytes after a binary image's pixels are not read and do no harm.
     let mut trailing = b"P5 2 1 255\n\x00\xff".to_vec();
     trailing.resize(4 * MAX_PGM_HEADER_BYTES, 7);
-    let (_guard, dir) = folder("trailing");
+    let (_guard, dir) = scratch_folder("map-trailing");
     let grid = load_ros_map(&write(&dir, YAML, &trailing), &MapFrame::default()).unwrap();
     assert_eq!(grid.cells(), &[true, false]);
     // A 60 kB bad token is quoted cut short.

@@ -2,26 +2,14 @@
 //! every broken file or `[replay]` table gives an error naming the file, the line or field,
 //! and the problem.
 
+mod common;
+
+use common::scratch_folder;
 use std::path::{Path, PathBuf};
 
 use nav_sim::replay::{
     MAX_REPLAY_FILE_BYTES, MAX_REPLAY_ROWS, Recording, ReplayError, ReplayStart, ReplayTable,
 };
-
-/// A folder of its own for each test (tests run on parallel threads, each named after its
-/// test), and the guard that deletes it when dropped (keep it alive while the files are used).
-fn folder() -> (tempfile::TempDir, PathBuf) {
-    let test = std::thread::current()
-        .name()
-        .unwrap_or("main")
-        .replace("::", "-");
-    let guard = tempfile::Builder::new()
-        .prefix(&format!("nav-sim-replay-{test}-"))
-        .tempdir()
-        .unwrap();
-    let dir = guard.path().to_path_buf();
-    (guard, dir)
-}
 
 /// A table reading `file` with 0.5 s a frame, no rotation and no offset.
 fn table(file: &str) -> ReplayTable {
@@ -73,7 +61,7 @@ fn assert_near(got: &[Placed], want: &[Placed], t: f64) {
 
 #[test]
 fn walkers_are_interpolated_rotated_and_offset() {
-    let (_guard, dir) = folder();
+    let (_guard, dir) = scratch_folder("replay");
     let plain = load(&dir, THREE_WALKERS, &table("walk.txt")).unwrap();
     assert_eq!(plain.duration_s(), 3.0);
     let ids: Vec<u32> = plain.walkers().iter().map(|w| w.id()).collect();
@@ -133,7 +121,7 @@ fn walkers_are_interpolated_rotated_and_offset() {
 
 #[test]
 fn the_trajectory_file_is_relative_to_the_scenario_file() {
-    let (_guard, dir) = folder();
+    let (_guard, dir) = scratch_folder("replay");
     std::fs::create_dir_all(dir.join("eth")).unwrap();
     std::fs::write(dir.join("eth/walk.txt"), "3 7 1.5 2.5\n").unwrap();
     let t = table("eth/walk.txt");
@@ -146,7 +134,7 @@ fn the_trajectory_file_is_relative_to_the_scenario_file() {
 
 #[test]
 fn broken_rows_name_the_file_the_line_and_the_problem() {
-    let (_guard, dir) = folder();
+    let (_guard, dir) = scratch_folder("replay");
     let cases: &[(&str, &str, usize, &str)] = &[
         (
             "three",
@@ -245,7 +233,7 @@ fn broken_rows_name_the_file_the_line_and_the_problem() {
 
 #[test]
 fn empty_missing_and_oversized_files_are_errors() {
-    let (_guard, dir) = folder();
+    let (_guard, dir) = scratch_folder("replay");
     for (name, rows) in [("empty", ""), ("blank", "\n  \n\t\n")] {
         let file = format!("{name}.txt");
         let err = load(&dir, rows, &table(&file)).unwrap_err();
@@ -280,7 +268,7 @@ fn empty_missing_and_oversized_files_are_errors() {
 
 #[test]
 fn more_rows_than_the_limit_are_an_error_at_the_first_row_beyond_it() {
-    let (_guard, dir) = folder();
+    let (_guard, dir) = scratch_folder("replay");
     let mut rows = String::new();
     for frame in 0..=MAX_REPLAY_ROWS {
         rows.push_str(&format!("{frame} 0 0 0\n"));
@@ -364,7 +352,7 @@ fn replay_table_errors_name_the_field() {
     }
 
     // Errors of the table's own checks.
-    let (_guard, dir) = folder();
+    let (_guard, dir) = scratch_folder("replay");
     std::fs::write(dir.join("walk.txt"), THREE_WALKERS).unwrap();
     let scenario = dir.join("scenario.toml");
     for (from, to, field, problem) in [
@@ -446,7 +434,7 @@ fn replay_table_errors_name_the_field() {
 
 #[test]
 fn a_random_start_depends_on_the_seed_alone_and_stays_in_range() {
-    let (_guard, dir) = folder();
+    let (_guard, dir) = scratch_folder("replay");
     // Frames 0 to 100 at 0.4 s: 40 s.
     let rows: String = (0..=100)
         .map(|f| format!("{f} 5 {} 0\n", f as f64 * 0.1))
@@ -491,7 +479,7 @@ fn a_random_start_depends_on_the_seed_alone_and_stays_in_range() {
 #[test]
 fn mutated_trajectory_files_load_or_name_the_file_never_panic() {
     use rand::{RngExt, SeedableRng};
-    let (guard, dir) = folder();
+    let (guard, dir) = scratch_folder("replay");
     let hostile = [
         "nan",
         "-inf",
@@ -572,7 +560,7 @@ fn a_scenario_replays_its_recording_in_the_environment_walkers_coming_and_going(
     use nav_sim::scenario::Scenario;
     use std::sync::Arc;
 
-    let (_guard, dir) = folder();
+    let (_guard, dir) = scratch_folder("replay");
     // Walker 1 walks +x at 1 m/s from 0 s to 4 s; walker 2 appears at 1 s and stays to 2 s.
     let rows = "0 1 0 0\n2 1 1 0\n2 2 5 5\n4 2 5 5\n8 1 4 0\n";
     let cfg = EnvConfig::default();

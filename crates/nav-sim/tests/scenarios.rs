@@ -1,5 +1,8 @@
 //! The shipped scenario files load and validate; broken ones give errors naming the field.
 
+mod common;
+
+use common::scratch_folder;
 use std::path::{Path, PathBuf};
 
 use nav_sim::config::EnvConfig;
@@ -28,10 +31,7 @@ fn bad_scenarios_name_file_field_and_point() {
     let text = std::fs::read_to_string(scenario_dir().join("corridor.toml")).unwrap();
     let map = scenario_dir().join("../../maps/keti4floor.yaml");
     let text = text.replace("../../maps/keti4floor.yaml", &map.display().to_string());
-    let dir = tempfile::Builder::new()
-        .prefix("nav-sim-scn-")
-        .tempdir()
-        .unwrap();
+    let (_guard, dir) = scratch_folder("scn");
     let cases = [
         (
             "wall",
@@ -59,7 +59,7 @@ fn bad_scenarios_name_file_field_and_point() {
         ),
     ];
     for (name, body, field, point) in cases {
-        let file = dir.path().join(format!("{name}.toml"));
+        let file = dir.join(format!("{name}.toml"));
         std::fs::write(&file, body).unwrap();
         let msg = Scenario::load(&file, &cfg).unwrap_err().to_string();
         assert!(msg.contains(&format!("{name}.toml")), "{msg}");
@@ -73,11 +73,8 @@ fn corridor_error(name: &str, edit: impl Fn(&str) -> String) -> String {
     let text = std::fs::read_to_string(scenario_dir().join("corridor.toml")).unwrap();
     let map = scenario_dir().join("../../maps/keti4floor.yaml");
     let text = text.replace("../../maps/keti4floor.yaml", &map.display().to_string());
-    let dir = tempfile::Builder::new()
-        .prefix("nav-sim-hostile-")
-        .tempdir()
-        .unwrap();
-    let file = dir.path().join(format!("{name}.toml"));
+    let (_guard, dir) = scratch_folder("hostile");
+    let file = dir.join(format!("{name}.toml"));
     std::fs::write(&file, edit(&text)).unwrap();
     let msg = Scenario::load(&file, &EnvConfig::default())
         .map(|_| ())
@@ -114,10 +111,7 @@ fn huge_resolution_factors_are_errors_not_panics_or_gigabytes() {
 
 #[test]
 fn a_map_yaml_resolution_of_10_is_refused_by_the_planner_limit() {
-    let dir = tempfile::Builder::new()
-        .prefix("nav-sim-res10-")
-        .tempdir()
-        .unwrap();
+    let (_guard, dir) = scratch_folder("res10");
     let pgm = scenario_dir().join("../../maps/keti4floor.pgm");
     let yaml = std::fs::read_to_string(scenario_dir().join("../../maps/keti4floor.yaml"))
         .unwrap()
@@ -126,7 +120,7 @@ fn a_map_yaml_resolution_of_10_is_refused_by_the_planner_limit() {
             &format!("image: {}", pgm.display()),
         )
         .replace("resolution: 0.050000", "resolution: 10");
-    let map = dir.path().join("coarse.yaml");
+    let map = dir.join("coarse.yaml");
     std::fs::write(&map, yaml).unwrap();
     let msg = corridor_error("res-10", |t| {
         t.replace(
