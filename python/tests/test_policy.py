@@ -193,3 +193,8 @@ def test_the_memory_navigator_gives_the_rust_methods_commands_bit_for_bit(method
     navigator.reset()
     with pytest.raises(ValueError, match="odometry"):
         navigator.act(obs)
+    # A goal farther than the memory can hold is an error that names the settings.
+    far = dict(obs)
+    far["goal"] = np.array([500.0, 0.0], dtype=np.float32)
+    with pytest.raises(ValueError, match="resolution_m"):
+        navigator.act(far, odometry=env.pose)

@@ -146,10 +146,14 @@ impl RouteSource {
         }
     }
 
-    fn steer_for(&mut self, observation: &Observation, pose: [f32; 3]) -> (f32, f32) {
+    fn steer_for(
+        &mut self,
+        observation: &Observation,
+        pose: [f32; 3],
+    ) -> Result<(f32, f32), ExplorerError> {
         let goal = (observation.goal[0], observation.goal[1]);
         match self {
-            RouteSource::Map(follower) => follower.steer_for(goal, pose),
+            RouteSource::Map(follower) => Ok(follower.steer_for(goal, pose)),
             RouteSource::Memory(explorer) => explorer.steer_for(goal, &observation.scan, pose),
         }
     }
@@ -273,7 +277,7 @@ impl<D: LearnedDriver> Controller<Observation> for LearnedController<D> {
         let seen = match &mut self.route {
             None => observation,
             Some(source) => {
-                let (distance, angle) = source.steer_for(observation, pose);
+                let (distance, angle) = source.steer_for(observation, pose)?;
                 let steered = self.steered.get_or_insert_with(|| observation.clone());
                 steered.clone_from(observation);
                 steered.goal = [distance, angle];

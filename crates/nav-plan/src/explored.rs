@@ -144,6 +144,26 @@ pub enum ExplorerError {
         /// The largest value.
         max: f32,
     },
+    /// The robot's pose or the goal is not a finite number.
+    #[error("scan memory: the robot's pose {robot:?} or the goal {goal:?} is not finite")]
+    NotFinite {
+        /// The robot's position.
+        robot: [f32; 2],
+        /// The goal.
+        goal: [f32; 2],
+    },
+    /// The memory round start and goal would need more than [`MAX_SIDE_CELLS`] cells a side.
+    #[error(
+        "scan memory: the box of start and goal widened by `margin_m` is {width_m:.1} x {height_m:.1} m, more than {MAX_SIDE_CELLS} cells of `resolution_m` = {resolution_m} m a side: raise `resolution_m` or lower `margin_m`"
+    )]
+    TooLarge {
+        /// Its width (m).
+        width_m: f32,
+        /// Its height (m).
+        height_m: f32,
+        /// The memory's cell side (m).
+        resolution_m: f32,
+    },
     /// `replan_every` is not in 1..=MAX_REPLAN_EVERY.
     #[error(
         "scan memory field `replan_every` is {0}: it must be from 1 to {MAX_REPLAN_EVERY} steps"
@@ -231,8 +251,9 @@ const PASS: u8 = 1;
 const MAX_EVIDENCE: u8 = 6;
 /// A cell with at least this much evidence is a wall.
 const OCCUPIED_AT: u8 = 2;
-/// The memory never exceeds this many cells a side (its resolution is coarsened instead).
-const MAX_SIDE_CELLS: usize = 2000;
+/// The most cells a side of the memory may have: at the default 0.1 m, a box of start and
+/// goal up to 140 m a side with the default 30 m margin (4 Mi cells, 8 MiB).
+pub const MAX_SIDE_CELLS: usize = 2000;
 /// Start and goal are moved to a free route cell at most this far away (m).
 const SNAP_M: f32 = 1.0;
 
@@ -249,29 +270,30 @@ pub struct ExploredMap {
 }
 
 impl ExploredMap {
-    /// An empty memory covering the box around `a` and `b` widened by `cfg.margin_m`; `None`
-    /// where a point or a setting is not a finite number, or a size is not above 0.
-    pub fn around(a: [f32; 2], b: [f32; 2], cfg: &ExplorerConfig) -> Option<Self> {
-        let finite = a.iter().chain(&b).all(|v| v.is_finite());
-        if !(finite
-            && cfg.margin_m.is_finite()
-            && cfg.margin_m >= 0.0
-            && cfg.resolution_m.is_finite()
-            && cfg.resolution_m > 0.0)
-        {
-            return None;
+    /// An empty memory covering the box around `a` and `b` widened by `cfg.margin_m` (a
+    /// checked config), or why there is none: a point that is not finite, or a box of more
+    /// than [`MAX_SIDE_CELLS`] cells a side (nothing is allocated then).
+    pub fn around(a: [f32; 2], b: [f32; 2], cfg: &ExplorerConfig) -> Result<Self, ExplorerError> {
+        if !a.iter().chain(&b).all(|v| v.is_finite()) {
+            return Err(ExplorerError::NotFinite { robot: a, goal: b });
         }
         let origin = [a[0].min(b[0]) - cfg.margin_m, a[1].min(b[1]) - cfg.margin_m];
         let extent = [
             (a[0] - b[0]).abs() + 2.0 * cfg.margin_m,
             (a[1] - b[1]).abs() + 2.0 * cfg.margin_m,
         ];
-        let resolution = cfg
-            .resolution_m
-            .max(extent[0].max(extent[1]) / MAX_SIDE_CELLS as f32);
-        let width = ((extent[0] / resolution).ceil() as usize).max(1);
-        let height = ((extent[1] / resolution).ceil() as usize).max(1);
-        Some(Self {
+        let resolution = cfg.resolution_m;
+        let cells = |side: f32| (side / resolution).ceil().max(1.0);
+        let (width, height) = (cells(extent[0]), cells(extent[1]));
+        if !(width <= MAX_SIDE_CELLS as f32 && height <= MAX_SIDE_CELLS as f32) {
+            return Err(ExplorerError::TooLarge {
+                width_m: extent[0],
+                height_m: extent[1],
+                resolution_m: resolution,
+            });
+        }
+        let (width, height) = (width as usize, height as usize);
+        Ok(Self {
             width,
             height,
             resolution,
@@ -453,20 +475,27 @@ impl Explorer {
 
     /// Adds `scan` at `pose` to the memory and returns the point to steer for, `(distance,
     /// angle)` in the robot frame, as [`RouteFollower::steer_for`] does for `goal` (the
-    /// observation's, in the same frame).
-    pub fn steer_for(&mut self, goal: (f32, f32), scan: &LaserScan, pose: [f32; 3]) -> (f32, f32) {
+    /// observation's, in the same frame); at the run's first step, the error of a memory
+    /// that cannot be made ([`ExploredMap::around`]).
+    pub fn steer_for(
+        &mut self,
+        goal: (f32, f32),
+        scan: &LaserScan,
+        pose: [f32; 3],
+    ) -> Result<(f32, f32), ExplorerError> {
         let heading = pose[2] + goal.1;
         let goal_world = [
             pose[0] + goal.0 * heading.cos(),
             pose[1] + goal.0 * heading.sin(),
         ];
         let robot = [pose[0], pose[1]];
-        if self.map.is_none() {
-            self.map = ExploredMap::around(robot, goal_world, &self.cfg);
-            self.since_plan = self.cfg.replan_every;
-        }
-        let Some(map) = &mut self.map else {
-            return goal;
+        let map = match &mut self.map {
+            Some(map) => map,
+            None => {
+                self.since_plan = self.cfg.replan_every;
+                self.map
+                    .insert(ExploredMap::around(robot, goal_world, &self.cfg)?)
+            }
         };
         map.integrate(pose, scan, &self.cfg);
         if self.since_plan >= self.cfg.replan_every {
@@ -493,7 +522,7 @@ impl Explorer {
             self.since_plan = 0;
         }
         self.since_plan += 1;
-        self.follower.steer_for(goal, pose)
+        Ok(self.follower.steer_for(goal, pose))
     }
 }
 
@@ -631,7 +660,8 @@ mod tests {
         assert_eq!(walls, 1);
         map.integrate([f32::NAN, 0.0, 0.0], &scan, &cfg);
         assert_eq!(map.occupancy().cells().iter().filter(|&&c| c).count(), 1);
-        assert!(ExploredMap::around([f32::NAN, 0.0], [1.0, 1.0], &cfg).is_none());
+        let err = ExploredMap::around([f32::NAN, 0.0], [1.0, 1.0], &cfg).unwrap_err();
+        assert!(err.to_string().contains("not finite"), "{err}");
     }
 
     /// A dense scan, from the origin looking along x, of a wall 2 m ahead from y = -3 to
@@ -658,7 +688,9 @@ mod tests {
         let mut explorer = Explorer::new(2.0, ExplorerConfig::default()).expect("lookahead");
         assert_eq!(explorer.snapshot(), None);
         // The goal 6 m straight ahead.
-        let (_, angle) = explorer.steer_for((6.0, 0.0), &scan, [0.0, 0.0, 0.0]);
+        let (_, angle) = explorer
+            .steer_for((6.0, 0.0), &scan, [0.0, 0.0, 0.0])
+            .expect("a memory");
         assert!(angle > 0.3, "steers left round the wall's end, got {angle}");
         let map = explorer.map().expect("made at the first step");
         assert!(map.is_wall([2.05, 0.0]));
@@ -670,8 +702,9 @@ mod tests {
         assert!(snapshot.route.iter().any(|p| p[1] > 1.5));
         // Without the wall the route goes straight at the goal.
         let mut open = Explorer::new(2.0, ExplorerConfig::default()).expect("lookahead");
-        let (_, angle) =
-            open.steer_for((6.0, 0.0), &LaserScan::empty(beams, 25.0), [0.0, 0.0, 0.0]);
+        let (_, angle) = open
+            .steer_for((6.0, 0.0), &LaserScan::empty(beams, 25.0), [0.0, 0.0, 0.0])
+            .expect("a memory");
         // (within the planner cell's offset: 0.125 m at 2 m)
         assert!(angle.abs() < 0.1, "{angle}");
     }
@@ -689,16 +722,18 @@ mod tests {
         let origin = [0.0, 0.0, 0.0];
         let goal = (6.0, 0.0);
         // First a straight route over open floor.
-        let (_, angle) = explorer.steer_for(goal, &LaserScan::empty(beams, 25.0), origin);
+        let (_, angle) = explorer
+            .steer_for(goal, &LaserScan::empty(beams, 25.0), origin)
+            .expect("a memory");
         assert!(angle.abs() < 0.1, "{angle}");
         // Then a wall across it: two plans propose the way round and the route stays ...
         let wall = wall_ahead_scan(beams);
         for plan in 0..2 {
-            let (_, angle) = explorer.steer_for(goal, &wall, origin);
+            let (_, angle) = explorer.steer_for(goal, &wall, origin).expect("a memory");
             assert!(angle.abs() < 0.1, "plan {plan}: {angle}");
         }
         // ... and the third takes it.
-        let (_, angle) = explorer.steer_for(goal, &wall, origin);
+        let (_, angle) = explorer.steer_for(goal, &wall, origin).expect("a memory");
         assert!(angle > 0.3, "{angle}");
         let counts = explorer.counts();
         assert_eq!(
@@ -774,6 +809,42 @@ mod tests {
         assert!((y - 3.0).abs() < 0.6, "crosses at y = {y}");
         // A wall without a door stays closed.
         assert_eq!(door_crossing(&fallback, 0.0), None);
+    }
+
+    #[test]
+    fn a_memory_beyond_its_size_limit_is_an_error_naming_the_settings() {
+        let cfg = ExplorerConfig::default();
+        // A box of 190 m fits in 2000 cells of 0.1 m; one of 210 m does not.
+        assert!(ExploredMap::around([0.0, 0.0], [130.0, 0.0], &cfg).is_ok());
+        let Err(err) = ExploredMap::around([0.0, 0.0], [150.0, 0.0], &cfg) else {
+            panic!("a memory of 210 m at 0.1 m");
+        };
+        let msg = err.to_string();
+        assert!(
+            msg.contains("210.0 x 60.0 m")
+                && msg.contains("resolution_m")
+                && msg.contains("margin_m"),
+            "{msg}"
+        );
+        // A coarser memory holds it.
+        let coarse = ExplorerConfig {
+            resolution_m: 0.2,
+            ..cfg
+        };
+        assert!(ExploredMap::around([0.0, 0.0], [150.0, 0.0], &coarse).is_ok());
+        // The explorer's first step says so instead of steering blind.
+        let mut explorer = Explorer::new(2.0, cfg).expect("settings");
+        let scan = LaserScan::empty(8, 25.0);
+        let err = explorer.steer_for((1000.0, 0.0), &scan, [0.0, 0.0, 0.0]);
+        assert!(
+            matches!(err, Err(ExplorerError::TooLarge { .. })),
+            "{err:?}"
+        );
+        let err = explorer.steer_for((5.0, 0.0), &scan, [f32::NAN, 0.0, 0.0]);
+        assert!(
+            matches!(err, Err(ExplorerError::NotFinite { .. })),
+            "{err:?}"
+        );
     }
 
     #[test]
