@@ -251,8 +251,8 @@ const PASS: u8 = 1;
 const MAX_EVIDENCE: u8 = 6;
 /// A cell with at least this much evidence is a wall.
 const OCCUPIED_AT: u8 = 2;
-/// The most cells a side of the memory may have: at the default 0.1 m, a box of start and
-/// goal up to 140 m a side with the default 30 m margin (4 Mi cells, 8 MiB).
+/// The most cells a side of the memory may have: at the default 0.1 m, 200 m, so start and
+/// goal up to 140 m apart along x or y with the default 30 m margin (4 Mi cells, 8 MiB).
 pub const MAX_SIDE_CELLS: usize = 2000;
 /// Start and goal are moved to a free route cell at most this far away (m).
 const SNAP_M: f32 = 1.0;
@@ -814,7 +814,8 @@ mod tests {
     #[test]
     fn a_memory_beyond_its_size_limit_is_an_error_naming_the_settings() {
         let cfg = ExplorerConfig::default();
-        // A box of 190 m fits in 2000 cells of 0.1 m; one of 210 m does not.
+        // Start and goal 130 m apart: with the 30 m margin on each side, 190 m fits in 2000
+        // cells of 0.1 m; 150 m apart (210 m) does not.
         assert!(ExploredMap::around([0.0, 0.0], [130.0, 0.0], &cfg).is_ok());
         let Err(err) = ExploredMap::around([0.0, 0.0], [150.0, 0.0], &cfg) else {
             panic!("a memory of 210 m at 0.1 m");
