@@ -8,6 +8,7 @@ use nav_sim::env::Observation;
 
 use crate::recovery::{RecoveryState, StuckRecovery};
 use crate::runner::{Action, Controller, ControllerError, ControllerFactory};
+use crate::shield::{Shield, ShieldState};
 use nav_plan::explored::{Explorer, ExplorerConfig, ExplorerCounts, ExplorerError, MemorySnapshot};
 use nav_plan::route::{LookaheadError, PlannedRoute, RouteFollower};
 
@@ -127,6 +128,8 @@ pub struct LearnedFactory<D> {
     shim: Option<RotationShim>,
     /// Set when they get the robot moving again once it is stuck.
     recovery: Option<StuckRecovery>,
+    /// Set when their commands are checked against where the movers of the scan are going.
+    shield: Option<Shield>,
 }
 
 /// Where a learned controller's routes come from.
@@ -167,6 +170,7 @@ impl<D: LearnedDriver> LearnedFactory<D> {
             route: None,
             shim: None,
             recovery: None,
+            shield: None,
         }
     }
 
@@ -179,6 +183,7 @@ impl<D: LearnedDriver> LearnedFactory<D> {
             route: Some(RouteSource::Map(RouteFollower::new(lookahead_m)?)),
             shim: None,
             recovery: None,
+            shield: None,
         })
     }
 
@@ -198,6 +203,7 @@ impl<D: LearnedDriver> LearnedFactory<D> {
             )?))),
             shim: None,
             recovery: None,
+            shield: None,
         })
     }
 
@@ -218,6 +224,15 @@ impl<D: LearnedDriver> LearnedFactory<D> {
             ..self
         }
     }
+
+    /// The same controllers with every command checked by `shield` (last, after the turn in
+    /// place and the recovery) against where the movers of the scan are going.
+    pub fn with_shield(self, shield: Shield) -> Self {
+        Self {
+            shield: Some(shield),
+            ..self
+        }
+    }
 }
 
 impl<D: LearnedDriver> ControllerFactory<Observation> for LearnedFactory<D> {
@@ -228,6 +243,7 @@ impl<D: LearnedDriver> ControllerFactory<Observation> for LearnedFactory<D> {
             shim: self.shim,
             recovery: self.recovery,
             recovering: RecoveryState::default(),
+            shield: self.shield.clone().map(|s| (s, ShieldState::default())),
             turning: false,
             steered: None,
         })
@@ -242,6 +258,8 @@ struct LearnedController<D> {
     recovery: Option<StuckRecovery>,
     /// The run's recovery state (unused without `recovery`).
     recovering: RecoveryState,
+    /// The safety filter and its run state, when commands are checked.
+    shield: Option<(Shield, ShieldState)>,
     /// The last step turned in place.
     turning: bool,
     /// The observation with its goal replaced by the route's point, when following routes.
@@ -264,6 +282,9 @@ impl<D: LearnedDriver> Controller<Observation> for LearnedController<D> {
         self.driver.reset();
         self.turning = false;
         self.recovering.reset();
+        if let Some((_, state)) = &mut self.shield {
+            state.reset();
+        }
         if let Some(source) = &mut self.route {
             source.reset(route);
         }
@@ -293,6 +314,9 @@ impl<D: LearnedDriver> Controller<Observation> for LearnedController<D> {
             command = self
                 .recovering
                 .command(recovery, pose, &seen.scan.ranges, command);
+        }
+        if let Some((shield, state)) = &mut self.shield {
+            command = shield.command(state, &seen.scan, pose, command);
         }
         let [v, w] = command;
         Ok(Action { v, w })

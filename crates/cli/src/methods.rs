@@ -14,6 +14,7 @@ use bench::dwa_controller::DwaFactory;
 use bench::learned::{LearnedDriver, LearnedFactory, RotationShim, RotationShimError};
 use bench::recovery::StuckRecovery;
 use bench::runner::ControllerFactory;
+use bench::shield::{Shield, ShieldConfig, ShieldConfigError};
 use clap::ValueEnum;
 use clap::builder::PossibleValue;
 use hrl::config::Stage;
@@ -206,18 +207,16 @@ impl Driver {
 
     /// A factory of this learned driver's controllers from the policy at `path` (with the
     /// low level at `low` under a high level, or alone under `weights`), steering for what
-    /// `guide` gives, turning in place with `shim` and recovering as `recovery` says, when
-    /// given. `label` names the method in errors.
-    #[allow(clippy::too_many_arguments)]
+    /// `guide` gives, with the `wrappers` given around the policy. `label` names the method
+    /// in errors.
     pub fn factory(
         self,
         label: &str,
         path: &Path,
         low: &Path,
         guide: GuideSetup,
-        shim: Option<RotationShim>,
         weights: SkillWeights,
-        recovery: Option<StuckRecovery>,
+        wrappers: Wrappers,
     ) -> Result<Box<dyn ControllerFactory<Observation>>, MethodError> {
         let model_error = |e: &dyn std::fmt::Display| MethodError::Model {
             method: label.to_string(),
@@ -229,8 +228,7 @@ impl Driver {
         let setup = Setup {
             label,
             guide,
-            shim,
-            recovery,
+            wrappers,
         };
         match self {
             Driver::Hrl | Driver::EcHrl | Driver::EcHrlT => {
@@ -264,12 +262,24 @@ pub enum GuideSetup {
     Memory(f32, ExplorerConfig),
 }
 
+/// What a learned driver's commands pass through on their way to the robot, each when
+/// given: the turn in place toward a route point far off the heading, the stuck recovery, and
+/// the safety filter against the movers of the scan (last).
+#[derive(Debug, Clone, Default)]
+pub struct Wrappers {
+    /// The turn in place (only for controllers that follow routes).
+    pub shim: Option<RotationShim>,
+    /// The stuck recovery.
+    pub recovery: Option<StuckRecovery>,
+    /// The safety filter.
+    pub shield: Option<Shield>,
+}
+
 /// How a loaded learned driver is wrapped into a factory of controllers.
 struct Setup<'a> {
     label: &'a str,
     guide: GuideSetup,
-    shim: Option<RotationShim>,
-    recovery: Option<StuckRecovery>,
+    wrappers: Wrappers,
 }
 
 impl Setup<'_> {
@@ -295,13 +305,21 @@ impl Setup<'_> {
                         cause,
                     })?,
             };
-        if let Some(shim) = self.shim {
+        let Wrappers {
+            shim,
+            recovery,
+            shield,
+        } = self.wrappers;
+        if let Some(shim) = shim {
             factory = factory.with_rotation_shim(shim);
         }
-        Ok(match self.recovery {
-            Some(recovery) => Box::new(factory.with_recovery(recovery)),
-            None => Box::new(factory),
-        })
+        if let Some(recovery) = recovery {
+            factory = factory.with_recovery(recovery);
+        }
+        if let Some(shield) = shield {
+            factory = factory.with_shield(shield);
+        }
+        Ok(Box::new(factory))
     }
 }
 
@@ -510,14 +528,26 @@ impl Method {
             ),
             _ => None,
         };
+        let shield = options
+            .shield
+            .map(|config| Shield::for_robot(config, &EnvConfig::default(), card.robot.v_min))
+            .transpose()
+            .map_err(|cause| MethodError::Shield {
+                method: label.clone(),
+                cause,
+            })?;
+        let wrappers = Wrappers {
+            shim,
+            recovery: options.recovery.map(|r| r.backing_up_to(card.robot.v_min)),
+            shield,
+        };
         let factory = self.driver.factory(
             &label,
             &path,
             &models.join(LOW_LEVEL_FILE),
             guide,
-            shim,
             options.low_level_weights,
-            options.recovery.map(|r| r.backing_up_to(card.robot.v_min)),
+            wrappers,
         )?;
         let needs = EnvNeeds {
             v_min: card.robot.v_min,
@@ -583,6 +613,9 @@ pub struct MethodOptions {
     /// How the learned methods get their robot moving again once it is stuck (`None`: they
     /// do not).
     pub recovery: Option<StuckRecovery>,
+    /// How the learned methods' commands are checked against where the movers of the scan
+    /// are going (`None`: they are not).
+    pub shield: Option<ShieldConfig>,
 }
 
 impl Default for MethodOptions {
@@ -593,6 +626,7 @@ impl Default for MethodOptions {
             memory: ExplorerConfig::default(),
             low_level_weights: SkillWeights(FIXED_WEIGHTS),
             recovery: None,
+            shield: None,
         }
     }
 }
@@ -639,6 +673,14 @@ pub enum MethodError {
         method: String,
         /// What is wrong.
         cause: RotationShimError,
+    },
+    /// Its safety filter's settings are unusable.
+    #[error("{method}: shield {cause}")]
+    Shield {
+        /// Name of the method in tables.
+        method: String,
+        /// What is wrong.
+        cause: ShieldConfigError,
     },
     /// The driver has no such guide.
     #[error("{method}: no such method (DWA has no scan-memory guide)")]

@@ -19,7 +19,7 @@ use nav_plan::explored::ExplorerConfig;
 use nav_sim::config::EnvConfig;
 
 use crate::eval::eval_config;
-use crate::methods::{Driver, FIXED_WEIGHTS, Guide, GuideSetup, Method, TurnInPlace};
+use crate::methods::{Driver, FIXED_WEIGHTS, Guide, GuideSetup, Method, TurnInPlace, Wrappers};
 use crate::provenance::source_commit;
 use indicatif::{ProgressBar, ProgressStyle};
 use sac::DeviceChoice;
@@ -255,9 +255,11 @@ impl SuiteValidator {
                 policy,
                 &self.low_level,
                 guide,
-                self.shim,
                 SkillWeights(FIXED_WEIGHTS),
-                None,
+                Wrappers {
+                    shim: self.shim,
+                    ..Wrappers::default()
+                },
             )
             .map_err(|e| e.to_string())?;
         let records = evaluate_suite(&self.suite, factory.as_ref(), &self.eval, &|| {})

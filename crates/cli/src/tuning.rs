@@ -1,11 +1,13 @@
 //! How the methods of an evaluation are tuned: the route follower, the turn in place, the scan
-//! memory, the stuck recovery and the low level's fixed weights, read from an evaluation
+//! memory, the stuck recovery, the safety filter for moving crowds and the low level's fixed
+//! weights, read from an evaluation
 //! config file (`nav-eval --config eval.toml`) and from the flags that override it, and
 //! checked against the methods chosen: a setting that no chosen method uses is an error.
 
 use std::path::Path;
 
 use bench::recovery::StuckRecovery;
+use bench::shield::ShieldConfig;
 use hrl::weights::SkillWeights;
 use nav_plan::explored::ExplorerConfig;
 use nav_sim::config::EnvConfig;
@@ -29,6 +31,21 @@ pub struct EvalConfigFile {
     pub recovery: Option<RecoveryTable>,
     /// `[low_level]`: the fixed skill weights of the `low-level*` methods.
     pub low_level: Option<LowLevelTable>,
+    /// `[shield]`: the learned methods' commands checked against where the movers of the
+    /// scan are going ([`ShieldConfig`]'s fields, and `enabled`).
+    pub shield: Option<ShieldTable>,
+}
+
+/// `[shield]` of the evaluation config.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ShieldTable {
+    /// `false`: no filter.
+    #[serde(default = "yes")]
+    pub enabled: bool,
+    /// Its settings.
+    #[serde(flatten)]
+    pub settings: ShieldConfig,
 }
 
 /// `[route]` of the evaluation config.
@@ -106,6 +123,8 @@ enum Setting {
     Recovery,
     /// The low level's fixed weights.
     LowLevel,
+    /// The safety filter for moving crowds.
+    Shield,
 }
 
 impl Setting {
@@ -116,7 +135,7 @@ impl Setting {
             Setting::Route => method.guide.follows_routes(),
             Setting::TurnInPlace => learned && method.guide.follows_routes(),
             Setting::Memory => method.guide == Guide::Memory,
-            Setting::Recovery => learned,
+            Setting::Recovery | Setting::Shield => learned,
             Setting::LowLevel => method.driver == Driver::LowLevel,
         }
     }
@@ -129,7 +148,9 @@ impl Setting {
                 "the learned methods with a route or scan-memory guide (e.g. ec-hrl-route, low-level-memory)"
             }
             Setting::Memory => "the scan-memory methods (*-memory)",
-            Setting::Recovery => "the learned methods (every method but dwa and dwa-route)",
+            Setting::Recovery | Setting::Shield => {
+                "the learned methods (every method but dwa and dwa-route)"
+            }
             Setting::LowLevel => {
                 "the low level alone (low-level, low-level-route, low-level-memory)"
             }
@@ -246,6 +267,14 @@ impl Tuning {
             self.options.low_level_weights =
                 SkillWeights::checked(&low.weights).map_err(|p| value("low_level.weights", p))?;
             self.given.push((Setting::LowLevel, origin("low_level")));
+        }
+        if let Some(shield) = file.shield {
+            shield
+                .settings
+                .validate()
+                .map_err(|e| value("shield", e.to_string()))?;
+            self.options.shield = shield.enabled.then_some(shield.settings);
+            self.given.push((Setting::Shield, origin("shield")));
         }
         Ok(())
     }
@@ -365,7 +394,7 @@ mod tests {
             "full",
             "[route]\nlookahead_m = 3.0\n[turn_in_place]\nabove_deg = 60.0\n\
              [memory]\nmargin_m = 20.0\nreplan_every = 5\n[recovery]\nstuck_steps = 4\n\
-             [low_level]\nweights = [0.0, 0.2, 0.1, 0.1, 0.05]\n",
+             [low_level]\nweights = [0.0, 0.2, 0.1, 0.1, 0.05]\n[shield]\nhorizon_s = 2.5\n",
         );
         let tuning = Tuning::resolve(Some(&path), &TuningFlags::default()).unwrap();
         let o = tuning.options;
@@ -376,6 +405,9 @@ mod tests {
         assert_eq!(o.memory.detour_m, ExplorerConfig::default().detour_m);
         assert_eq!(o.recovery.unwrap().after_steps, 4);
         assert_eq!(o.low_level_weights.0, [0.0, 0.2, 0.1, 0.1, 0.05]);
+        let shield = o.shield.unwrap();
+        assert_eq!(shield.horizon_s, 2.5);
+        assert_eq!(shield.margin_m, ShieldConfig::default().margin_m);
         let flags = TuningFlags {
             turn_in_place: Some(None),
             route_lookahead: Some(1.0),
@@ -405,6 +437,8 @@ mod tests {
             ),
             ("memory", "[memory]\nreplan_every = 0\n", "replan_every"),
             ("recovery", "[recovery]\nstuck_steps = 0\n", "recovery"),
+            ("shield", "[shield]\nhorizon_s = 0.0\n", "horizon_s"),
+            ("shield-key", "[shield]\nhorizon = 2.0\n", "horizon"),
             (
                 "weights",
                 "[low_level]\nweights = [0.1, 0.1]\n",
@@ -476,6 +510,15 @@ mod tests {
         let tuning = Tuning::resolve(None, &weights).unwrap();
         assert!(tuning.check_used_by(&[method("ec-hrl")]).is_err());
         assert!(tuning.check_used_by(&[method("low-level-route")]).is_ok());
+        let path = write("shield-off", "[shield]\nenabled = false\n");
+        let tuning = Tuning::resolve(Some(&path), &TuningFlags::default()).unwrap();
+        assert_eq!(tuning.options.shield, None);
+        let err = tuning
+            .check_used_by(&[method("dwa-route")])
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("[shield]") && err.contains("learned"), "{err}");
+        std::fs::remove_file(path).unwrap();
         // Nothing given: nothing to check.
         assert!(Tuning::default().check_used_by(&[method("dwa")]).is_ok());
     }

@@ -71,7 +71,7 @@ struct Args {
     #[arg(long, default_value = "models", help_heading = "Methods")]
     models: PathBuf,
     /// An evaluation config (TOML; tables [route], [turn_in_place], [memory], [recovery],
-    /// [low_level]) that tunes the methods; the flags below override it.
+    /// [low_level], [shield]) that tunes the methods; the flags below override it.
     #[arg(long, value_name = "FILE", help_heading = "Methods")]
     config: Option<PathBuf>,
     /// Metres ahead on the route that the methods with a guide steer for, in place of each

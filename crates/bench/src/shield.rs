@@ -1,0 +1,456 @@
+//! A safety filter between a controller and the robot for crowds that do not step aside:
+//! each command is rolled out at constant speeds over a short horizon against where the
+//! moving things of the scan ([`crate::tracks`]) are going at their velocities. A command
+//! that keeps the robot's footprint clear of them by the margin is sent as it is; otherwise
+//! the filter sends, among a grid of commands, the one that keeps clear longest (of the
+//! movers and of every other return of the scan), the nearest to the controller's command
+//! among those. The controller keeps driving wherever no mover comes its way.
+
+use nav_sim::config::EnvConfig;
+use nav_sim::footprint::Footprint;
+use nav_sim::lidar::LaserScan;
+use nav_sim::robot::unicycle_step;
+use serde::{Deserialize, Serialize};
+
+use crate::tracks::Tracker;
+
+/// Settings of the filter.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ShieldConfig {
+    /// Seconds a command is rolled out (0.2 to 10).
+    pub horizon_s: f32,
+    /// Clearance kept between the footprint and a mover's disc (m, 0 to 2).
+    pub margin_m: f32,
+    /// Tracks slower than this are taken as standing (m/s, 0 to 3): the controller handles
+    /// them as it handles walls.
+    pub moving_above_mps: f32,
+}
+
+impl Default for ShieldConfig {
+    fn default() -> Self {
+        Self {
+            horizon_s: 3.0,
+            margin_m: 0.1,
+            moving_above_mps: 0.15,
+        }
+    }
+}
+
+/// A filter setting out of its bounds.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("`{field}` = {value}: {problem}")]
+pub struct ShieldConfigError {
+    /// The key.
+    pub field: &'static str,
+    /// Its value.
+    pub value: f32,
+    /// The bounds it breaks.
+    pub problem: &'static str,
+}
+
+impl ShieldConfig {
+    /// Checks every field against its bounds; the error names the first one outside.
+    pub fn validate(&self) -> Result<(), ShieldConfigError> {
+        let checks = [
+            (
+                "horizon_s",
+                self.horizon_s,
+                0.2,
+                10.0,
+                "must lie in [0.2, 10] s",
+            ),
+            ("margin_m", self.margin_m, 0.0, 2.0, "must lie in [0, 2] m"),
+            (
+                "moving_above_mps",
+                self.moving_above_mps,
+                0.0,
+                3.0,
+                "must lie in [0, 3] m/s",
+            ),
+        ];
+        for (field, value, lo, hi, problem) in checks {
+            if !(value >= lo && value <= hi) {
+                return Err(ShieldConfigError {
+                    field,
+                    value,
+                    problem,
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Forward speeds of the grid of commands tried, from the lowest to the top speed.
+const SPEEDS: usize = 7;
+/// Turn rates of the grid, from full right to full left.
+const TURNS: usize = 9;
+/// Returns of the scan farther than this beyond the footprint's reach and the horizon's
+/// drive are left out of a rollout (m).
+const REACH_SLACK_M: f32 = 0.2;
+
+/// A return of the scan nearer than this to the footprint counts as touching it (m): the
+/// noise of the ranges.
+const STATIC_MARGIN_M: f32 = 0.05;
+
+/// The filter for one robot.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Shield {
+    config: ShieldConfig,
+    footprint: Footprint,
+    /// Seconds between two commands.
+    dt: f32,
+    /// The grid of commands tried when the controller's is not clear.
+    grid: Vec<[f32; 2]>,
+    /// Steps of a rollout.
+    steps: usize,
+}
+
+/// What the filter keeps through a run.
+#[derive(Debug, Clone, Default)]
+pub struct ShieldState {
+    tracker: Tracker,
+    /// Steps whose command the filter replaced.
+    replaced: u32,
+}
+
+impl ShieldState {
+    /// Forgets the previous run.
+    pub fn reset(&mut self) {
+        self.tracker.reset();
+        self.replaced = 0;
+    }
+
+    /// Steps of the run whose command the filter replaced.
+    pub fn replaced(&self) -> u32 {
+        self.replaced
+    }
+}
+
+impl Shield {
+    /// The filter for `robot` (its footprint, speed limits and control period) with checked
+    /// settings; `v_min` is the robot's lowest forward speed (below 0 for one that backs up).
+    pub fn for_robot(
+        config: ShieldConfig,
+        robot: &EnvConfig,
+        v_min: f32,
+    ) -> Result<Self, ShieldConfigError> {
+        config.validate()?;
+        let limits = robot.robot;
+        let v_min = v_min.min(0.0);
+        let mut grid = Vec::with_capacity(SPEEDS * TURNS);
+        for i in 0..SPEEDS {
+            let v = v_min + (limits.v_max - v_min) * i as f32 / (SPEEDS - 1) as f32;
+            for j in 0..TURNS {
+                let w = limits.w_max * (2.0 * j as f32 / (TURNS - 1) as f32 - 1.0);
+                grid.push([v, w]);
+            }
+        }
+        Ok(Self {
+            config,
+            footprint: robot.footprint,
+            dt: robot.dt,
+            grid,
+            steps: (config.horizon_s / robot.dt).ceil() as usize,
+        })
+    }
+
+    /// The command to send for the controller's `proposed` one, with `scan` taken at `pose`
+    /// (odometry frame); `state` takes the scan in.
+    pub fn command(
+        &self,
+        state: &mut ShieldState,
+        scan: &LaserScan,
+        pose: [f32; 3],
+        proposed: [f32; 2],
+    ) -> [f32; 2] {
+        state.tracker.update(scan, pose, self.dt);
+        let above = self.config.moving_above_mps;
+        let movers: Vec<usize> = (0..state.tracker.tracks().len())
+            .filter(|&t| state.tracker.tracks()[t].is_moving(above))
+            .collect();
+        if movers.is_empty() {
+            return proposed;
+        }
+        let world = World {
+            tracks: state.tracker.tracks(),
+            movers: &movers,
+            statics: self.static_points(state, &movers, scan, pose),
+        };
+        let kept = self.clear_steps(&world, pose, proposed);
+        let never = self.steps + 1;
+        let mut best = (kept.rank(never), 0.0f32, proposed);
+        if kept.margin < never {
+            for &command in &self.grid {
+                let clear = self.clear_steps(&world, pose, command).rank(never);
+                let change = self.change(proposed, command);
+                if clear > best.0 || (clear == best.0 && change < best.1) {
+                    best = (clear, change, command);
+                }
+            }
+        }
+        if best.2 != proposed {
+            state.replaced += 1;
+        }
+        best.2
+    }
+
+    /// How far `command` lies from `proposed`, each speed over its range.
+    fn change(&self, proposed: [f32; 2], command: [f32; 2]) -> f32 {
+        let [v0, w0] = proposed;
+        let span_v = self.grid[self.grid.len() - 1][0] - self.grid[0][0];
+        let span_w = 2.0 * self.grid[self.grid.len() - 1][1];
+        (command[0] - v0).abs() / span_v.max(f32::EPSILON)
+            + (command[1] - w0).abs() / span_w.max(f32::EPSILON)
+    }
+
+    /// The returns of the scan (odometry frame) near enough to matter, leaving out those of
+    /// the movers' blobs.
+    fn static_points(
+        &self,
+        state: &ShieldState,
+        movers: &[usize],
+        scan: &LaserScan,
+        pose: [f32; 3],
+    ) -> Vec<[f32; 2]> {
+        let n = scan.ranges.len();
+        let mut skip = vec![false; n];
+        for (blob, track) in state.tracker.blobs() {
+            if movers.contains(track) {
+                let (first, last) = blob.beams;
+                let count = (last + n - first) % n + 1;
+                (0..count).for_each(|k| skip[(first + k) % n] = true);
+            }
+        }
+        let top_speed = self.grid.iter().map(|c| c[0].abs()).fold(0.0, f32::max);
+        let reach = self.footprint.bounding_radius()
+            + top_speed * self.steps as f32 * self.dt
+            + REACH_SLACK_M;
+        let (s, c) = pose[2].sin_cos();
+        (0..n)
+            .filter(|&i| !skip[i] && scan.ranges[i].is_finite() && scan.ranges[i] < reach)
+            .map(|i| {
+                let r = scan.ranges[i];
+                let a = scan.angle(i);
+                let (x, y) = (r * a.cos(), r * a.sin());
+                [pose[0] + c * x - s * y, pose[1] + s * x + c * y]
+            })
+            .collect()
+    }
+
+    /// How long the rollout of `command` from `pose` stays clear: steps before the footprint touches a mover or comes within
+    /// the noise of a return of the scan, steps before it comes within the margin of a
+    /// mover (each `steps + 1` when it never does), and the smallest gap on the way.
+    fn clear_steps(&self, world: &World<'_>, pose: [f32; 3], command: [f32; 2]) -> Clearance {
+        let never = self.steps + 1;
+        let (mut contact, mut margin, mut smallest) = (never, never, f32::INFINITY);
+        let mut at = pose;
+        for step in 1..=self.steps {
+            at = unicycle_step(at, command[0], command[1], self.dt);
+            let (s, c) = at[2].sin_cos();
+            let local = |p: [f32; 2]| {
+                let (dx, dy) = (p[0] - at[0], p[1] - at[1]);
+                [c * dx + s * dy, -s * dx + c * dy]
+            };
+            let seconds = step as f32 * self.dt;
+            let mover_gap = world
+                .movers
+                .iter()
+                .map(|&t| {
+                    let track = &world.tracks[t];
+                    let since = seconds + track.missed as f32 * self.dt;
+                    self.footprint.distance(local(track.position_after(since))) - track.radius
+                })
+                .fold(f32::INFINITY, f32::min);
+            let static_gap = world
+                .statics
+                .iter()
+                .map(|&p| self.footprint.distance(local(p)) - STATIC_MARGIN_M)
+                .fold(f32::INFINITY, f32::min);
+            smallest = smallest.min(mover_gap).min(static_gap);
+            if margin == never && mover_gap < self.config.margin_m {
+                margin = step;
+            }
+            if mover_gap < 0.0 || static_gap < 0.0 {
+                contact = step;
+                margin = margin.min(step);
+                break;
+            }
+        }
+        Clearance {
+            contact,
+            margin,
+            gap_mm: (smallest.min(10.0) * 1000.0) as i32,
+        }
+    }
+}
+
+/// How long a rollout stays clear, in steps, and how near it comes: the later and the wider
+/// the better, contact first.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+struct Clearance {
+    /// Steps before the footprint touches something.
+    contact: usize,
+    /// Steps before it comes within the margin of a mover.
+    margin: usize,
+    /// The smallest gap on the way, in millimetres (at most 10 m).
+    gap_mm: i32,
+}
+
+impl Clearance {
+    /// The clearance as commands are ranked: the gap counts only for rollouts that come
+    /// within the margin (`never` is the step count of one that does not), so that among
+    /// clear ones the nearest to the controller's command wins.
+    fn rank(self, never: usize) -> Self {
+        if self.margin == never {
+            Self { gap_mm: 0, ..self }
+        } else {
+            self
+        }
+    }
+}
+
+/// What a rollout is checked against.
+struct World<'a> {
+    tracks: &'a [crate::tracks::Track],
+    /// Indices of the moving tracks.
+    movers: &'a [usize],
+    /// The other returns of the scan near enough to matter (odometry frame).
+    statics: Vec<[f32; 2]>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// An open scan from `pose`'s frame with a disc of radius 0.3 at `centre` (odometry
+    /// frame), nothing else in range.
+    fn scan_of_disc(pose: [f32; 3], centre: [f32; 2]) -> LaserScan {
+        let mut scan = LaserScan::empty(512, 10.0);
+        let (s, c) = pose[2].sin_cos();
+        let (dx, dy) = (centre[0] - pose[0], centre[1] - pose[1]);
+        let local = [c * dx + s * dy, -s * dx + c * dy];
+        for i in 0..scan.ranges.len() {
+            let (sa, ca) = scan.angle(i).sin_cos();
+            let b = ca * local[0] + sa * local[1];
+            let d = b * b - (local[0].powi(2) + local[1].powi(2) - 0.09);
+            if d >= 0.0 && b - d.sqrt() > 0.0 {
+                scan.ranges[i] = b - d.sqrt();
+            }
+        }
+        scan
+    }
+
+    fn shield(v_min: f32) -> Shield {
+        Shield::for_robot(ShieldConfig::default(), &EnvConfig::default(), v_min).unwrap()
+    }
+
+    #[test]
+    fn a_command_is_kept_when_nothing_moves_and_replaced_when_a_walker_comes_its_way() {
+        let shield = shield(0.0);
+        let mut state = ShieldState::default();
+        let pose = [0.0, 0.0, 0.0];
+        // A person standing 2 m ahead: the controller's business, kept.
+        for _ in 0..5 {
+            let got = shield.command(
+                &mut state,
+                &scan_of_disc(pose, [2.0, 0.0]),
+                pose,
+                [0.5, 0.0],
+            );
+            assert_eq!(got, [0.5, 0.0]);
+        }
+        // A walker crossing from the right at 1.2 m/s, 1.2 m ahead: driving on meets it.
+        state.reset();
+        let mut replaced = None;
+        for step in 0..6 {
+            let y = -3.0 + 1.2 * 0.2 * step as f32;
+            let got = shield.command(&mut state, &scan_of_disc(pose, [1.2, y]), pose, [0.5, 0.0]);
+            if got != [0.5, 0.0] {
+                replaced = Some(got);
+                break;
+            }
+        }
+        let got = replaced.expect("the filter steps in before the walker arrives");
+        assert!(got[0] < 0.5, "{got:?}");
+        assert_eq!(state.replaced(), 1);
+    }
+
+    #[test]
+    fn a_dodge_never_drives_into_the_walls_beside_the_robot_and_bad_ranges_change_nothing() {
+        let shield = shield(-0.25);
+        let mut state = ShieldState::default();
+        let pose = [0.0, 0.0, 0.0];
+        // A corridor 2.2 m wide (walls at y = +-1.1) and a walker coming head-on at 1 m/s.
+        let corridor = |walker_x: f32| {
+            let mut scan = scan_of_disc(pose, [walker_x, 0.0]);
+            for i in 0..scan.ranges.len() {
+                let s = scan.angle(i).sin();
+                if s.abs() > 1e-3 {
+                    scan.ranges[i] = scan.ranges[i].min(1.1 / s.abs());
+                }
+            }
+            scan
+        };
+        let mut replaced = Vec::new();
+        for step in 0..8 {
+            let scan = corridor(4.0 - 0.2 * step as f32);
+            let got = shield.command(&mut state, &scan, pose, [0.5, 0.0]);
+            if got != [0.5, 0.0] {
+                replaced.push(got);
+            }
+        }
+        assert!(!replaced.is_empty(), "the walker is seen coming");
+        for [v, w] in replaced {
+            // Two seconds of the dodge keep the footprint off both walls.
+            let mut at = pose;
+            for _ in 0..10 {
+                at = unicycle_step(at, v, w, 0.2);
+                let corners = Footprint::default().outline(4);
+                let (s, c) = at[2].sin_cos();
+                for [x, y] in corners {
+                    let wy = at[1] + s * x + c * y;
+                    assert!(wy.abs() < 1.1, "{v} {w}: corner at y = {wy}");
+                }
+            }
+        }
+        // Ranges that are not numbers are no returns: the command passes.
+        let mut nan = LaserScan::empty(512, 10.0);
+        nan.ranges.iter_mut().for_each(|r| *r = f32::NAN);
+        state.reset();
+        assert_eq!(shield.command(&mut state, &nan, pose, [0.3, 0.1]), [0.3, 0.1]);
+    }
+
+    #[test]
+    fn settings_outside_their_bounds_are_named() {
+        let config = EnvConfig::default();
+        for (bad, field) in [
+            (
+                ShieldConfig {
+                    horizon_s: 0.0,
+                    ..Default::default()
+                },
+                "horizon_s",
+            ),
+            (
+                ShieldConfig {
+                    margin_m: f32::NAN,
+                    ..Default::default()
+                },
+                "margin_m",
+            ),
+            (
+                ShieldConfig {
+                    moving_above_mps: 4.0,
+                    ..Default::default()
+                },
+                "moving_above_mps",
+            ),
+        ] {
+            let err = Shield::for_robot(bad, &config, 0.0).unwrap_err();
+            assert_eq!(err.field, field);
+            assert!(err.to_string().contains(field));
+        }
+    }
+}
