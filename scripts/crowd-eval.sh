@@ -2,11 +2,17 @@
 # The evaluations of the crowd models (models/crowds) against the route models
 # (models/route) among crowds that do not step aside, and among the yielding crowds.
 # Usage: scripts/crowd-eval.sh [OUT]   (default out/crowds; one nav-eval folder per part)
-# The ETH replays run when data/eth/biwi_eth.txt and biwi_hotel.txt are present.
+# The ETH replays run when data/eth/biwi_eth.txt and biwi_hotel.txt are present. With
+# EVAL_CONFIG=FILE every evaluation is tuned by that evaluation config (nav-eval --config),
+# e.g. configs/eval/crowd-shield.toml.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out="${1:-out/crowds}"
 nav_eval="${NAV_EVAL:-target/release/nav-eval}"
+if [ -n "${EVAL_CONFIG:-}" ]; then
+    nav_eval() { "${NAV_EVAL:-target/release/nav-eval}" --config "$EVAL_CONFIG" "$@"; }
+    nav_eval=nav_eval
+fi
 crowd_methods=dwa-route,low-level-route,hrl-route,ec-hrl-route,ec-hrl-t-route,low-level-memory,ec-hrl-t-memory
 route_methods=low-level-route,ec-hrl-route,low-level-memory
 # Pedestrians that ignore the robot in the paper's scenarios: strict protocol, 20 paired runs.
