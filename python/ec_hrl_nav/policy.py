@@ -189,19 +189,24 @@ class Navigator:
 
     @classmethod
     def from_models(cls, method: str = "ec-hrl", models: PathLike = shipped.DEFAULT_SET,
-                    weights: Sequence[float] = (0.1,) * 5, memory: bool = False) -> "Navigator":
+                    weights: Sequence[float] = (0.1,) * 5, memory: bool = False,
+                    shield: bool = False) -> "Navigator":
         """A learned method of ``nav-eval``, set up as ``nav-eval`` sets it up by default:
         ``method`` is ``ec-hrl``, ``ec-hrl-t``, ``hrl``, ``low-level`` (under the fixed
         ``weights``), ``long`` or ``gring``; ``models`` a shipped set's name
         (:func:`ec_hrl_nav.shipped.model_sets`) or a models folder. ``memory=True`` plans
         routes on a memory of the scans it is given, placed at their odometry poses (the
-        ``*-memory`` methods: no map; every action then needs ``odometry``)."""
+        ``*-memory`` methods: no map; every action then needs ``odometry``).
+        ``shield=True`` passes every command through the safety filter against the walkers
+        of the scan (``nav-eval --config configs/eval/crowd-shield.toml``; every action then
+        needs ``odometry``)."""
         if method not in METHOD_FILES:
             raise ValueError(f"method: {method!r} is not one of {sorted(METHOD_FILES)}")
         folder = shipped.models(models)
         name = f"{method}-memory" if memory else method
-        return cls(_native.NativeNavigator.method(name, os.fspath(folder), _weights(weights)),
-                   f"{name} from {folder}")
+        native = _native.NativeNavigator.method(name, os.fspath(folder), _weights(weights),
+                                                shield)
+        return cls(native, f"{name}{' with the safety filter' if shield else ''} from {folder}")
 
     @property
     def beams(self) -> int:

@@ -156,11 +156,11 @@ def test_policies_that_see_motion_need_the_odometry_of_every_scan(method):
     assert all(-0.25 - 1e-6 <= a[0] <= 0.5 + 1e-6 for a in first)
 
 
-def rust_method_actions(method, models, seed, steps):
-    """The commands and poses of `nav-eval`'s `method` driving one corridor episode."""
+def rust_method_actions(method, models, seed, steps, scenario=CORRIDOR, shield=False):
+    """The commands and poses of `nav-eval`'s `method` driving one episode of `scenario`."""
     args = [str(release_build() / "examples" / "method_actions"), "--method", method,
             "--models", str(models), "--seed", str(seed), "--steps", str(steps),
-            "--scenario", str(CORRIDOR)]
+            "--scenario", str(scenario)] + (["--shield"] if shield else [])
     done = subprocess.run(args, cwd=ROOT, capture_output=True, text=True, check=False)
     if done.returncode != 0:
         raise RuntimeError(f"{' '.join(args)} failed:\n{done.stderr[-3000:]}")
@@ -171,14 +171,10 @@ def bits(values):
     return np.asarray(values, dtype=np.float32).view(np.uint32).tolist()
 
 
-@pytest.mark.parametrize("method", ["ec-hrl", "low-level", "hrl"])
-def test_the_memory_navigator_gives_the_rust_methods_commands_bit_for_bit(method):
-    steps = 80
-    expected = rust_method_actions(f"{method}-memory", MODELS / "memory", 3, steps)
-    navigator = Navigator.from_models(method, MODELS / "memory", memory=True)
-    assert navigator.needs_odometry
-    env = NavEnv(scenario=CORRIDOR)
-    obs, _ = env.reset(seed=3)
+def drive(navigator, env, seed, steps):
+    """The poses and commands (as bits) of `navigator` driving the episode `seed` of `env`
+    for at most `steps` steps, and the last observation."""
+    obs, _ = env.reset(seed=seed)
     got = []
     for _ in range(steps):
         pose = env.pose
@@ -187,6 +183,17 @@ def test_the_memory_navigator_gives_the_rust_methods_commands_bit_for_bit(method
         obs, _, terminated, truncated, _ = env.step(action)
         if terminated or truncated:
             break
+    return got, obs
+
+
+@pytest.mark.parametrize("method", ["ec-hrl", "low-level", "hrl"])
+def test_the_memory_navigator_gives_the_rust_methods_commands_bit_for_bit(method):
+    steps = 80
+    expected = rust_method_actions(f"{method}-memory", MODELS / "memory", 3, steps)
+    navigator = Navigator.from_models(method, MODELS / "memory", memory=True)
+    assert navigator.needs_odometry
+    env = NavEnv(scenario=CORRIDOR)
+    got, obs = drive(navigator, env, 3, steps)
     assert len(got) == len(expected) > 40
     assert got == expected
     # Without odometry the memory has nowhere to put the scan.
@@ -198,3 +205,21 @@ def test_the_memory_navigator_gives_the_rust_methods_commands_bit_for_bit(method
     far["goal"] = np.array([500.0, 0.0], dtype=np.float32)
     with pytest.raises(ValueError, match="resolution_m"):
         navigator.act(far, odometry=env.pose)
+
+
+def test_the_safety_filter_gives_the_rust_methods_commands_bit_for_bit():
+    # The non-reactive corridor: walkers that do not step aside come the robot's way.
+    scenario = CORRIDOR.with_name("corridor-nonreactive.toml")
+    steps = 250
+    models = MODELS / "crowds"
+    expected = rust_method_actions("low-level", models, 0, steps, scenario, shield=True)
+    plain = rust_method_actions("low-level", models, 0, steps, scenario)
+    navigator = Navigator.from_models("low-level", models, shield=True)
+    assert navigator.needs_odometry
+    got, obs = drive(navigator, NavEnv(scenario=scenario), 0, steps)
+    assert got == expected
+    # The filter stepped in: the same episode without it drives otherwise.
+    assert [a["action"] for a in plain] != [a["action"] for a in expected]
+    navigator.reset()
+    with pytest.raises(ValueError, match="odometry"):
+        navigator.act(obs)

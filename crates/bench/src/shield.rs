@@ -419,7 +419,10 @@ mod tests {
         let mut nan = LaserScan::empty(512, 10.0);
         nan.ranges.iter_mut().for_each(|r| *r = f32::NAN);
         state.reset();
-        assert_eq!(shield.command(&mut state, &nan, pose, [0.3, 0.1]), [0.3, 0.1]);
+        assert_eq!(
+            shield.command(&mut state, &nan, pose, [0.3, 0.1]),
+            [0.3, 0.1]
+        );
     }
 
     #[test]

@@ -6,11 +6,15 @@
 //!
 //! ```sh
 //! cargo run --release -p ec-hrl-nav-py --example method_actions -- --method ec-hrl-memory \
-//!     --models models/memory --seed 3 --steps 60 [--scenario configs/scenarios/corridor.toml]
+//!     --models models/memory --seed 3 --steps 60 [--scenario configs/scenarios/corridor.toml] [--shield]
 //! ```
+//!
+//! `--shield`: the method's commands pass the safety filter of `bench::shield` with its
+//! default settings (`[shield]` of an evaluation config).
 
 use std::path::PathBuf;
 
+use bench::shield::ShieldConfig;
 use nav_cli::methods::{Method, MethodOptions};
 use nav_sim::env::NavEnv;
 use serde_json::{Value, json};
@@ -27,6 +31,7 @@ fn main() -> Result<(), String> {
     let mut scenario: Option<PathBuf> = None;
     let mut method: Option<Method> = None;
     let mut models = PathBuf::from("models");
+    let mut options = MethodOptions::default();
     let mut args = std::env::args().skip(1);
     while let Some(flag) = args.next() {
         let mut value = || args.next().ok_or(format!("{flag} needs a value"));
@@ -35,6 +40,7 @@ fn main() -> Result<(), String> {
             "--steps" => steps = value()?.parse().map_err(|e| format!("--steps: {e}"))?,
             "--scenario" => scenario = Some(PathBuf::from(value()?)),
             "--models" => models = PathBuf::from(value()?),
+            "--shield" => options.shield = Some(ShieldConfig::default()),
             "--method" => {
                 let name = value()?;
                 method = Some(
@@ -46,9 +52,7 @@ fn main() -> Result<(), String> {
         }
     }
     let method = method.ok_or("--method is needed")?;
-    let factory = method
-        .load(&models, &MethodOptions::default())
-        .map_err(|e| e.to_string())?;
+    let factory = method.load(&models, &options).map_err(|e| e.to_string())?;
     let config = env_config(None, None)?;
     let source = env_source(scenario.as_deref(), &config)?;
     let mut env = NavEnv::new(config, source).map_err(|e| e.to_string())?;

@@ -8,6 +8,7 @@ use std::sync::{Arc, Mutex};
 
 use bench::learned::LearnedFactory;
 use bench::runner::{Controller, ControllerFactory};
+use bench::shield::ShieldConfig;
 use hrl::config::TrainConfig;
 use hrl::controller::{BaselineController, LowLevelController, Navigator};
 use hrl::model::ModelCard;
@@ -216,15 +217,20 @@ impl Reads {
 
 impl NativeNavigator {
     /// A navigator of `factory`'s controllers over policies that read what `reads` says;
-    /// `memory`: it plans on a memory of its scans, which needs the odometry of each.
-    fn new(factory: Box<dyn ControllerFactory<Observation>>, reads: Reads, memory: bool) -> Self {
+    /// `places_scans`: it puts its scans in the odometry frame (a scan memory, the tracker
+    /// of the safety filter), which needs the odometry of each.
+    fn new(
+        factory: Box<dyn ControllerFactory<Observation>>,
+        reads: Reads,
+        places_scans: bool,
+    ) -> Self {
         Self {
             controller: Mutex::new(fresh_controller(factory.as_ref())),
             factory,
             beams: reads.beams,
             range_max: reads.range_max,
             scans: reads.scans,
-            needs_odometry: memory || reads.scans > 1,
+            needs_odometry: places_scans || reads.scans > 1,
             history: ScanHistory::new(reads.scans, CONTROL_PERIOD_S),
         }
     }
@@ -249,7 +255,7 @@ impl NativeNavigator {
                  them: pass odometry=(x, y, heading) with every scan",
                 self.scans,
                 if self.scans == 1 {
-                    " into its memory"
+                    " into its memory or its tracker of what moves"
                 } else {
                     ""
                 }
@@ -360,10 +366,18 @@ impl NativeNavigator {
 
     /// A learned method of `nav-eval` by its name (`ec-hrl`, `hrl-memory`, ...) from the
     /// models folder `models`, set up as `nav-eval` sets it up by default; `weights` are
-    /// the fixed skill weights of the `low-level*` methods. Methods that follow the map's
-    /// A* route need the map and are not available here.
+    /// the fixed skill weights of the `low-level*` methods; `shield`: its commands pass the
+    /// safety filter against the walkers of the scan (`[shield]` of an evaluation config,
+    /// default settings). Methods that follow the map's A* route need the map and are not
+    /// available here.
     #[staticmethod]
-    fn method(name: &str, models: PathBuf, weights: [f32; WEIGHT_COUNT]) -> PyResult<Self> {
+    #[pyo3(signature = (name, models, weights, shield = false))]
+    fn method(
+        name: &str,
+        models: PathBuf,
+        weights: [f32; WEIGHT_COUNT],
+        shield: bool,
+    ) -> PyResult<Self> {
         let method = <Method as clap::ValueEnum>::from_str(name, false)
             .map_err(|_| value_error(format!("method: {name:?} is not a method of nav-eval")))?;
         let spec = method.driver.spec();
@@ -390,10 +404,15 @@ impl NativeNavigator {
         };
         let options = MethodOptions {
             low_level_weights: SkillWeights::clamped(weights),
+            shield: shield.then(ShieldConfig::default),
             ..MethodOptions::default()
         };
         let factory = method.load(&models, &options).map_err(value_error)?;
-        Ok(Self::new(factory, reads, method.guide == Guide::Memory))
+        Ok(Self::new(
+            factory,
+            reads,
+            method.guide == Guide::Memory || shield,
+        ))
     }
 
     /// Beams of the scan the policies read.
