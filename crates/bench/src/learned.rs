@@ -295,10 +295,21 @@ impl<D: LearnedDriver> Controller<Observation> for LearnedController<D> {
         observation: &Observation,
         pose: [f32; 3],
     ) -> Result<Action, ControllerError> {
+        let mut for_memory = None;
+        let explores = self.explorer().is_some();
+        if let Some((shield, state)) = &mut self.shield {
+            shield.observe(state, &observation.scan, pose);
+            if shield.keeps_movers_out_of_memory() && explores {
+                let mut masked = observation.clone();
+                shield.without_movers(state, &mut masked.scan.ranges);
+                for_memory = Some(masked);
+            }
+        }
         let seen = match &mut self.route {
             None => observation,
             Some(source) => {
-                let (distance, angle) = source.steer_for(observation, pose)?;
+                let routed = for_memory.as_ref().unwrap_or(observation);
+                let (distance, angle) = source.steer_for(routed, pose)?;
                 let steered = self.steered.get_or_insert_with(|| observation.clone());
                 steered.clone_from(observation);
                 steered.goal = [distance, angle];

@@ -25,6 +25,9 @@ pub struct ShieldConfig {
     /// Tracks slower than this are taken as standing (m/s, 0 to 3): the controller handles
     /// them as it handles walls.
     pub moving_above_mps: f32,
+    /// The returns of movers are kept out of the scan memory of the `*-memory` methods, so
+    /// that walkers leave no walls behind in it (default: yes).
+    pub movers_out_of_memory: bool,
 }
 
 impl Default for ShieldConfig {
@@ -33,6 +36,7 @@ impl Default for ShieldConfig {
             horizon_s: 3.0,
             margin_m: 0.1,
             moving_above_mps: 0.15,
+            movers_out_of_memory: true,
         }
     }
 }
@@ -111,6 +115,8 @@ pub struct Shield {
 #[derive(Debug, Clone, Default)]
 pub struct ShieldState {
     tracker: Tracker,
+    /// Indices of the tracks that move, after the newest scan.
+    movers: Vec<usize>,
     /// Steps whose command the filter replaced.
     replaced: u32,
 }
@@ -119,7 +125,21 @@ impl ShieldState {
     /// Forgets the previous run.
     pub fn reset(&mut self) {
         self.tracker.reset();
+        self.movers.clear();
         self.replaced = 0;
+    }
+
+    /// The beams of the newest scan (of `beams` beams) that hit a mover.
+    fn mover_beams(&self, beams: usize) -> impl Iterator<Item = usize> + '_ {
+        self.tracker
+            .blobs()
+            .iter()
+            .filter(|(_, track)| self.movers.contains(track))
+            .flat_map(move |(blob, _)| {
+                let (first, last) = blob.beams;
+                let count = (last + beams - first) % beams + 1;
+                (0..count).map(move |k| (first + k) % beams)
+            })
     }
 
     /// Steps of the run whose command the filter replaced.
@@ -156,8 +176,24 @@ impl Shield {
         })
     }
 
+    /// Takes in `scan`, taken at `pose` (odometry frame): once per step, before
+    /// [`Self::command`].
+    pub fn observe(&self, state: &mut ShieldState, scan: &LaserScan, pose: [f32; 3]) {
+        state.tracker.update(scan, pose, self.dt);
+        let above = self.config.moving_above_mps;
+        state.movers = (0..state.tracker.tracks().len())
+            .filter(|&t| state.tracker.tracks()[t].is_moving(above))
+            .collect();
+    }
+
+    /// Whether the movers' returns are to be kept out of a scan memory
+    /// ([`ShieldConfig::movers_out_of_memory`]).
+    pub fn keeps_movers_out_of_memory(&self) -> bool {
+        self.config.movers_out_of_memory
+    }
+
     /// The command to send for the controller's `proposed` one, with `scan` taken at `pose`
-    /// (odometry frame); `state` takes the scan in.
+    /// (odometry frame), the scan [`Self::observe`] took in last.
     pub fn command(
         &self,
         state: &mut ShieldState,
@@ -165,18 +201,14 @@ impl Shield {
         pose: [f32; 3],
         proposed: [f32; 2],
     ) -> [f32; 2] {
-        state.tracker.update(scan, pose, self.dt);
-        let above = self.config.moving_above_mps;
-        let movers: Vec<usize> = (0..state.tracker.tracks().len())
-            .filter(|&t| state.tracker.tracks()[t].is_moving(above))
-            .collect();
-        if movers.is_empty() {
+        if state.movers.is_empty() {
             return proposed;
         }
+        let movers = &state.movers;
         let world = World {
             tracks: state.tracker.tracks(),
-            movers: &movers,
-            statics: self.static_points(state, &movers, scan, pose),
+            movers,
+            statics: self.static_points(state, scan, pose),
         };
         let kept = self.clear_steps(&world, pose, proposed);
         let never = self.steps + 1;
@@ -196,6 +228,14 @@ impl Shield {
         best.2
     }
 
+    /// `ranges` of the scan [`Self::observe`] took in last, with the returns of the movers'
+    /// blobs made "not a number" (no information for a scan memory).
+    pub fn without_movers(&self, state: &ShieldState, ranges: &mut [f32]) {
+        for beam in state.mover_beams(ranges.len()) {
+            ranges[beam] = f32::NAN;
+        }
+    }
+
     /// How far `command` lies from `proposed`, each speed over its range.
     fn change(&self, proposed: [f32; 2], command: [f32; 2]) -> f32 {
         let [v0, w0] = proposed;
@@ -210,19 +250,12 @@ impl Shield {
     fn static_points(
         &self,
         state: &ShieldState,
-        movers: &[usize],
         scan: &LaserScan,
         pose: [f32; 3],
     ) -> Vec<[f32; 2]> {
         let n = scan.ranges.len();
         let mut skip = vec![false; n];
-        for (blob, track) in state.tracker.blobs() {
-            if movers.contains(track) {
-                let (first, last) = blob.beams;
-                let count = (last + n - first) % n + 1;
-                (0..count).for_each(|k| skip[(first + k) % n] = true);
-            }
-        }
+        state.mover_beams(n).for_each(|beam| skip[beam] = true);
         let top_speed = self.grid.iter().map(|c| c[0].abs()).fold(0.0, f32::max);
         let reach = self.footprint.bounding_radius()
             + top_speed * self.steps as f32 * self.dt
@@ -342,6 +375,18 @@ mod tests {
         scan
     }
 
+    /// One step of the filter: the scan taken in, then the command checked.
+    fn filter_step(
+        shield: &Shield,
+        state: &mut ShieldState,
+        scan: &LaserScan,
+        pose: [f32; 3],
+        proposed: [f32; 2],
+    ) -> [f32; 2] {
+        shield.observe(state, scan, pose);
+        shield.command(state, scan, pose, proposed)
+    }
+
     fn shield(v_min: f32) -> Shield {
         Shield::for_robot(ShieldConfig::default(), &EnvConfig::default(), v_min).unwrap()
     }
@@ -366,7 +411,13 @@ mod tests {
         let mut replaced = None;
         for step in 0..6 {
             let y = -3.0 + 1.2 * 0.2 * step as f32;
-            let got = shield.command(&mut state, &scan_of_disc(pose, [1.2, y]), pose, [0.5, 0.0]);
+            let got = filter_step(
+                &shield,
+                &mut state,
+                &scan_of_disc(pose, [1.2, y]),
+                pose,
+                [0.5, 0.0],
+            );
             if got != [0.5, 0.0] {
                 replaced = Some(got);
                 break;
@@ -396,12 +447,27 @@ mod tests {
         let mut replaced = Vec::new();
         for step in 0..8 {
             let scan = corridor(4.0 - 0.2 * step as f32);
-            let got = shield.command(&mut state, &scan, pose, [0.5, 0.0]);
+            let got = filter_step(&shield, &mut state, &scan, pose, [0.5, 0.0]);
             if got != [0.5, 0.0] {
                 replaced.push(got);
             }
         }
         assert!(!replaced.is_empty(), "the walker is seen coming");
+        // The walker's returns of the last scan, and only they, are hidden from a memory.
+        let last_x = 4.0 - 0.2 * 7.0;
+        let scan = corridor(last_x);
+        let mut hidden = scan.ranges.clone();
+        shield.without_movers(&state, &mut hidden);
+        let gone: Vec<usize> = (0..hidden.len()).filter(|&i| hidden[i].is_nan()).collect();
+        assert!(!gone.is_empty());
+        for &i in &gone {
+            let a = scan.angle(i);
+            let point = [scan.ranges[i] * a.cos(), scan.ranges[i] * a.sin()];
+            assert!(
+                (point[0] - last_x).hypot(point[1]) < 0.4,
+                "beam {i} at {point:?}"
+            );
+        }
         for [v, w] in replaced {
             // Two seconds of the dodge keep the footprint off both walls.
             let mut at = pose;
@@ -420,7 +486,7 @@ mod tests {
         nan.ranges.iter_mut().for_each(|r| *r = f32::NAN);
         state.reset();
         assert_eq!(
-            shield.command(&mut state, &nan, pose, [0.3, 0.1]),
+            filter_step(&shield, &mut state, &nan, pose, [0.3, 0.1]),
             [0.3, 0.1]
         );
     }
