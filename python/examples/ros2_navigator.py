@@ -5,9 +5,11 @@ Subscribes to ``/scan`` (sensor_msgs/LaserScan, any beam count and field of view
 ``/odom`` (nav_msgs/Odometry) and ``/goal_pose`` (geometry_msgs/PoseStamped, in the odometry
 frame); publishes ``/cmd_vel`` (geometry_msgs/Twist) once per scan. With ``--memory`` it
 plans routes on a memory of its scans placed at their ``/odom`` poses (no map needed; the
-shipped ``memory`` set is trained for it).
+shipped ``memory`` set is trained for it); with ``--shield`` every command is checked
+against the walkers the scans show (the safety filter of ``configs/eval/crowd-shield.toml``).
 
     python3 ros2_navigator.py --method ec-hrl --models memory --memory
+    python3 ros2_navigator.py --method low-level --models crowds --shield
 
 Needs a ROS 2 installation (rclpy and the message packages come with ROS, not from pip), so
 this script is not run by the tests; the logic it calls (``ec_hrl_nav.ros.ScanNavigator``:
@@ -70,10 +72,13 @@ def main() -> None:
     parser.add_argument("--method", default="ec-hrl")
     parser.add_argument("--memory", action="store_true",
                         help="plan routes on a memory of the scans (needs /odom)")
+    parser.add_argument("--shield", action="store_true",
+                        help="check every command against the walkers of the scan (needs /odom)")
     parser.add_argument("--goal-radius", type=float, default=0.5)
     args = parser.parse_args()
     rclpy.init()
-    navigator = Navigator.from_models(args.method, args.models, memory=args.memory)
+    navigator = Navigator.from_models(args.method, args.models, memory=args.memory,
+                                      shield=args.shield)
     node = NavigatorNode(navigator, args.goal_radius)
     try:
         rclpy.spin(node)
