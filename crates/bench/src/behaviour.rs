@@ -110,6 +110,7 @@ mod tests {
             route_length_m: None,
             dt_s: 0.2,
             memory_counts: None,
+            shield_replaced: None,
             memory: None,
         }
     }

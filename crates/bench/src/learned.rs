@@ -341,6 +341,10 @@ impl<D: LearnedDriver> Controller<Observation> for LearnedController<D> {
         self.explorer().map(|e| e.counts())
     }
 
+    fn shield_replaced(&self) -> Option<u32> {
+        self.shield.as_ref().map(|(_, state)| state.replaced())
+    }
+
     fn memory_snapshot(&self) -> Option<MemorySnapshot> {
         self.explorer()?.snapshot()
     }
@@ -455,6 +459,14 @@ mod tests {
         };
         // Without recovery the policy pushes on for ever.
         assert_eq!(commands(&factory), vec![[0.5, 0.0]; 4]);
+        // A safety filter with nothing moving in the scan leaves every command as it is, and
+        // counts what it replaced (nothing) where one is there.
+        let shield = crate::shield::Shield::for_robot(Default::default(), &config, 0.0)
+            .expect("valid settings");
+        let filtered = LearnedFactory::new(StraightOn).with_shield(shield);
+        assert_eq!(commands(&filtered), vec![[0.5, 0.0]; 4]);
+        assert_eq!(filtered.make().shield_replaced(), Some(0));
+        assert_eq!(factory.make().shield_replaced(), None);
         // With it, after two steps without motion (the second and third) a turn in place.
         let with = factory.with_recovery(recovery);
         let got = commands(&with);

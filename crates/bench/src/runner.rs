@@ -50,6 +50,11 @@ pub trait Controller<O: ?Sized>: Send {
     fn memory_counts(&self) -> Option<ExplorerCounts> {
         None
     }
+    /// Steps of this run so far whose command the controller's safety filter replaced, for
+    /// controllers that have one (`None` by default).
+    fn shield_replaced(&self) -> Option<u32> {
+        None
+    }
     /// What the controller's scan memory holds now (walls and route), for methods that have
     /// one (`None` by default).
     fn memory_snapshot(&self) -> Option<MemorySnapshot> {
@@ -169,6 +174,9 @@ pub struct RunRecord {
     /// What the controller's scan memory planned ([`Controller::memory_counts`]), for methods
     /// that have one.
     pub memory_counts: Option<ExplorerCounts>,
+    /// Steps whose command the safety filter replaced ([`Controller::shield_replaced`]),
+    /// for controllers that have one.
+    pub shield_replaced: Option<u32>,
     /// For a run that failed: what the controller's scan memory held at its end
     /// ([`Controller::memory_snapshot`]), drawn in its failure figure.
     pub memory: Option<MemorySnapshot>,
@@ -525,6 +533,7 @@ impl Recording {
             route_length_m: ends.route_length_m,
             dt_s: ends.dt_s,
             memory_counts: controller.memory_counts(),
+            shield_replaced: controller.shield_replaced(),
             memory,
         }
     }

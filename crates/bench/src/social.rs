@@ -85,6 +85,9 @@ pub struct RunMetrics {
     pub memory_detours_waited: Option<u32>,
     /// Detours taken (the route abandoned for a longer one).
     pub memory_detours_taken: Option<u32>,
+    /// Steps whose command the safety filter replaced (`None` without a filter, and where a
+    /// record written before this field is read).
+    pub shield_replaced_steps: Option<u32>,
 }
 
 impl RunMetrics {
@@ -147,6 +150,7 @@ impl RunMetrics {
             memory_fallback_routes: counts.map(|c| c.fallback_routes),
             memory_detours_waited: counts.map(|c| c.detours_waited),
             memory_detours_taken: counts.map(|c| c.detours_taken),
+            shield_replaced_steps: record.shield_replaced,
         }
     }
 }
@@ -328,7 +332,7 @@ pub const RUNS_CSV_HEADER: &str = "method,scenario,protocol,run,success,crashes,
 pedestrian_crashes,wall_crashes,min_pedestrian_gap_m,time_within_0_45_m_s,time_within_1_2_m_s,\
 spl,route_length_m,path_length_m,linear_jerk,angular_jerk,standing_still_s,duration_s,\
 robot_drove_in_crashes,walked_into_robot_crashes,memory_plans,memory_no_route,\
-memory_fallback_routes,memory_detours_waited,memory_detours_taken";
+memory_fallback_routes,memory_detours_waited,memory_detours_taken,shield_replaced_steps";
 
 /// One method's runs as CSV rows (no header; see [`RUNS_CSV_HEADER`]).
 pub fn runs_csv(method: &str, scenario: &str, protocol: Protocol, runs: &[RunMetrics]) -> String {
@@ -336,7 +340,7 @@ pub fn runs_csv(method: &str, scenario: &str, protocol: Protocol, runs: &[RunMet
     for r in runs {
         let _ = writeln!(
             out,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             csv::text(method),
             csv::text(scenario),
             protocol,
@@ -362,6 +366,7 @@ pub fn runs_csv(method: &str, scenario: &str, protocol: Protocol, runs: &[RunMet
             count(r.memory_fallback_routes),
             count(r.memory_detours_waited),
             count(r.memory_detours_taken),
+            count(r.shield_replaced_steps),
         );
     }
     out
@@ -434,6 +439,7 @@ mod tests {
             route_length_m: Some(8.0),
             dt_s: 0.5,
             memory_counts: None,
+            shield_replaced: None,
             memory: None,
         }
     }
