@@ -5,6 +5,7 @@ use hrl::controller::Navigator;
 use hrl::error::HrlError;
 use nav_sim::config::EnvConfig;
 use nav_sim::env::Observation;
+use nav_sim::lidar::LaserScan;
 
 use crate::recovery::{RecoveryState, StuckRecovery};
 use crate::runner::{Action, Controller, ControllerError, ControllerFactory};
@@ -149,15 +150,18 @@ impl RouteSource {
         }
     }
 
+    /// The point to steer for, for the observation's `goal` (distance, angle) and `scan`
+    /// taken at `pose`.
     fn steer_for(
         &mut self,
-        observation: &Observation,
+        goal: [f32; 2],
+        scan: &LaserScan,
         pose: [f32; 3],
     ) -> Result<(f32, f32), ExplorerError> {
-        let goal = (observation.goal[0], observation.goal[1]);
+        let goal = (goal[0], goal[1]);
         match self {
             RouteSource::Map(follower) => Ok(follower.steer_for(goal, pose)),
-            RouteSource::Memory(explorer) => explorer.steer_for(goal, &observation.scan, pose),
+            RouteSource::Memory(explorer) => explorer.steer_for(goal, scan, pose),
         }
     }
 }
@@ -295,21 +299,22 @@ impl<D: LearnedDriver> Controller<Observation> for LearnedController<D> {
         observation: &Observation,
         pose: [f32; 3],
     ) -> Result<Action, ControllerError> {
+        // The scan the memory gets: without the movers' returns where the filter says so.
         let mut for_memory = None;
         let explores = self.explorer().is_some();
         if let Some((shield, state)) = &mut self.shield {
             shield.observe(state, &observation.scan, pose);
             if shield.keeps_movers_out_of_memory() && explores {
-                let mut masked = observation.clone();
-                shield.without_movers(state, &mut masked.scan.ranges);
+                let mut masked = observation.scan.clone();
+                shield.without_movers(state, &mut masked.ranges);
                 for_memory = Some(masked);
             }
         }
         let seen = match &mut self.route {
             None => observation,
             Some(source) => {
-                let routed = for_memory.as_ref().unwrap_or(observation);
-                let (distance, angle) = source.steer_for(routed, pose)?;
+                let scan = for_memory.as_ref().unwrap_or(&observation.scan);
+                let (distance, angle) = source.steer_for(observation.goal, scan, pose)?;
                 let steered = self.steered.get_or_insert_with(|| observation.clone());
                 steered.clone_from(observation);
                 steered.goal = [distance, angle];
