@@ -8,7 +8,7 @@ use nav_sim::env::Observation;
 use nav_sim::lidar::LaserScan;
 
 use crate::recovery::{RecoveryState, StuckRecovery};
-use crate::runner::{Action, Controller, ControllerError, ControllerFactory};
+use crate::runner::{Action, Controller, ControllerError, ControllerFactory, PedestrianTruth};
 use crate::shield::{Shield, ShieldState};
 use nav_plan::explored::{Explorer, ExplorerConfig, ExplorerCounts, ExplorerError, MemorySnapshot};
 use nav_plan::route::{LookaheadError, PlannedRoute, RouteFollower};
@@ -348,6 +348,16 @@ impl<D: LearnedDriver> Controller<Observation> for LearnedController<D> {
 
     fn shield_replaced(&self) -> Option<u32> {
         self.shield.as_ref().map(|(_, state)| state.replaced())
+    }
+
+    fn pedestrian_truth_wanted(&self) -> Option<usize> {
+        self.shield.as_ref()?.0.truth_steps_wanted()
+    }
+
+    fn see_pedestrian_truth(&mut self, truth: PedestrianTruth) {
+        if let Some((_, state)) = &mut self.shield {
+            state.see_truth(truth);
+        }
     }
 
     fn memory_snapshot(&self) -> Option<MemorySnapshot> {

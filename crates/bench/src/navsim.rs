@@ -3,7 +3,7 @@
 use crate::dwa::{DwaInput, ScanView};
 use crate::dwa_controller::ScanObservation;
 use crate::protocol::Protocol;
-use crate::runner::{Action, EvalEnv, StepReport};
+use crate::runner::{Action, EvalEnv, PedestrianTruth, StepReport};
 use crate::scenario::{ScenarioLayout, TestScenario};
 use nav_plan::route::PlannedRoute;
 use nav_sim::config::{CrashProtocol, EnvConfig};
@@ -225,6 +225,14 @@ impl EvalEnv for ScenarioEnv {
 
     fn dt(&self) -> f32 {
         self.env.config().dt
+    }
+
+    fn pedestrian_truth(&self, steps_ahead: usize) -> Option<PedestrianTruth> {
+        let pedestrians = self.env.pedestrians();
+        Some(PedestrianTruth {
+            now: pedestrians.iter().map(|p| (p.disc(), p.velocity)).collect(),
+            ahead: self.env.pedestrian_forecast(steps_ahead),
+        })
     }
 }
 

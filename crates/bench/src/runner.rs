@@ -9,6 +9,7 @@ use crate::protocol::Protocol;
 use crate::stats::RunOutcome;
 use nav_plan::explored::{ExplorerCounts, MemorySnapshot};
 use nav_plan::route::PlannedRoute;
+use nav_sim::lidar::Disc;
 use rayon::prelude::*;
 
 /// A velocity command: linear speed `v` (m/s) and angular speed `w` (rad/s).
@@ -60,6 +61,26 @@ pub trait Controller<O: ?Sized>: Send {
     fn memory_snapshot(&self) -> Option<MemorySnapshot> {
         None
     }
+    /// For diagnostic controllers that are told what the simulator knows of its pedestrians
+    /// ([`EvalEnv::pedestrian_truth`]): how many steps ahead they want it before each
+    /// command (`None` by default: a robot knows nothing of the kind).
+    fn pedestrian_truth_wanted(&self) -> Option<usize> {
+        None
+    }
+    /// Takes what the simulator knows of its pedestrians before the next command (called
+    /// only where [`Self::pedestrian_truth_wanted`] asks for it).
+    fn see_pedestrian_truth(&mut self, _truth: PedestrianTruth) {}
+}
+
+/// What a simulator knows of its pedestrians, told to diagnostic controllers only: where
+/// they are and how fast they walk, and where they will be.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct PedestrianTruth {
+    /// Each pedestrian now: its disc (map frame) and its velocity (m/s).
+    pub now: Vec<(Disc, [f32; 2])>,
+    /// The discs after each of the next control periods (index `k` after `k + 1` periods)
+    /// if the robot stood where it is.
+    pub ahead: Vec<Vec<Disc>>,
 }
 
 /// Makes fresh controllers of one method, one per run (shared by the worker threads).
@@ -123,6 +144,12 @@ pub trait EvalEnv {
     fn strict_fork(&self) -> Self
     where
         Self: Sized;
+    /// What the simulator knows of its pedestrians now and `steps_ahead` control periods
+    /// ahead, for diagnostic controllers; `None` where it has no pedestrians to tell of (the
+    /// default).
+    fn pedestrian_truth(&self, _steps_ahead: usize) -> Option<PedestrianTruth> {
+        None
+    }
 }
 
 /// Settings of one evaluation.
@@ -403,6 +430,11 @@ fn run_forked<E: EvalEnv>(
     let mut strict = None;
     while !recording.done && recording.steps < config.max_steps {
         let step = recording.steps + 1;
+        if let Some(steps_ahead) = controller.pedestrian_truth_wanted()
+            && let Some(truth) = env.pedestrian_truth(steps_ahead)
+        {
+            controller.see_pedestrian_truth(truth);
+        }
         let action = controller
             .act(env.observation(), env.robot_pose())
             .map_err(|source| EvalError::Controller {

@@ -8,10 +8,11 @@
 
 use nav_sim::config::EnvConfig;
 use nav_sim::footprint::Footprint;
-use nav_sim::lidar::LaserScan;
+use nav_sim::lidar::{Disc, LaserScan};
 use nav_sim::robot::unicycle_step;
 use serde::{Deserialize, Serialize};
 
+use crate::runner::PedestrianTruth;
 use crate::tracks::Tracker;
 
 /// Settings of the filter.
@@ -28,6 +29,25 @@ pub struct ShieldConfig {
     /// The returns of movers are kept out of the scan memory of the `*-memory` methods, so
     /// that walkers leave no walls behind in it (default: yes).
     pub movers_out_of_memory: bool,
+    /// Where the movers come from: the tracks of the scan (the default, what a robot has)
+    /// or, to measure what better perception or prediction would give, the simulator's
+    /// own pedestrians.
+    pub movers: MoverSource,
+}
+
+/// Where the filter learns of the movers it keeps clear of.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum MoverSource {
+    /// The tracks of the scan ([`crate::tracks`]), at constant velocity.
+    #[default]
+    Scan,
+    /// A diagnostic: every pedestrian of the simulator where it is, at its true velocity,
+    /// constant (perfect tracking).
+    TrueVelocity,
+    /// A diagnostic: every pedestrian of the simulator where it will walk while the robot
+    /// stands (perfect tracking and, for walkers blind to the robot, perfect prediction).
+    TrueFuture,
 }
 
 impl Default for ShieldConfig {
@@ -37,6 +57,7 @@ impl Default for ShieldConfig {
             margin_m: 0.1,
             moving_above_mps: 0.15,
             movers_out_of_memory: true,
+            movers: MoverSource::Scan,
         }
     }
 }
@@ -98,6 +119,10 @@ const REACH_SLACK_M: f32 = 0.2;
 /// noise of the ranges.
 const STATIC_MARGIN_M: f32 = 0.05;
 
+/// With the simulator's pedestrians as movers, a return within this of a pedestrian's disc
+/// is the pedestrian's (m): the noise of the ranges.
+const TRUE_MOVER_SLACK_M: f32 = 0.1;
+
 /// The filter for one robot.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Shield {
@@ -117,6 +142,11 @@ pub struct ShieldState {
     tracker: Tracker,
     /// Indices of the tracks that move, after the newest scan.
     movers: Vec<usize>,
+    /// The beams of the newest scan that hit a mover.
+    mover_beams: Vec<usize>,
+    /// What the simulator told of its pedestrians before this step (with
+    /// [`MoverSource::TrueVelocity`] and [`MoverSource::TrueFuture`] only).
+    truth: Option<PedestrianTruth>,
     /// Steps whose command the filter replaced.
     replaced: u32,
 }
@@ -126,11 +156,19 @@ impl ShieldState {
     pub fn reset(&mut self) {
         self.tracker.reset();
         self.movers.clear();
+        self.mover_beams.clear();
+        self.truth = None;
         self.replaced = 0;
     }
 
-    /// The beams of the newest scan (of `beams` beams) that hit a mover.
-    fn mover_beams(&self, beams: usize) -> impl Iterator<Item = usize> + '_ {
+    /// Takes what the simulator knows of its pedestrians before the next step (used with
+    /// [`MoverSource::TrueVelocity`] and [`MoverSource::TrueFuture`] only).
+    pub fn see_truth(&mut self, truth: PedestrianTruth) {
+        self.truth = Some(truth);
+    }
+
+    /// The beams of the newest scan (of `beams` beams) in the blobs of moving tracks.
+    fn tracked_mover_beams(&self, beams: usize) -> Vec<usize> {
         self.tracker
             .blobs()
             .iter()
@@ -140,6 +178,7 @@ impl ShieldState {
                 let count = (last + beams - first) % beams + 1;
                 (0..count).map(move |k| (first + k) % beams)
             })
+            .collect()
     }
 
     /// Steps of the run whose command the filter replaced.
@@ -179,11 +218,75 @@ impl Shield {
     /// Takes in `scan`, taken at `pose` (odometry frame): once per step, before
     /// [`Self::command`].
     pub fn observe(&self, state: &mut ShieldState, scan: &LaserScan, pose: [f32; 3]) {
+        if self.config.movers != MoverSource::Scan {
+            let discs: Vec<Disc> = state
+                .truth
+                .iter()
+                .flat_map(|t| t.now.iter().map(|(disc, _)| *disc))
+                .collect();
+            state.mover_beams = beams_on_discs(scan, pose, &discs);
+            return;
+        }
         state.tracker.update(scan, pose, self.dt);
         let above = self.config.moving_above_mps;
         state.movers = (0..state.tracker.tracks().len())
             .filter(|&t| state.tracker.tracks()[t].is_moving(above))
             .collect();
+        state.mover_beams = state.tracked_mover_beams(scan.ranges.len());
+    }
+
+    /// With the simulator's pedestrians as movers: how many steps ahead the filter wants to
+    /// know of them before each command (`None` with the tracks of the scan).
+    pub fn truth_steps_wanted(&self) -> Option<usize> {
+        match self.config.movers {
+            MoverSource::Scan => None,
+            MoverSource::TrueVelocity => Some(0),
+            MoverSource::TrueFuture => Some(self.steps),
+        }
+    }
+
+    /// The movers' discs after each step of a rollout (index `k` after `k + 1` steps): the
+    /// tracks' and the true velocities held constant, or the simulator's forecast.
+    fn movers_ahead(&self, state: &ShieldState) -> Vec<Vec<Disc>> {
+        // Each mover as last seen: position, velocity, radius and the seconds since.
+        let walkers: Vec<([f32; 2], [f32; 2], f32, f32)> = match self.config.movers {
+            MoverSource::Scan => {
+                let tracks = state.tracker.tracks();
+                state
+                    .movers
+                    .iter()
+                    .map(|&t| {
+                        let track = &tracks[t];
+                        let since = track.missed as f32 * self.dt;
+                        (track.position, track.velocity, track.radius, since)
+                    })
+                    .collect()
+            }
+            MoverSource::TrueVelocity => {
+                let now = state.truth.as_ref().map_or(&[][..], |t| &t.now);
+                now.iter()
+                    .map(|(disc, velocity)| (disc.center, *velocity, disc.radius, 0.0))
+                    .collect()
+            }
+            MoverSource::TrueFuture => {
+                let ahead = state.truth.as_ref().map_or(&[][..], |t| &t.ahead);
+                return (0..self.steps)
+                    .map(|k| ahead.get(k).or(ahead.last()).cloned().unwrap_or_default())
+                    .collect();
+            }
+        };
+        (0..self.steps)
+            .map(|k| {
+                let t = (k + 1) as f32 * self.dt;
+                walkers
+                    .iter()
+                    .map(|&(p, v, radius, since)| Disc {
+                        center: [p[0] + v[0] * (t + since), p[1] + v[1] * (t + since)],
+                        radius,
+                    })
+                    .collect()
+            })
+            .collect()
     }
 
     /// Whether the movers' returns are to be kept out of a scan memory
@@ -201,12 +304,11 @@ impl Shield {
         pose: [f32; 3],
         proposed: [f32; 2],
     ) -> [f32; 2] {
-        if state.movers.is_empty() {
+        let movers = self.movers_ahead(state);
+        if movers.iter().all(Vec::is_empty) {
             return proposed;
         }
-        let movers = &state.movers;
         let world = World {
-            tracks: state.tracker.tracks(),
             movers,
             statics: self.static_points(state, scan, pose),
         };
@@ -231,8 +333,10 @@ impl Shield {
     /// `ranges` of the scan [`Self::observe`] took in last, with the returns of the movers'
     /// blobs made "not a number" (no information for a scan memory).
     pub fn without_movers(&self, state: &ShieldState, ranges: &mut [f32]) {
-        for beam in state.mover_beams(ranges.len()) {
-            ranges[beam] = f32::NAN;
+        for &beam in &state.mover_beams {
+            if let Some(range) = ranges.get_mut(beam) {
+                *range = f32::NAN;
+            }
         }
     }
 
@@ -253,13 +357,17 @@ impl Shield {
         scan: &LaserScan,
         pose: [f32; 3],
     ) -> Vec<[f32; 2]> {
-        let n = scan.ranges.len();
-        let mut skip = vec![false; n];
-        state.mover_beams(n).for_each(|beam| skip[beam] = true);
         let top_speed = self.grid.iter().map(|c| c[0].abs()).fold(0.0, f32::max);
         let reach = self.footprint.bounding_radius()
             + top_speed * self.steps as f32 * self.dt
             + REACH_SLACK_M;
+        let n = scan.ranges.len();
+        let mut skip = vec![false; n];
+        for &beam in &state.mover_beams {
+            if let Some(s) = skip.get_mut(beam) {
+                *s = true;
+            }
+        }
         let (s, c) = pose[2].sin_cos();
         (0..n)
             .filter(|&i| !skip[i] && scan.ranges[i].is_finite() && scan.ranges[i] < reach)
@@ -275,7 +383,7 @@ impl Shield {
     /// How long the rollout of `command` from `pose` stays clear: steps before the footprint touches a mover or comes within
     /// the noise of a return of the scan, steps before it comes within the margin of a
     /// mover (each `steps + 1` when it never does), and the smallest gap on the way.
-    fn clear_steps(&self, world: &World<'_>, pose: [f32; 3], command: [f32; 2]) -> Clearance {
+    fn clear_steps(&self, world: &World, pose: [f32; 3], command: [f32; 2]) -> Clearance {
         let never = self.steps + 1;
         let (mut contact, mut margin, mut smallest) = (never, never, f32::INFINITY);
         let mut at = pose;
@@ -286,15 +394,9 @@ impl Shield {
                 let (dx, dy) = (p[0] - at[0], p[1] - at[1]);
                 [c * dx + s * dy, -s * dx + c * dy]
             };
-            let seconds = step as f32 * self.dt;
-            let mover_gap = world
-                .movers
+            let mover_gap = world.movers[step - 1]
                 .iter()
-                .map(|&t| {
-                    let track = &world.tracks[t];
-                    let since = seconds + track.missed as f32 * self.dt;
-                    self.footprint.distance(local(track.position_after(since))) - track.radius
-                })
+                .map(|disc| self.footprint.distance(local(disc.center)) - disc.radius)
                 .fold(f32::INFINITY, f32::min);
             let static_gap = world
                 .statics
@@ -345,12 +447,34 @@ impl Clearance {
 }
 
 /// What a rollout is checked against.
-struct World<'a> {
-    tracks: &'a [crate::tracks::Track],
-    /// Indices of the moving tracks.
-    movers: &'a [usize],
+struct World {
+    /// The movers' discs after each step of the rollout (index `k` after `k + 1` steps).
+    movers: Vec<Vec<Disc>>,
     /// The other returns of the scan near enough to matter (odometry frame).
     statics: Vec<[f32; 2]>,
+}
+
+/// The beams of `scan`, taken at `pose`, whose returns lie on one of `discs` (odometry
+/// frame) within the noise of the ranges.
+fn beams_on_discs(scan: &LaserScan, pose: [f32; 3], discs: &[Disc]) -> Vec<usize> {
+    if discs.is_empty() {
+        return Vec::new();
+    }
+    let (s, c) = pose[2].sin_cos();
+    (0..scan.ranges.len())
+        .filter(|&i| {
+            let r = scan.ranges[i];
+            if !r.is_finite() {
+                return false;
+            }
+            let a = scan.angle(i);
+            let (x, y) = (r * a.cos(), r * a.sin());
+            let p = [pose[0] + c * x - s * y, pose[1] + s * x + c * y];
+            discs.iter().any(|d| {
+                (p[0] - d.center[0]).hypot(p[1] - d.center[1]) < d.radius + TRUE_MOVER_SLACK_M
+            })
+        })
+        .collect()
 }
 
 #[cfg(test)]
@@ -489,6 +613,61 @@ mod tests {
             filter_step(&shield, &mut state, &nan, pose, [0.3, 0.1]),
             [0.3, 0.1]
         );
+    }
+
+    #[test]
+    fn the_simulators_pedestrians_stand_in_for_the_tracks_when_asked_to() {
+        let pose = [0.0, 0.0, 0.0];
+        // A walker 1.2 m ahead, 1 m to the right, crossing at 1.2 m/s: driving on meets it.
+        let walker = Disc {
+            center: [1.2, -1.0],
+            radius: 0.3,
+        };
+        let scan = scan_of_disc(pose, walker.center);
+        for movers in [MoverSource::TrueVelocity, MoverSource::TrueFuture] {
+            let config = ShieldConfig {
+                movers,
+                ..Default::default()
+            };
+            let shield = Shield::for_robot(config, &EnvConfig::default(), 0.0).unwrap();
+            let wanted = shield.truth_steps_wanted().unwrap();
+            assert_eq!(
+                wanted,
+                if movers == MoverSource::TrueVelocity {
+                    0
+                } else {
+                    15
+                }
+            );
+            let mut state = ShieldState::default();
+            // Told nothing, the filter has no movers: the command passes.
+            assert_eq!(
+                filter_step(&shield, &mut state, &scan, pose, [0.5, 0.0]),
+                [0.5, 0.0]
+            );
+            let ahead = (1..=15)
+                .map(|k| {
+                    vec![Disc {
+                        center: [1.2, -1.0 + 1.2 * 0.2 * k as f32],
+                        ..walker
+                    }]
+                })
+                .collect();
+            state.see_truth(PedestrianTruth {
+                now: vec![(walker, [0.0, 1.2])],
+                ahead,
+            });
+            let got = filter_step(&shield, &mut state, &scan, pose, [0.5, 0.0]);
+            assert_ne!(got, [0.5, 0.0], "{movers:?}");
+            // The walker's returns, and only they, are the movers' beams.
+            let mut hidden = scan.ranges.clone();
+            shield.without_movers(&state, &mut hidden);
+            let gone = hidden.iter().filter(|r| r.is_nan()).count();
+            let hit = scan.ranges.iter().filter(|&&r| r < scan.range_max).count();
+            assert!(gone > 0 && gone == hit, "{gone} of {hit}");
+        }
+        // With the scan's tracks the filter asks for nothing.
+        assert_eq!(shield(0.0).truth_steps_wanted(), None);
     }
 
     #[test]

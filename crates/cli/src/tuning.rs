@@ -440,6 +440,11 @@ mod tests {
             ("shield", "[shield]\nhorizon_s = 0.0\n", "horizon_s"),
             ("shield-key", "[shield]\nhorizon = 2.0\n", "horizon"),
             (
+                "shield-movers",
+                "[shield]\nmovers = \"psychic\"\n",
+                "true-future",
+            ),
+            (
                 "weights",
                 "[low_level]\nweights = [0.1, 0.1]\n",
                 "5 weights",

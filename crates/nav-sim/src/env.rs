@@ -538,6 +538,34 @@ impl NavEnv {
         self.episode.as_ref().map_or(&[], |e| e.crowd.pedestrians())
     }
 
+    /// Where the pedestrians will be after each of the next `steps` control periods if the
+    /// robot stood where it is: the crowd and its random stream copied and stepped ahead,
+    /// the discs of step `k + 1` at index `k` (empty before the first reset). Exact for
+    /// robot-blind and recorded walkers, whose walks do not depend on the robot; the others
+    /// would react to where the robot goes. A diagnostic: no robot knows this.
+    pub fn pedestrian_forecast(&self, steps: usize) -> Vec<Vec<Disc>> {
+        let Some(ep) = &self.episode else {
+            return Vec::new();
+        };
+        let (mut crowd, mut rng) = (ep.crowd.clone(), ep.crowd_rng.clone());
+        let robot_disc = (
+            [ep.pose[0], ep.pose[1]],
+            self.config.footprint.bounding_radius(),
+        );
+        (0..steps)
+            .map(|_| {
+                crowd.step(
+                    self.config.dt,
+                    &ep.world.grid,
+                    &ep.world.planner,
+                    robot_disc,
+                    &mut rng,
+                );
+                crowd.pedestrians().iter().map(Pedestrian::disc).collect()
+            })
+            .collect()
+    }
+
     /// The current episode's map (`None` before the first reset).
     pub fn world(&self) -> Option<&StaticWorld> {
         self.episode.as_ref().map(|e| &*e.world)

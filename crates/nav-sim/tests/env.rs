@@ -506,3 +506,28 @@ fn a_robot_with_a_reverse_limit_backs_up_and_the_paper_robot_does_not() {
         assert!(err.to_string().contains("robot.v_min"), "{err}");
     }
 }
+
+#[test]
+fn the_forecast_of_robot_blind_walkers_is_where_they_walk() {
+    let cfg = EnvConfig::default();
+    let file = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../configs/scenarios/corridor-nonreactive.toml");
+    let source = EnvSource::Scenario(Arc::new(Scenario::load(&file, &cfg).unwrap()));
+    let mut env = NavEnv::new(cfg, source).unwrap();
+    assert!(env.pedestrian_forecast(3).is_empty());
+    env.reset(7).unwrap();
+    for _ in 0..10 {
+        env.step([0.3, 0.2]).unwrap();
+    }
+    let forecast = env.pedestrian_forecast(15);
+    assert_eq!(forecast.len(), 15);
+    let before: Vec<[f32; 2]> = env.pedestrians().iter().map(|p| p.position).collect();
+    for (k, discs) in forecast.iter().enumerate() {
+        // The robot drives on, unlike the forecast's robot: the walkers do not care.
+        env.step([0.5, -0.1]).unwrap();
+        let now: Vec<Disc> = env.pedestrians().iter().map(Pedestrian::disc).collect();
+        assert_eq!(discs, &now, "step {k}");
+    }
+    let after: Vec<[f32; 2]> = env.pedestrians().iter().map(|p| p.position).collect();
+    assert_ne!(before, after, "the walkers moved");
+}
