@@ -145,7 +145,7 @@ pub trait EvalEnv {
     where
         Self: Sized;
     /// What the simulator knows of its pedestrians now and `steps_ahead` control periods
-    /// ahead, for diagnostic controllers; `None` where it has no pedestrians to tell of (the
+    /// ahead, for diagnostic controllers; `None` where the simulator cannot tell (the
     /// default).
     fn pedestrian_truth(&self, _steps_ahead: usize) -> Option<PedestrianTruth> {
         None
