@@ -3,7 +3,10 @@
 //! step, every walking pedestrian (above 0.2 m/s) within 3 m that at least two beams of the
 //! scan hit counts, and is found when a track lies within 0.5 m of it, as a mover when that
 //! track moves above the filter's threshold; the velocity error is that of the movers found.
-//! False movers are moving tracks with no pedestrian within 0.5 m. One JSON line on stdout.
+//! False movers are moving tracks with no pedestrian within 0.5 m. The prediction error is
+//! how far a walker's constant-velocity prediction lies from where it is after 1, 3, 5 and
+//! 7 s (the simulator's forecast, exact for walkers blind to the robot), mean over the
+//! walkers counted: from its true velocity and from its track's. One JSON line on stdout.
 //!
 //! `cargo run --release -p bench --example track_recall -- [SUITE] [MOVING_ABOVE_MPS]`
 //!
@@ -30,6 +33,8 @@ const WALKING_MPS: f32 = 0.2;
 const STEPS: usize = 300;
 /// Forward speed of the probing robot (m/s).
 const SPEED: f32 = 0.3;
+/// Horizons of the prediction error (s).
+const HORIZONS_S: [f32; 4] = [1.0, 3.0, 5.0, 7.0];
 
 /// What one suite gave.
 #[derive(Default)]
@@ -40,6 +45,13 @@ struct Counts {
     velocity_error: f32,
     false_movers: u32,
     steps: u32,
+    /// Summed errors of constant-velocity predictions per horizon: from the true velocity,
+    /// and from the track's for the movers found.
+    true_velocity_error: [f32; HORIZONS_S.len()],
+    track_error: [f32; HORIZONS_S.len()],
+    /// Walkers counted for the prediction errors (still in the crowd at the last horizon).
+    predicted: u32,
+    predicted_from_tracks: u32,
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -61,14 +73,26 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         probe(&mut env, config.dt, above, &mut counts)?;
     }
     let share = |n: u32| f64::from(n) / f64::from(counts.sightings.max(1));
+    let errors = |sums: &[f32], n: u32| {
+        let parts: Vec<String> = HORIZONS_S
+            .iter()
+            .zip(sums)
+            .map(|(h, e)| format!("\"{h}\": {:.3}", e / n.max(1) as f32))
+            .collect();
+        format!("{{{}}}", parts.join(", "))
+    };
     println!(
-        "{{\"suite\": {:?}, \"moving_above_mps\": {above}, \"sightings\": {}, \"found\": {:.4}, \"found_as_movers\": {:.4}, \"mover_velocity_error_mps\": {:.3}, \"false_movers_per_step\": {:.4}}}",
+        "{{\"suite\": {:?}, \"moving_above_mps\": {above}, \"sightings\": {}, \"found\": {:.4}, \"found_as_movers\": {:.4}, \"mover_velocity_error_mps\": {:.3}, \"false_movers_per_step\": {:.4}, \"predicted\": {}, \"true_velocity_prediction_error_m\": {}, \"predicted_from_tracks\": {}, \"track_prediction_error_m\": {}}}",
         suite.name,
         counts.sightings,
         share(counts.found),
         share(counts.movers),
         counts.velocity_error / counts.movers.max(1) as f32,
         f64::from(counts.false_movers) / f64::from(counts.steps.max(1)),
+        counts.predicted,
+        errors(&counts.true_velocity_error, counts.predicted),
+        counts.predicted_from_tracks,
+        errors(&counts.track_error, counts.predicted_from_tracks),
     );
     Ok(())
 }
@@ -81,25 +105,47 @@ fn probe(
     counts: &mut Counts,
 ) -> Result<(), Box<dyn std::error::Error>> {
     let mut tracker = Tracker::default();
+    let steps_ahead = (HORIZONS_S[HORIZONS_S.len() - 1] / dt).round() as usize;
     for _ in 0..STEPS {
         let pose = env.robot_pose();
         let observation = env.observation().clone();
         tracker.update(&observation.scan, pose, dt);
         counts.steps += 1;
         let pedestrians = env.env().pedestrians();
+        let forecast = env.env().pedestrian_forecast(steps_ahead);
         counts.false_movers += tracker
             .tracks()
             .iter()
             .filter(|t| t.is_moving(above) && t.missed == 0)
             .filter(|t| !pedestrians.iter().any(|p| gap(t, p, dt) < FOUND_M))
             .count() as u32;
-        for p in pedestrians {
+        for (index, p) in pedestrians.iter().enumerate() {
             let near = (p.position[0] - pose[0]).hypot(p.position[1] - pose[1]) < NEAR_M;
             let walking = p.velocity[0].hypot(p.velocity[1]) >= WALKING_MPS;
             if !near || !walking || beams_on(&observation.scan, pose, p) < 2 {
                 continue;
             }
             counts.sightings += 1;
+            // Where the walker is after each horizon (walkers of a replay come and go: one
+            // that left before the last horizon is not counted).
+            let truth: Option<Vec<[f32; 2]>> = HORIZONS_S
+                .iter()
+                .map(|h| {
+                    let step = (h / dt).round() as usize;
+                    forecast[step - 1].get(index).map(|d| d.center)
+                })
+                .collect();
+            let truth = truth.filter(|_| forecast[steps_ahead - 1].len() == pedestrians.len());
+            if let Some(truth) = &truth {
+                counts.predicted += 1;
+                add_errors(
+                    &mut counts.true_velocity_error,
+                    p.position,
+                    p.velocity,
+                    0.0,
+                    truth,
+                );
+            }
             let nearest = tracker
                 .tracks()
                 .iter()
@@ -113,6 +159,17 @@ fn probe(
                     counts.movers += 1;
                     counts.velocity_error += (track.velocity[0] - p.velocity[0])
                         .hypot(track.velocity[1] - p.velocity[1]);
+                    if let Some(truth) = &truth {
+                        counts.predicted_from_tracks += 1;
+                        let since = track.missed as f32 * dt;
+                        add_errors(
+                            &mut counts.track_error,
+                            track.position,
+                            track.velocity,
+                            since,
+                            truth,
+                        );
+                    }
                 }
             }
         }
@@ -124,6 +181,22 @@ fn probe(
         }
     }
     Ok(())
+}
+
+/// Adds to `sums` how far the walk from `position` at `velocity`, last seen `since` seconds
+/// ago, lies from `truth` after each horizon.
+fn add_errors(
+    sums: &mut [f32],
+    position: [f32; 2],
+    velocity: [f32; 2],
+    since: f32,
+    truth: &[[f32; 2]],
+) {
+    for ((sum, h), at) in sums.iter_mut().zip(HORIZONS_S).zip(truth) {
+        let t = h + since;
+        let guess = [position[0] + velocity[0] * t, position[1] + velocity[1] * t];
+        *sum += (guess[0] - at[0]).hypot(guess[1] - at[1]);
+    }
 }
 
 /// Distance from where `track` is now expected (`dt` seconds a step) to the pedestrian `p`.
