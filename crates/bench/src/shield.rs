@@ -13,7 +13,7 @@ use nav_sim::robot::unicycle_step;
 use serde::{Deserialize, Serialize};
 
 use crate::runner::PedestrianTruth;
-use crate::tracks::Tracker;
+use crate::tracks::{Tracker, distance};
 
 /// Settings of the filter.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -48,6 +48,10 @@ pub enum MoverSource {
     /// A diagnostic: every pedestrian of the simulator where it will walk while the robot
     /// stands (perfect tracking and, for walkers blind to the robot, perfect prediction).
     TrueFuture,
+    /// A diagnostic: the pedestrians the newest scan hits, each where it will walk while
+    /// the robot stands (perfect prediction of the walkers in sight; those out of sight, as
+    /// behind a corner, are unknown until the scan hits them).
+    SeenTrueFuture,
 }
 
 impl Default for ShieldConfig {
@@ -123,6 +127,10 @@ const STATIC_MARGIN_M: f32 = 0.05;
 /// is the pedestrian's (m): the noise of the ranges.
 const TRUE_MOVER_SLACK_M: f32 = 0.1;
 
+/// A pedestrian followed through the simulator's forecast is the disc of the next step
+/// within this of where it was (m): farther than anyone walks in a control period.
+const FORECAST_STEP_M: f32 = 0.6;
+
 /// The filter for one robot.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Shield {
@@ -144,9 +152,11 @@ pub struct ShieldState {
     movers: Vec<usize>,
     /// The beams of the newest scan that hit a mover.
     mover_beams: Vec<usize>,
-    /// What the simulator told of its pedestrians before this step (with
-    /// [`MoverSource::TrueVelocity`] and [`MoverSource::TrueFuture`] only).
+    /// What the simulator told of its pedestrians before this step (with the sources other
+    /// than [`MoverSource::Scan`] only).
     truth: Option<PedestrianTruth>,
+    /// Indices (in the truth's `now`) of the pedestrians the newest scan hits.
+    seen: Vec<usize>,
     /// Steps whose command the filter replaced.
     replaced: u32,
 }
@@ -158,11 +168,12 @@ impl ShieldState {
         self.movers.clear();
         self.mover_beams.clear();
         self.truth = None;
+        self.seen.clear();
         self.replaced = 0;
     }
 
     /// Takes what the simulator knows of its pedestrians before the next step (used with
-    /// [`MoverSource::TrueVelocity`] and [`MoverSource::TrueFuture`] only).
+    /// the sources other than [`MoverSource::Scan`] only).
     pub fn see_truth(&mut self, truth: PedestrianTruth) {
         self.truth = Some(truth);
     }
@@ -224,7 +235,11 @@ impl Shield {
                 .iter()
                 .flat_map(|t| t.now.iter().map(|(disc, _)| *disc))
                 .collect();
-            state.mover_beams = beams_on_discs(scan, pose, &discs);
+            let hits = beams_on_discs(scan, pose, &discs);
+            state.mover_beams = hits.iter().map(|&(beam, _)| beam).collect();
+            state.seen = hits.iter().map(|&(_, disc)| disc).collect();
+            state.seen.sort_unstable();
+            state.seen.dedup();
             return;
         }
         state.tracker.update(scan, pose, self.dt);
@@ -241,7 +256,7 @@ impl Shield {
         match self.config.movers {
             MoverSource::Scan => None,
             MoverSource::TrueVelocity => Some(0),
-            MoverSource::TrueFuture => Some(self.steps),
+            MoverSource::TrueFuture | MoverSource::SeenTrueFuture => Some(self.steps),
         }
     }
 
@@ -274,6 +289,7 @@ impl Shield {
                     .map(|k| ahead.get(k).or(ahead.last()).cloned().unwrap_or_default())
                     .collect();
             }
+            MoverSource::SeenTrueFuture => return self.seen_ahead(state),
         };
         (0..self.steps)
             .map(|k| {
@@ -285,6 +301,34 @@ impl Shield {
                         radius,
                     })
                     .collect()
+            })
+            .collect()
+    }
+
+    /// The forecast discs of the pedestrians the newest scan hits: each followed from step
+    /// to step to the nearest disc within [`FORECAST_STEP_M`] (dropped where none is, a
+    /// recorded walker that left), the last step held beyond the forecast.
+    fn seen_ahead(&self, state: &ShieldState) -> Vec<Vec<Disc>> {
+        let Some(truth) = &state.truth else {
+            return vec![Vec::new(); self.steps];
+        };
+        let mut followed: Vec<Disc> = state.seen.iter().map(|&i| truth.now[i].0).collect();
+        (0..self.steps)
+            .map(|k| {
+                if let Some(discs) = truth.ahead.get(k) {
+                    followed = followed
+                        .iter()
+                        .filter_map(|last| {
+                            discs
+                                .iter()
+                                .map(|d| (distance(d.center, last.center), d))
+                                .filter(|(gap, _)| *gap < FORECAST_STEP_M)
+                                .min_by(|a, b| a.0.total_cmp(&b.0))
+                                .map(|(_, d)| *d)
+                        })
+                        .collect();
+                }
+                followed.clone()
             })
             .collect()
     }
@@ -455,24 +499,25 @@ struct World {
 }
 
 /// The beams of `scan`, taken at `pose`, whose returns lie on one of `discs` (odometry
-/// frame) within the noise of the ranges.
-fn beams_on_discs(scan: &LaserScan, pose: [f32; 3], discs: &[Disc]) -> Vec<usize> {
+/// frame) within the noise of the ranges, each with the index of the first such disc.
+fn beams_on_discs(scan: &LaserScan, pose: [f32; 3], discs: &[Disc]) -> Vec<(usize, usize)> {
     if discs.is_empty() {
         return Vec::new();
     }
     let (s, c) = pose[2].sin_cos();
     (0..scan.ranges.len())
-        .filter(|&i| {
+        .filter_map(|i| {
             let r = scan.ranges[i];
             if !r.is_finite() {
-                return false;
+                return None;
             }
             let a = scan.angle(i);
             let (x, y) = (r * a.cos(), r * a.sin());
             let p = [pose[0] + c * x - s * y, pose[1] + s * x + c * y];
-            discs.iter().any(|d| {
-                (p[0] - d.center[0]).hypot(p[1] - d.center[1]) < d.radius + TRUE_MOVER_SLACK_M
-            })
+            discs
+                .iter()
+                .position(|d| distance(p, d.center) < d.radius + TRUE_MOVER_SLACK_M)
+                .map(|disc| (i, disc))
         })
         .collect()
 }
@@ -665,6 +710,44 @@ mod tests {
             let gone = hidden.iter().filter(|r| r.is_nan()).count();
             let hit = scan.ranges.iter().filter(|&&r| r < scan.range_max).count();
             assert!(gone > 0 && gone == hit, "{gone} of {hit}");
+        }
+        // Two walkers crossing ahead, from the right and from the left: the seen-only source
+        // keeps clear of those the scan hits, the full one of both.
+        let other = Disc {
+            center: [1.2, 2.6],
+            radius: 0.3,
+        };
+        let walking = |from: Disc, speed: f32| {
+            (1..=35)
+                .map(|k| Disc {
+                    center: [from.center[0], from.center[1] + speed * 0.2 * k as f32],
+                    ..from
+                })
+                .collect::<Vec<_>>()
+        };
+        let truth = PedestrianTruth {
+            now: vec![(walker, [0.0, 1.2]), (other, [0.0, -1.2])],
+            ahead: walking(walker, 1.2)
+                .into_iter()
+                .zip(walking(other, -1.2))
+                .map(|(a, b)| vec![a, b])
+                .collect(),
+        };
+        let open = LaserScan::empty(512, 10.0);
+        for (movers, scan, kept) in [
+            (MoverSource::SeenTrueFuture, &scan, false),
+            (MoverSource::SeenTrueFuture, &open, true),
+            (MoverSource::TrueFuture, &open, false),
+        ] {
+            let config = ShieldConfig {
+                movers,
+                ..Default::default()
+            };
+            let shield = Shield::for_robot(config, &EnvConfig::default(), 0.0).unwrap();
+            let mut state = ShieldState::default();
+            state.see_truth(truth.clone());
+            let got = filter_step(&shield, &mut state, scan, pose, [0.5, 0.0]);
+            assert_eq!(got == [0.5, 0.0], kept, "{movers:?}: {got:?}");
         }
         // With the scan's tracks the filter asks for nothing.
         assert_eq!(shield(0.0).truth_steps_wanted(), None);

@@ -262,7 +262,8 @@ fn blob_of(
     })
 }
 
-fn distance(a: [f32; 2], b: [f32; 2]) -> f32 {
+/// Euclidean distance between two points (m).
+pub(crate) fn distance(a: [f32; 2], b: [f32; 2]) -> f32 {
     (a[0] - b[0]).hypot(a[1] - b[1])
 }
 
