@@ -261,7 +261,8 @@ impl Shield {
     }
 
     /// The movers' discs after each step of a rollout (index `k` after `k + 1` steps): the
-    /// tracks' and the true velocities held constant, or the simulator's forecast.
+    /// tracks' and the true velocities held constant, or the simulator's forecast; empty
+    /// when nothing moves.
     fn movers_ahead(&self, state: &ShieldState) -> Vec<Vec<Disc>> {
         // Each mover as last seen: position, velocity, radius and the seconds since.
         let walkers: Vec<([f32; 2], [f32; 2], f32, f32)> = match self.config.movers {
@@ -291,6 +292,9 @@ impl Shield {
             }
             MoverSource::SeenTrueFuture => return self.seen_ahead(state),
         };
+        if walkers.is_empty() {
+            return Vec::new();
+        }
         (0..self.steps)
             .map(|k| {
                 let t = (k + 1) as f32 * self.dt;
@@ -412,15 +416,10 @@ impl Shield {
                 *s = true;
             }
         }
-        let (s, c) = pose[2].sin_cos();
+        let heading = pose[2].sin_cos();
         (0..n)
             .filter(|&i| !skip[i] && scan.ranges[i].is_finite() && scan.ranges[i] < reach)
-            .map(|i| {
-                let r = scan.ranges[i];
-                let a = scan.angle(i);
-                let (x, y) = (r * a.cos(), r * a.sin());
-                [pose[0] + c * x - s * y, pose[1] + s * x + c * y]
-            })
+            .map(|i| return_point(scan, i, pose, heading))
             .collect()
     }
 
@@ -498,22 +497,28 @@ struct World {
     statics: Vec<[f32; 2]>,
 }
 
+/// The return of beam `i` of `scan` in the odometry frame, for a scan taken at `pose` whose
+/// heading has the sine and cosine `heading`.
+fn return_point(scan: &LaserScan, i: usize, pose: [f32; 3], (s, c): (f32, f32)) -> [f32; 2] {
+    let r = scan.ranges[i];
+    let a = scan.angle(i);
+    let (x, y) = (r * a.cos(), r * a.sin());
+    [pose[0] + c * x - s * y, pose[1] + s * x + c * y]
+}
+
 /// The beams of `scan`, taken at `pose`, whose returns lie on one of `discs` (odometry
 /// frame) within the noise of the ranges, each with the index of the first such disc.
 fn beams_on_discs(scan: &LaserScan, pose: [f32; 3], discs: &[Disc]) -> Vec<(usize, usize)> {
     if discs.is_empty() {
         return Vec::new();
     }
-    let (s, c) = pose[2].sin_cos();
+    let heading = pose[2].sin_cos();
     (0..scan.ranges.len())
         .filter_map(|i| {
-            let r = scan.ranges[i];
-            if !r.is_finite() {
+            if !scan.ranges[i].is_finite() {
                 return None;
             }
-            let a = scan.angle(i);
-            let (x, y) = (r * a.cos(), r * a.sin());
-            let p = [pose[0] + c * x - s * y, pose[1] + s * x + c * y];
+            let p = return_point(scan, i, pose, heading);
             discs
                 .iter()
                 .position(|d| distance(p, d.center) < d.radius + TRUE_MOVER_SLACK_M)
