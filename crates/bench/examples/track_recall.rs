@@ -6,11 +6,15 @@
 //! False movers are moving tracks with no pedestrian within 0.5 m. The prediction error is
 //! how far a walker's constant-velocity prediction lies from where it is after 1, 3, 5 and
 //! 7 s (the simulator's forecast, exact for walkers blind to the robot), mean over the
-//! walkers counted: from its true velocity and from its track's. One JSON line on stdout.
+//! walkers counted: from its true velocity and from its track's; and how far a map-aware
+//! prediction from the true states lies (`nav_sim::crowd::Crowd::predicted`: every walker
+//! walking the map's path toward the point `LOOKAHEAD_M` ahead along its heading, with the
+//! social forces among them and from the walls). One JSON line on stdout.
 //!
-//! `cargo run --release -p bench --example track_recall -- [SUITE] [MOVING_ABOVE_MPS]`
+//! `cargo run --release -p bench --example track_recall -- [SUITE] [MOVING_ABOVE_MPS] [LOOKAHEAD_M] [SNAP_M]`
 //!
-//! Defaults: `configs/suites/validation-crowd.toml` and the filter's default threshold.
+//! Defaults: `configs/suites/validation-crowd.toml`, the filter's default threshold, 10 m
+//! and 3 m.
 
 use bench::navsim::ScenarioEnv;
 use bench::protocol::Protocol;
@@ -20,7 +24,10 @@ use bench::shield::ShieldConfig;
 use bench::suite::Suite;
 use bench::tracks::{Track, Tracker};
 use nav_sim::config::EnvConfig;
-use nav_sim::crowd::Pedestrian;
+use nav_sim::crowd::{Crowd, Pedestrian};
+use nav_sim::env::NavEnv;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
 use std::path::PathBuf;
 
 /// Pedestrians farther than this from the robot are not counted (m).
@@ -52,6 +59,16 @@ struct Counts {
     /// Walkers counted for the prediction errors (still in the crowd at the last horizon).
     predicted: u32,
     predicted_from_tracks: u32,
+    /// Summed errors of the map-aware prediction from the true states, per horizon.
+    map_error: [f32; HORIZONS_S.len()],
+}
+
+/// The map-aware prediction's settings: the lookahead along the heading and the snap
+/// distance of [`Crowd::predicted`] (m).
+#[derive(Clone, Copy)]
+struct MapPrediction {
+    lookahead_m: f32,
+    snap_m: f32,
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -64,13 +81,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         Some(text) => text.parse()?,
         None => ShieldConfig::default().moving_above_mps,
     };
+    let map = MapPrediction {
+        lookahead_m: args.get(2).map_or(Ok(10.0), |t| t.parse())?,
+        snap_m: args.get(3).map_or(Ok(3.0), |t| t.parse())?,
+    };
     let config = EnvConfig::default();
     let suite = Suite::load(&suite_file, &config)?;
     let mut counts = Counts::default();
     for (index, layout) in suite.layouts.iter().enumerate() {
         let mut env = layout.make_env(Protocol::Paper)?;
         env.reset(index as u64)?;
-        probe(&mut env, config.dt, above, &mut counts)?;
+        probe(&mut env, config.dt, above, map, &mut counts)?;
     }
     let share = |n: u32| f64::from(n) / f64::from(counts.sightings.max(1));
     let errors = |sums: &[f32], n: u32| {
@@ -82,7 +103,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         format!("{{{}}}", parts.join(", "))
     };
     println!(
-        "{{\"suite\": {:?}, \"moving_above_mps\": {above}, \"sightings\": {}, \"found\": {:.4}, \"found_as_movers\": {:.4}, \"mover_velocity_error_mps\": {:.3}, \"false_movers_per_step\": {:.4}, \"predicted\": {}, \"true_velocity_prediction_error_m\": {}, \"predicted_from_tracks\": {}, \"track_prediction_error_m\": {}}}",
+        "{{\"suite\": {:?}, \"moving_above_mps\": {above}, \"sightings\": {}, \"found\": {:.4}, \"found_as_movers\": {:.4}, \"mover_velocity_error_mps\": {:.3}, \"false_movers_per_step\": {:.4}, \"predicted\": {}, \"true_velocity_prediction_error_m\": {}, \"predicted_from_tracks\": {}, \"track_prediction_error_m\": {}, \"lookahead_m\": {}, \"snap_m\": {}, \"map_prediction_error_m\": {}}}",
         suite.name,
         counts.sightings,
         share(counts.found),
@@ -93,6 +114,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         errors(&counts.true_velocity_error, counts.predicted),
         counts.predicted_from_tracks,
         errors(&counts.track_error, counts.predicted_from_tracks),
+        map.lookahead_m,
+        map.snap_m,
+        errors(&counts.map_error, counts.predicted),
     );
     Ok(())
 }
@@ -102,6 +126,7 @@ fn probe(
     env: &mut ScenarioEnv,
     dt: f32,
     above: f32,
+    map: MapPrediction,
     counts: &mut Counts,
 ) -> Result<(), Box<dyn std::error::Error>> {
     let mut tracker = Tracker::default();
@@ -113,6 +138,7 @@ fn probe(
         counts.steps += 1;
         let pedestrians = env.env().pedestrians();
         let forecast = env.env().pedestrian_forecast(steps_ahead);
+        let map_forecast = map_prediction(env.env(), map, steps_ahead);
         counts.false_movers += tracker
             .tracks()
             .iter()
@@ -138,6 +164,11 @@ fn probe(
             let truth = truth.filter(|_| forecast[steps_ahead - 1].len() == pedestrians.len());
             if let Some(truth) = &truth {
                 counts.predicted += 1;
+                let sums = counts.map_error.iter_mut();
+                for ((sum, h), at) in sums.zip(HORIZONS_S).zip(truth) {
+                    let guess = map_forecast[(h / dt).round() as usize - 1][index];
+                    *sum += (guess[0] - at[0]).hypot(guess[1] - at[1]);
+                }
                 add_errors(
                     &mut counts.true_velocity_error,
                     p.position,
@@ -215,4 +246,34 @@ fn beams_on(scan: &nav_sim::lidar::LaserScan, pose: [f32; 3], p: &Pedestrian) ->
             (x - p.position[0]).hypot(y - p.position[1]) < p.radius + 0.05
         })
         .count()
+}
+
+/// Where the map-aware prediction from the pedestrians' true states puts each of them after
+/// each of the next `steps` control periods (index `k` after `k + 1`).
+fn map_prediction(env: &NavEnv, map: MapPrediction, steps: usize) -> Vec<Vec<[f32; 2]>> {
+    let Some(world) = env.world() else {
+        return Vec::new();
+    };
+    let config = env.config();
+    let walkers: Vec<_> = env
+        .pedestrians()
+        .iter()
+        .map(|p| (p.position, p.velocity))
+        .collect();
+    let mut crowd = Crowd::predicted(
+        &world.planner,
+        &walkers,
+        map.lookahead_m,
+        map.snap_m,
+        &config.crowd,
+    );
+    // The predicted walkers ignore the robot and draw nothing: the stream is never used.
+    let mut unused = ChaCha8Rng::seed_from_u64(0);
+    let nowhere = ([f32::NAN; 2], 0.0);
+    (0..steps)
+        .map(|_| {
+            crowd.step(config.dt, &world.grid, &world.planner, nowhere, &mut unused);
+            crowd.pedestrians().iter().map(|p| p.position).collect()
+        })
+        .collect()
 }

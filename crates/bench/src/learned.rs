@@ -332,7 +332,10 @@ impl<D: LearnedDriver> Controller<Observation> for LearnedController<D> {
                 .command(recovery, pose, &seen.scan.ranges, command);
         }
         if let Some((shield, state)) = &mut self.shield {
-            command = shield.command(state, &seen.scan, pose, command);
+            let [distance, angle] = seen.goal;
+            let (s, c) = (pose[2] + angle).sin_cos();
+            let target = [pose[0] + distance * c, pose[1] + distance * s];
+            command = shield.command(state, &seen.scan, pose, command, target);
         }
         let [v, w] = command;
         Ok(Action { v, w })

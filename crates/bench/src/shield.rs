@@ -33,6 +33,15 @@ pub struct ShieldConfig {
     /// or, to measure what better perception or prediction would give, the simulator's
     /// own pedestrians.
     pub movers: MoverSource,
+    /// How much a replacement command is judged by the progress it makes toward the goal
+    /// the controller steers for (0 to 20): 0 (the default) sends the clear command nearest
+    /// the controller's; above 0, a clear command that leaves the robot nearer that goal
+    /// after [`Self::progress_s`] wins over a nearer one that makes way backwards. One unit
+    /// weighs a top-speed drive over that time as much as the whole span of one speed.
+    pub progress_weight: f32,
+    /// Seconds of a replacement command's drive over which its progress is measured (0.1
+    /// to 10; the horizon at most).
+    pub progress_s: f32,
 }
 
 /// Where the filter learns of the movers it keeps clear of.
@@ -62,6 +71,8 @@ impl Default for ShieldConfig {
             moving_above_mps: 0.15,
             movers_out_of_memory: true,
             movers: MoverSource::Scan,
+            progress_weight: 0.0,
+            progress_s: 2.0,
         }
     }
 }
@@ -96,6 +107,20 @@ impl ShieldConfig {
                 0.0,
                 3.0,
                 "must lie in [0, 3] m/s",
+            ),
+            (
+                "progress_weight",
+                self.progress_weight,
+                0.0,
+                20.0,
+                "must lie in [0, 20]",
+            ),
+            (
+                "progress_s",
+                self.progress_s,
+                0.1,
+                10.0,
+                "must lie in [0.1, 10] s",
             ),
         ];
         for (field, value, lo, hi, problem) in checks {
@@ -344,13 +369,15 @@ impl Shield {
     }
 
     /// The command to send for the controller's `proposed` one, with `scan` taken at `pose`
-    /// (odometry frame), the scan [`Self::observe`] took in last.
+    /// (odometry frame), the scan [`Self::observe`] took in last; `target` is the point the
+    /// controller steers for (odometry frame), which [`ShieldConfig::progress_weight`] weighs.
     pub fn command(
         &self,
         state: &mut ShieldState,
         scan: &LaserScan,
         pose: [f32; 3],
         proposed: [f32; 2],
+        target: [f32; 2],
     ) -> [f32; 2] {
         let movers = self.movers_ahead(state);
         if movers.iter().all(Vec::is_empty) {
@@ -364,9 +391,10 @@ impl Shield {
         let never = self.steps + 1;
         let mut best = (kept.rank(never), 0.0f32, proposed);
         if kept.margin < never {
+            let progress = Progress::of(self, pose, proposed, target);
             for &command in &self.grid {
                 let clear = self.clear_steps(&world, pose, command).rank(never);
-                let change = self.change(proposed, command);
+                let change = self.change(proposed, command) + progress.cost(self, pose, command);
                 if clear > best.0 || (clear == best.0 && change < best.1) {
                     best = (clear, change, command);
                 }
@@ -388,6 +416,11 @@ impl Shield {
         }
     }
 
+    /// The fastest speed of the grid, forward or back (m/s).
+    fn top_speed(&self) -> f32 {
+        self.grid.iter().map(|c| c[0].abs()).fold(0.0, f32::max)
+    }
+
     /// How far `command` lies from `proposed`, each speed over its range.
     fn change(&self, proposed: [f32; 2], command: [f32; 2]) -> f32 {
         let [v0, w0] = proposed;
@@ -405,7 +438,7 @@ impl Shield {
         scan: &LaserScan,
         pose: [f32; 3],
     ) -> Vec<[f32; 2]> {
-        let top_speed = self.grid.iter().map(|c| c[0].abs()).fold(0.0, f32::max);
+        let top_speed = self.top_speed();
         let reach = self.footprint.bounding_radius()
             + top_speed * self.steps as f32 * self.dt
             + REACH_SLACK_M;
@@ -499,6 +532,60 @@ struct World {
 
 /// The return of beam `i` of `scan` in the odometry frame, for a scan taken at `pose` whose
 /// heading has the sine and cosine `heading`.
+/// The progress term of a replacement's cost: how much farther from the target a command
+/// leaves the robot than the controller's own, after the progress time.
+struct Progress {
+    /// The weight over the top speed's drive in the progress time (0: no term).
+    per_metre: f32,
+    /// Control steps of the progress time.
+    steps: usize,
+    /// The target (odometry frame).
+    target: [f32; 2],
+    /// How far from the target the controller's command leaves the robot (m).
+    proposed_to_go: f32,
+}
+
+impl Progress {
+    /// The term for `shield` at `pose`, measured against the controller's `proposed`.
+    fn of(shield: &Shield, pose: [f32; 3], proposed: [f32; 2], target: [f32; 2]) -> Self {
+        let weight = shield.config.progress_weight;
+        let steps =
+            ((shield.config.progress_s / shield.dt).round() as usize).clamp(1, shield.steps);
+        let top_drive = shield.top_speed() * steps as f32 * shield.dt;
+        let mut progress = Self {
+            per_metre: if weight > 0.0 && top_drive > 0.0 {
+                weight / top_drive
+            } else {
+                0.0
+            },
+            steps,
+            target,
+            proposed_to_go: 0.0,
+        };
+        if progress.per_metre > 0.0 {
+            progress.proposed_to_go = progress.to_go(shield, pose, proposed);
+        }
+        progress
+    }
+
+    /// How far from the target `command`, held for the progress time, leaves the robot (m).
+    fn to_go(&self, shield: &Shield, pose: [f32; 3], command: [f32; 2]) -> f32 {
+        let mut at = pose;
+        for _ in 0..self.steps {
+            at = unicycle_step(at, command[0], command[1], shield.dt);
+        }
+        distance([at[0], at[1]], self.target)
+    }
+
+    /// The cost of `command` (0 without the term).
+    fn cost(&self, shield: &Shield, pose: [f32; 3], command: [f32; 2]) -> f32 {
+        if self.per_metre == 0.0 {
+            return 0.0;
+        }
+        self.per_metre * (self.to_go(shield, pose, command) - self.proposed_to_go)
+    }
+}
+
 fn return_point(scan: &LaserScan, i: usize, pose: [f32; 3], (s, c): (f32, f32)) -> [f32; 2] {
     let r = scan.ranges[i];
     let a = scan.angle(i);
@@ -558,7 +645,7 @@ mod tests {
         proposed: [f32; 2],
     ) -> [f32; 2] {
         shield.observe(state, scan, pose);
-        shield.command(state, scan, pose, proposed)
+        shield.command(state, scan, pose, proposed, [10.0, 0.0])
     }
 
     fn shield(v_min: f32) -> Shield {
@@ -577,6 +664,7 @@ mod tests {
                 &scan_of_disc(pose, [2.0, 0.0]),
                 pose,
                 [0.5, 0.0],
+                [10.0, 0.0],
             );
             assert_eq!(got, [0.5, 0.0]);
         }
@@ -759,6 +847,66 @@ mod tests {
     }
 
     #[test]
+    fn a_progress_weight_picks_the_clear_command_that_leaves_the_robot_nearer_the_target() {
+        let pose = [0.0, 0.0, 0.0];
+        // A walker 1.2 m ahead, 1 m to the right, crossing at 1.2 m/s; the goal lies ahead to
+        // the right, where the walker comes from.
+        let walker = Disc {
+            center: [1.2, -1.0],
+            radius: 0.3,
+        };
+        let scan = scan_of_disc(pose, walker.center);
+        let truth = PedestrianTruth {
+            now: vec![(walker, [0.0, 1.2])],
+            ahead: (1..=35)
+                .map(|k| {
+                    vec![Disc {
+                        center: [1.2, -1.0 + 1.2 * 0.2 * k as f32],
+                        ..walker
+                    }]
+                })
+                .collect(),
+        };
+        let target = [2.0, -4.0];
+        let chosen = |progress_weight: f32| {
+            let config = ShieldConfig {
+                movers: MoverSource::TrueFuture,
+                progress_weight,
+                ..Default::default()
+            };
+            let shield = Shield::for_robot(config, &EnvConfig::default(), -0.25).unwrap();
+            let mut state = ShieldState::default();
+            state.see_truth(truth.clone());
+            shield.observe(&mut state, &scan, pose);
+            let got = shield.command(&mut state, &scan, pose, [0.5, 0.0], target);
+            let world = World {
+                movers: shield.movers_ahead(&state),
+                statics: shield.static_points(&state, &scan, pose),
+            };
+            let never = shield.steps + 1;
+            let clear = shield.clear_steps(&world, pose, got).rank(never);
+            let to_go = Progress::of(&shield, pose, got, target).proposed_to_go;
+            (got, clear, to_go)
+        };
+        let (nearest, clear, _) = chosen(0.0);
+        let (progressing, progressing_clear, to_go) = chosen(5.0);
+        assert_ne!(nearest, [0.5, 0.0], "the walker is in the way");
+        assert_ne!(progressing, nearest);
+        assert_eq!(progressing_clear, clear, "both keep clear as long");
+        // Measured with the weight's own term, the nearest command leaves it farther away.
+        let config = ShieldConfig {
+            progress_weight: 5.0,
+            ..Default::default()
+        };
+        let shield = Shield::for_robot(config, &EnvConfig::default(), -0.25).unwrap();
+        let nearest_to_go = Progress::of(&shield, pose, nearest, target).proposed_to_go;
+        assert!(
+            to_go < nearest_to_go,
+            "{progressing:?} {to_go} against {nearest:?} {nearest_to_go}"
+        );
+    }
+
+    #[test]
     fn settings_outside_their_bounds_are_named() {
         let config = EnvConfig::default();
         for (bad, field) in [
@@ -782,6 +930,20 @@ mod tests {
                     ..Default::default()
                 },
                 "moving_above_mps",
+            ),
+            (
+                ShieldConfig {
+                    progress_weight: -1.0,
+                    ..Default::default()
+                },
+                "progress_weight",
+            ),
+            (
+                ShieldConfig {
+                    progress_s: f32::INFINITY,
+                    ..Default::default()
+                },
+                "progress_s",
             ),
         ] {
             let err = Shield::for_robot(bad, &config, 0.0).unwrap_err();

@@ -488,6 +488,62 @@ impl Crowd {
         Ok(Self::from_pedestrians(pedestrians, cfg, RouteEnd::Wander))
     }
 
+    /// A prediction of walkers seen at `(position, velocity)`: each walks at its current speed
+    /// toward the free point `lookahead_m` ahead along its heading (the nearest free cell
+    /// within `snap_m` of it when that point is in a wall), along the planner's path, with
+    /// the social forces among them and from the walls; none reacts to a robot. Walkers
+    /// slower than the standing speed stand, and all do when `lookahead_m` is not a positive
+    /// number. A diagnostic of what the map tells of where people walk (the bench's
+    /// `track_recall` scores it against constant velocity).
+    pub fn predicted(
+        planner: &CoarsePlanner,
+        walkers: &[([f32; 2], [f32; 2])],
+        lookahead_m: f32,
+        snap_m: f32,
+        cfg: &CrowdConfig,
+    ) -> Crowd {
+        let mut path = Vec::new();
+        let walks = lookahead_m > 0.0 && lookahead_m.is_finite();
+        let pedestrians = walkers
+            .iter()
+            .map(|&(position, velocity)| {
+                let speed = velocity[0].hypot(velocity[1]);
+                let mut route = vec![position];
+                if walks && speed >= STANDING_SPEED {
+                    let ahead = [
+                        position[0] + velocity[0] / speed * lookahead_m,
+                        position[1] + velocity[1] / speed * lookahead_m,
+                    ];
+                    let goal = if planner.is_free(ahead) {
+                        Some(ahead)
+                    } else {
+                        planner.nearest_free_point(ahead, snap_m)
+                    };
+                    let from = planner.nearest_free_point(position, REPLAN_SEARCH);
+                    match (from, goal) {
+                        (Some(from), Some(goal)) if planner.path_into(from, goal, &mut path) => {
+                            route.extend_from_slice(&path)
+                        }
+                        _ => route.push(ahead),
+                    }
+                }
+                Pedestrian {
+                    position,
+                    velocity,
+                    radius: cfg.radius,
+                    preferred_speed: speed,
+                    next: 1.min(route.len() - 1),
+                    route,
+                    backwards: false,
+                    wandering: false,
+                    since_progress: 0.0,
+                    robot_blind: true,
+                }
+            })
+            .collect();
+        Self::from_pedestrians(pedestrians, cfg, RouteEnd::Stop)
+    }
+
     fn from_pedestrians(pedestrians: Vec<Pedestrian>, cfg: &CrowdConfig, end: RouteEnd) -> Self {
         let n = pedestrians.len();
         Self {
@@ -1050,6 +1106,37 @@ mod tests {
                 ..
             })
         ));
+    }
+
+    #[test]
+    fn predicted_walkers_walk_round_what_stands_in_their_way() {
+        // An open floor 14 x 10 m with a block 1 x 3 m in the middle of it.
+        let mut g = OccupancyGrid::new_free(280, 200, 0.05, [0.0, 0.0]).unwrap();
+        for ix in 100..120 {
+            for iy in 70..130 {
+                g.set_occupied(ix, iy, true);
+            }
+        }
+        let p = CoarsePlanner::new(&g, &PlannerConfig::default());
+        // One walks straight at the block, one barely moves.
+        let walkers = [([2.0, 5.0], [0.5, 0.0]), ([10.0, 2.0], [0.0, 0.05])];
+        let mut crowd = Crowd::predicted(&p, &walkers, 10.0, 3.0, &CrowdConfig::default());
+        let mut rng = ChaCha8Rng::seed_from_u64(0);
+        for _ in 0..100 {
+            crowd.step(0.2, &g, &p, FAR_ROBOT, &mut rng);
+        }
+        let [walker, stander] = crowd.pedestrians() else {
+            panic!("two walkers")
+        };
+        // Held at its velocity it would stand at the block's face (x = 5 m); on the map's
+        // path it walks round the block toward the point 10 m ahead.
+        assert!(walker.position[0] > 7.0, "{:?}", walker.position);
+        assert!(disc_clear(&g, walker.position, walker.radius));
+        assert!(
+            dist(stander.position, [10.0, 2.0]) < 0.1,
+            "{:?}",
+            stander.position
+        );
     }
 
     #[test]
