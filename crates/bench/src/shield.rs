@@ -636,6 +636,26 @@ mod tests {
         scan
     }
 
+    /// A walker of radius 0.3 at 1.2 m ahead of the origin and 1 m to its right, and the
+    /// scan of it from the origin.
+    fn walker_ahead_right() -> (Disc, LaserScan) {
+        let walker = Disc {
+            center: [1.2, -1.0],
+            radius: 0.3,
+        };
+        (walker, scan_of_disc([0.0; 3], walker.center))
+    }
+
+    /// `from`'s disc after each of the next 35 steps of 0.2 s, walking along y at `speed`.
+    fn walking_along_y(from: Disc, speed: f32) -> Vec<Disc> {
+        (1..=35)
+            .map(|k| Disc {
+                center: [from.center[0], from.center[1] + speed * 0.2 * k as f32],
+                ..from
+            })
+            .collect()
+    }
+
     /// One step of the filter: the scan taken in, then the command checked.
     fn filter_step(
         shield: &Shield,
@@ -757,11 +777,7 @@ mod tests {
     fn the_simulators_pedestrians_stand_in_for_the_tracks_when_asked_to() {
         let pose = [0.0, 0.0, 0.0];
         // A walker 1.2 m ahead, 1 m to the right, crossing at 1.2 m/s: driving on meets it.
-        let walker = Disc {
-            center: [1.2, -1.0],
-            radius: 0.3,
-        };
-        let scan = scan_of_disc(pose, walker.center);
+        let (walker, scan) = walker_ahead_right();
         for movers in [MoverSource::TrueVelocity, MoverSource::TrueFuture] {
             let config = ShieldConfig {
                 movers,
@@ -783,13 +799,10 @@ mod tests {
                 filter_step(&shield, &mut state, &scan, pose, [0.5, 0.0]),
                 [0.5, 0.0]
             );
-            let ahead = (1..=15)
-                .map(|k| {
-                    vec![Disc {
-                        center: [1.2, -1.0 + 1.2 * 0.2 * k as f32],
-                        ..walker
-                    }]
-                })
+            let ahead = walking_along_y(walker, 1.2)
+                .into_iter()
+                .take(15)
+                .map(|disc| vec![disc])
                 .collect();
             state.see_truth(PedestrianTruth {
                 now: vec![(walker, [0.0, 1.2])],
@@ -810,19 +823,11 @@ mod tests {
             center: [1.2, 2.6],
             radius: 0.3,
         };
-        let walking = |from: Disc, speed: f32| {
-            (1..=35)
-                .map(|k| Disc {
-                    center: [from.center[0], from.center[1] + speed * 0.2 * k as f32],
-                    ..from
-                })
-                .collect::<Vec<_>>()
-        };
         let truth = PedestrianTruth {
             now: vec![(walker, [0.0, 1.2]), (other, [0.0, -1.2])],
-            ahead: walking(walker, 1.2)
+            ahead: walking_along_y(walker, 1.2)
                 .into_iter()
-                .zip(walking(other, -1.2))
+                .zip(walking_along_y(other, -1.2))
                 .map(|(a, b)| vec![a, b])
                 .collect(),
         };
@@ -851,20 +856,12 @@ mod tests {
         let pose = [0.0, 0.0, 0.0];
         // A walker 1.2 m ahead, 1 m to the right, crossing at 1.2 m/s; the goal lies ahead to
         // the right, where the walker comes from.
-        let walker = Disc {
-            center: [1.2, -1.0],
-            radius: 0.3,
-        };
-        let scan = scan_of_disc(pose, walker.center);
+        let (walker, scan) = walker_ahead_right();
         let truth = PedestrianTruth {
             now: vec![(walker, [0.0, 1.2])],
-            ahead: (1..=35)
-                .map(|k| {
-                    vec![Disc {
-                        center: [1.2, -1.0 + 1.2 * 0.2 * k as f32],
-                        ..walker
-                    }]
-                })
+            ahead: walking_along_y(walker, 1.2)
+                .into_iter()
+                .map(|disc| vec![disc])
                 .collect(),
         };
         let target = [2.0, -4.0];
