@@ -573,6 +573,24 @@ mod tests {
     }
 
     #[test]
+    fn every_shipped_evaluation_config_loads() {
+        let folder = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/eval");
+        let mut loaded = 0;
+        for entry in std::fs::read_dir(&folder).unwrap() {
+            let file = entry.unwrap().path();
+            if file.extension().is_some_and(|e| e == "toml") {
+                let tuning = Tuning::resolve(Some(&file), &TuningFlags::default());
+                assert!(tuning.is_ok(), "{}: {:?}", file.display(), tuning.err());
+                loaded += 1;
+            }
+        }
+        assert!(loaded >= 2, "{loaded} configs in {}", folder.display());
+        let prior = folder.join("memory-unseen-prior.toml");
+        let tuning = Tuning::resolve(Some(&prior), &TuningFlags::default()).unwrap();
+        assert!(tuning.options.memory.unseen_prior.is_some());
+    }
+
+    #[test]
     fn mutated_evaluation_configs_load_or_name_the_file_never_panic() {
         use rand::{RngExt, SeedableRng};
         let shipped = std::fs::read_to_string(

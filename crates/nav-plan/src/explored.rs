@@ -17,6 +17,7 @@ use crate::grid::OccupancyGrid;
 use crate::planner::{CoarsePlanner, MAX_ENTRY_COST, PlannerConfig, PlannerError, path_length};
 use crate::route::{LookaheadError, PlannedRoute, RouteFollower};
 use crate::scan::LaserScan;
+use crate::unseen_prior::{FeatureGrid, UnseenPrior, UnseenPriorError};
 
 /// Settings of the scan memory and of the routes planned on it. Read from TOML, missing fields
 /// take [`ExplorerConfig::default`]'s values (those of a `planner` table too) and unknown keys
@@ -61,6 +62,9 @@ pub struct ExplorerConfig {
     /// A detour is taken only once this many plans in a row have proposed one (0: at once);
     /// until then the current route stays, since what blocks it may be people walking by.
     pub detour_patience: u32,
+    /// A learned guess of which unseen cells are false shortcuts, whose cost it raises
+    /// ([`UnseenPrior`]; none: every unseen cell costs `unseen_cost`).
+    pub unseen_prior: Option<UnseenPrior>,
 }
 
 impl Default for ExplorerConfig {
@@ -84,6 +88,7 @@ impl Default for ExplorerConfig {
             clearance_m: 0.0,
             clearance_cost: 0.0,
             fallback_inflation_m: 0.0,
+            unseen_prior: None,
         }
     }
 }
@@ -185,6 +190,9 @@ pub enum ExplorerError {
         max = MAX_ENTRY_COST - 1.0
     )]
     ClearanceCost(f32),
+    /// The learned prior of unseen cells.
+    #[error(transparent)]
+    UnseenPrior(#[from] UnseenPriorError),
     /// `fallback_inflation_m` is not 0 or a number from 0 to below the planner's inflation.
     #[error(
         "scan memory field `fallback_inflation_m` is {value}: it must be 0 (off) or a number above 0 and below the planner's inflation, {inflation} m"
@@ -238,6 +246,9 @@ impl ExplorerConfig {
                 value: fallback,
                 inflation: self.planner.inflation,
             });
+        }
+        if let Some(prior) = &self.unseen_prior {
+            prior.validate()?;
         }
         Ok(self.planner.validate()?)
     }
@@ -359,6 +370,26 @@ impl ExploredMap {
     /// Side of a cell (m).
     pub fn resolution(&self) -> f32 {
         self.resolution
+    }
+
+    /// Cells along x and y.
+    pub fn size(&self) -> (usize, usize) {
+        (self.width, self.height)
+    }
+
+    /// Corner of cell (0, 0) (m).
+    pub fn origin(&self) -> [f32; 2] {
+        self.origin
+    }
+
+    /// What the memory holds at cell (`ix`, `iy`): `None` where no scan has seen it (or
+    /// outside), else whether it is a wall.
+    pub fn cell_state(&self, ix: usize, iy: usize) -> Option<bool> {
+        if ix >= self.width || iy >= self.height {
+            return None;
+        }
+        let k = iy * self.width + ix;
+        self.seen[k].then(|| self.evidence[k] >= OCCUPIED_AT)
     }
 
     /// Whether the memory holds a wall at `p` (false outside it).
@@ -536,7 +567,12 @@ fn plan(
     cfg: &ExplorerConfig,
 ) -> Option<(PlannedRoute, bool)> {
     let walls = map.occupancy();
-    if let Some(route) = plan_on(&walls, map, robot, goal, cfg, &cfg.planner) {
+    let prior = cfg
+        .unseen_prior
+        .as_ref()
+        .map(|prior| (prior, FeatureGrid::of(map)));
+    let prior = prior.as_ref().map(|(p, f)| (*p, f));
+    if let Some(route) = plan_on(&walls, map, robot, goal, cfg, &cfg.planner, prior) {
         return Some((route, false));
     }
     if cfg.fallback_inflation_m <= 0.0 {
@@ -546,10 +582,11 @@ fn plan(
         inflation: cfg.fallback_inflation_m,
         ..cfg.planner
     };
-    plan_on(&walls, map, robot, goal, cfg, &narrow).map(|route| (route, true))
+    plan_on(&walls, map, robot, goal, cfg, &narrow, prior).map(|route| (route, true))
 }
 
-/// [`plan`] on `walls` (the memory's occupancy) with the planner settings `planner`.
+/// [`plan`] on `walls` (the memory's occupancy) with the planner settings `planner`, and the
+/// learned prior with the memory's features when one is set.
 fn plan_on(
     walls: &OccupancyGrid,
     map: &ExploredMap,
@@ -557,12 +594,20 @@ fn plan_on(
     goal: [f32; 2],
     cfg: &ExplorerConfig,
     planner: &PlannerConfig,
+    prior: Option<(&UnseenPrior, &FeatureGrid)>,
 ) -> Option<PlannedRoute> {
     let mut planner = CoarsePlanner::new(walls, planner);
     let keeps_clear = cfg.clearance_m > 0.0 && cfg.clearance_cost > 0.0;
-    if cfg.unseen_cost > 1.0 || keeps_clear {
+    if cfg.unseen_cost > 1.0 || keeps_clear || prior.is_some() {
         planner = planner.with_entry_costs(|planner, p| {
-            let unseen = if map.is_seen(p) { 1.0 } else { cfg.unseen_cost };
+            let unseen = if map.is_seen(p) {
+                1.0
+            } else {
+                let guess = prior.and_then(|(prior, features)| {
+                    features.at(p, robot, goal).map(|f| prior.cost_factor(&f))
+                });
+                cfg.unseen_cost * guess.unwrap_or(1.0)
+            };
             let near = if keeps_clear {
                 let closeness = 1.0 - planner.wall_distance(p) / cfg.clearance_m;
                 1.0 + cfg.clearance_cost * closeness.max(0.0)
@@ -809,6 +854,75 @@ mod tests {
         assert!((y - 3.0).abs() < 0.6, "crosses at y = {y}");
         // A wall without a door stays closed.
         assert_eq!(door_crossing(&fallback, 0.0), None);
+    }
+
+    /// How far from y = 0 the route from (0, 0) to (10, 0) strays, planned with `cfg` on a
+    /// memory that has seen only a U of free floor 4 m round the straight way.
+    fn stray_round_the_unseen(cfg: &ExplorerConfig) -> f32 {
+        let mut map = ExploredMap::around([0.0, 0.0], [10.0, 0.0], cfg).expect("finite");
+        let mut see = |p: [f32; 2]| {
+            if let Some(i) = map.index_at(p) {
+                map.seen[i] = true;
+            }
+        };
+        for k in 0..=400 {
+            let t = k as f32 * 0.05;
+            for dy in [-0.6, -0.3, 0.0, 0.3, 0.6] {
+                see([0.0 + dy, t.min(4.0)]);
+                see([10.0 + dy, t.min(4.0)]);
+                see([t.min(10.0), 4.0 + dy]);
+            }
+        }
+        let (route, _) = plan(&map, [0.0, 0.0], [10.0, 0.0], cfg).expect("a route");
+        route
+            .waypoints
+            .iter()
+            .map(|p| p[1].abs())
+            .fold(0.0, f32::max)
+    }
+
+    #[test]
+    fn a_prior_that_distrusts_the_unseen_sends_the_route_over_the_floor_seen() {
+        let plain = ExplorerConfig::default();
+        assert!(
+            stray_round_the_unseen(&plain) < 1.0,
+            "straight through the unseen"
+        );
+        let distrust = ExplorerConfig {
+            unseen_prior: Some(UnseenPrior {
+                cost: 9.0,
+                weights: [0.0; crate::unseen_prior::FEATURES],
+                bias: 30.0,
+            }),
+            ..plain
+        };
+        assert!(
+            stray_round_the_unseen(&distrust) > 3.0,
+            "round by the floor seen"
+        );
+        // A prior that trusts every cell (p = 0) changes nothing.
+        let trust = ExplorerConfig {
+            unseen_prior: Some(UnseenPrior {
+                bias: -30.0,
+                ..distrust.unseen_prior.expect("set")
+            }),
+            ..plain
+        };
+        assert!(stray_round_the_unseen(&trust) < 1.0);
+        // Read from TOML as a table of the memory, its keys checked.
+        let cfg: ExplorerConfig = toml::from_str(
+            "[unseen_prior]\ncost = 2.0\nbias = 0.5\nweights = [0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0]\n",
+        )
+        .expect("valid");
+        assert_eq!(cfg.unseen_prior.map(|p| p.cost), Some(2.0));
+        let short = toml::from_str::<ExplorerConfig>(
+            "[unseen_prior]\ncost = 2.0\nbias = 0.5\nweights = [0, 0]\n",
+        );
+        assert!(short.is_err(), "a weight per feature");
+        let mut bad = cfg;
+        bad.unseen_prior = bad.unseen_prior.map(|p| UnseenPrior { cost: 10.0, ..p });
+        let err = Explorer::new(2.0, bad).unwrap_err().to_string();
+        assert!(err.contains("unseen_prior.cost"), "{err}");
     }
 
     #[test]
