@@ -16,34 +16,21 @@ import sys
 
 import numpy as np
 
-FEATURES = [
-    "walls_within_reach",
-    "wall_seen_first",
-    "free_seen_first",
-    "lines_walled_both_ends",
-    "mean_wall_distance",
-    "nearest_seen",
-    "lines_seen_wall_both_ends",
-    "goalward_wall",
-    "goalward_wall_seen_first",
-    "goalward_free_seen_first",
-    "robotward_wall",
-    "robotward_wall_seen_first",
-    "robotward_free_seen_first",
-]
 
 
 def read(path):
-    """Features, labels and layout names of the rows in `path`."""
+    """Feature names, features, labels and layout names of the rows in `path`: the features
+    are the columns between `step` and `label`, in the order the model's weights take."""
     xs, ys, layouts = [], [], []
     with open(path, newline="") as f:
         reader = csv.DictReader(f)
-        missing = [c for c in FEATURES + ["label", "layout"] if c not in reader.fieldnames]
-        if missing:
-            sys.exit(f"{path}: columns {missing} missing")
+        header = reader.fieldnames or []
+        if header[:2] != ["layout", "step"] or "label" not in header:
+            sys.exit(f"{path}: the header must start with layout,step and hold label")
+        features = header[2 : header.index("label")]
         for line, row in enumerate(reader, start=2):
             try:
-                xs.append([float(row[c]) for c in FEATURES])
+                xs.append([float(row[c]) for c in features])
                 ys.append(float(row["label"]))
             except ValueError as e:
                 sys.exit(f"{path}, line {line}: {e}")
@@ -51,7 +38,7 @@ def read(path):
     x = np.asarray(xs, dtype=np.float64)
     if not np.isfinite(x).all():
         sys.exit(f"{path}: a feature is not finite")
-    return x, np.asarray(ys), layouts
+    return features, x, np.asarray(ys), layouts
 
 
 def fit(x, y, l2, iterations=50):
@@ -104,7 +91,7 @@ def main():
     parser.add_argument("--cost", type=float, default=3.0)
     parser.add_argument("--l2", type=float, default=1e-3)
     args = parser.parse_args()
-    x, y, layouts = read(args.rows)
+    features, x, y, layouts = read(args.rows)
     names = sorted(set(layouts))
     held = {n for i, n in enumerate(names) if i % 5 == 4}
     test = np.array([n in held for n in layouts])
@@ -119,7 +106,7 @@ def main():
     w, b = fit(x, y, args.l2)
     print("[memory.unseen_prior]")
     print(f"cost = {args.cost}")
-    print("# " + ", ".join(FEATURES))
+    print("# " + ", ".join(features))
     print("weights = [" + ", ".join(f"{v:.4f}" for v in w) + "]")
     print(f"bias = {b:.4f}")
 
