@@ -11,6 +11,7 @@ use crate::recovery::{RecoveryState, StuckRecovery};
 use crate::runner::{Action, Controller, ControllerError, ControllerFactory, PedestrianTruth};
 use crate::shield::{Shield, ShieldState};
 use nav_plan::explored::{Explorer, ExplorerConfig, ExplorerCounts, ExplorerError, MemorySnapshot};
+use nav_plan::planner::point_from_robot;
 use nav_plan::route::{LookaheadError, PlannedRoute, RouteFollower};
 
 /// A loaded policy that drives the robot from observations alone: [`Navigator`] (the
@@ -333,8 +334,7 @@ impl<D: LearnedDriver> Controller<Observation> for LearnedController<D> {
         }
         if let Some((shield, state)) = &mut self.shield {
             let [distance, angle] = seen.goal;
-            let (s, c) = (pose[2] + angle).sin_cos();
-            let target = [pose[0] + distance * c, pose[1] + distance * s];
+            let target = point_from_robot(pose, (distance, angle));
             command = shield.command(state, &seen.scan, pose, command, target);
         }
         let [v, w] = command;

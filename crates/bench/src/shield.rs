@@ -530,8 +530,6 @@ struct World {
     statics: Vec<[f32; 2]>,
 }
 
-/// The return of beam `i` of `scan` in the odometry frame, for a scan taken at `pose` whose
-/// heading has the sine and cosine `heading`.
 /// The progress term of a replacement's cost: how much farther from the target a command
 /// leaves the robot than the controller's own, after the progress time.
 struct Progress {
@@ -586,6 +584,8 @@ impl Progress {
     }
 }
 
+/// The return of beam `i` of `scan` in the odometry frame, for a scan taken at `pose` whose
+/// heading has the sine and cosine `heading`.
 fn return_point(scan: &LaserScan, i: usize, pose: [f32; 3], (s, c): (f32, f32)) -> [f32; 2] {
     let r = scan.ranges[i];
     let a = scan.angle(i);
@@ -906,43 +906,17 @@ mod tests {
     #[test]
     fn settings_outside_their_bounds_are_named() {
         let config = EnvConfig::default();
-        for (bad, field) in [
-            (
-                ShieldConfig {
-                    horizon_s: 0.0,
-                    ..Default::default()
-                },
-                "horizon_s",
-            ),
-            (
-                ShieldConfig {
-                    margin_m: f32::NAN,
-                    ..Default::default()
-                },
-                "margin_m",
-            ),
-            (
-                ShieldConfig {
-                    moving_above_mps: 4.0,
-                    ..Default::default()
-                },
-                "moving_above_mps",
-            ),
-            (
-                ShieldConfig {
-                    progress_weight: -1.0,
-                    ..Default::default()
-                },
-                "progress_weight",
-            ),
-            (
-                ShieldConfig {
-                    progress_s: f32::INFINITY,
-                    ..Default::default()
-                },
-                "progress_s",
-            ),
-        ] {
+        type Edit = fn(&mut ShieldConfig);
+        let edits: [(Edit, &str); 5] = [
+            (|c| c.horizon_s = 0.0, "horizon_s"),
+            (|c| c.margin_m = f32::NAN, "margin_m"),
+            (|c| c.moving_above_mps = 4.0, "moving_above_mps"),
+            (|c| c.progress_weight = -1.0, "progress_weight"),
+            (|c| c.progress_s = f32::INFINITY, "progress_s"),
+        ];
+        for (edit, field) in edits {
+            let mut bad = ShieldConfig::default();
+            edit(&mut bad);
             let err = Shield::for_robot(bad, &config, 0.0).unwrap_err();
             assert_eq!(err.field, field);
             assert!(err.to_string().contains(field));

@@ -14,7 +14,9 @@ use std::sync::Arc;
 use serde::{Deserialize, Deserializer, Serialize};
 
 use crate::grid::OccupancyGrid;
-use crate::planner::{CoarsePlanner, MAX_ENTRY_COST, PlannerConfig, PlannerError, path_length};
+use crate::planner::{
+    CoarsePlanner, MAX_ENTRY_COST, PlannerConfig, PlannerError, path_length, point_from_robot,
+};
 use crate::route::{LookaheadError, PlannedRoute, RouteFollower};
 use crate::scan::LaserScan;
 use crate::unseen_prior::{FeatureGrid, UnseenPrior, UnseenPriorError};
@@ -514,11 +516,7 @@ impl Explorer {
         scan: &LaserScan,
         pose: [f32; 3],
     ) -> Result<(f32, f32), ExplorerError> {
-        let heading = pose[2] + goal.1;
-        let goal_world = [
-            pose[0] + goal.0 * heading.cos(),
-            pose[1] + goal.0 * heading.sin(),
-        ];
+        let goal_world = point_from_robot(pose, goal);
         let robot = [pose[0], pose[1]];
         let map = match &mut self.map {
             Some(map) => map,

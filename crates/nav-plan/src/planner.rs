@@ -941,6 +941,15 @@ pub fn disc_clear(grid: &OccupancyGrid, centre: [f32; 2], radius: f32) -> bool {
     true
 }
 
+/// The point `distance` metres away at `angle` radians from the heading of a robot at `pose`
+/// (x, y, heading), in `pose`'s frame: a goal or steering point of the robot frame put in
+/// the world or odometry frame.
+#[inline]
+pub fn point_from_robot(pose: [f32; 3], (distance, angle): (f32, f32)) -> [f32; 2] {
+    let (sin, cos) = (pose[2] + angle).sin_cos();
+    [pose[0] + distance * cos, pose[1] + distance * sin]
+}
+
 /// Euclidean distance between two points.
 #[inline]
 pub fn dist(a: [f32; 2], b: [f32; 2]) -> f32 {
