@@ -5,8 +5,9 @@ copies the files into the wheel and the package finds them with `importlib.resou
 (scenario files name their maps relative to themselves, training configs their low levels:
 the mirrored layout keeps those paths valid).
 
-Shipped: every file of `configs/` and `maps/`, and the policies with their model cards at the
-top of `models/` and of the deployable sets under it (`SETS`), without their seed folders.
+Shipped: every file of `configs/` and `maps/`, the policies with their model cards at the
+top of `models/` and of the deployable sets under it (`SETS`), without their seed folders, and
+the other model files that shipped configs name (`MODEL_FILES`).
 
 Usage: scripts/package-data.py [--check]    (stdlib only)
 Without flags it writes the links anew; `--check` exits 1, naming the differences, when the
@@ -21,6 +22,8 @@ ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "python" / "ec_hrl_nav" / "data"
 SETS = ("buildings", "route", "memory", "crowds")
 """The model sets shipped beside the top of `models/`."""
+MODEL_FILES = ("models/walker-motion/model.json",)
+"""Other model files that shipped configs name."""
 
 
 def shipped():
@@ -31,6 +34,7 @@ def shipped():
     for folder in ("models", *(f"models/{s}" for s in SETS)):
         for pattern in ("*.policy", "*.card.json"):
             files += (ROOT / folder).glob(pattern)
+    files += [ROOT / f for f in MODEL_FILES]
     return sorted(p.relative_to(ROOT).as_posix() for p in files)
 
 

@@ -26,3 +26,4 @@ pub mod stats;
 pub mod suite;
 pub mod table;
 pub mod tracks;
+pub mod walker_motion;

@@ -12,8 +12,11 @@ use nav_sim::lidar::{Disc, LaserScan};
 use nav_sim::robot::unicycle_step;
 use serde::{Deserialize, Serialize};
 
+use std::sync::Arc;
+
 use crate::runner::PedestrianTruth;
-use crate::tracks::{Tracker, distance};
+use crate::tracks::{Tracker, distance, return_point};
+use crate::walker_motion::{WalkerModel, along_prediction, wall_points};
 
 /// Settings of the filter.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -167,6 +170,8 @@ pub struct Shield {
     grid: Vec<[f32; 2]>,
     /// Steps of a rollout.
     steps: usize,
+    /// The learned prediction of the tracks' walks (`None`: constant velocity).
+    walker_model: Option<Arc<WalkerModel>>,
 }
 
 /// What the filter keeps through a run.
@@ -203,20 +208,6 @@ impl ShieldState {
         self.truth = Some(truth);
     }
 
-    /// The beams of the newest scan (of `beams` beams) in the blobs of moving tracks.
-    fn tracked_mover_beams(&self, beams: usize) -> Vec<usize> {
-        self.tracker
-            .blobs()
-            .iter()
-            .filter(|(_, track)| self.movers.contains(track))
-            .flat_map(move |(blob, _)| {
-                let (first, last) = blob.beams;
-                let count = (last + beams - first) % beams + 1;
-                (0..count).map(move |k| (first + k) % beams)
-            })
-            .collect()
-    }
-
     /// Steps of the run whose command the filter replaced.
     pub fn replaced(&self) -> u32 {
         self.replaced
@@ -248,7 +239,18 @@ impl Shield {
             dt: robot.dt,
             grid,
             steps: (config.horizon_s / robot.dt).ceil() as usize,
+            walker_model: None,
         })
+    }
+
+    /// The same filter predicting the walks of the scan's tracks with `model` instead of
+    /// at constant velocity (the simulator's pedestrians, where they stand in for the
+    /// tracks, keep their own prediction).
+    pub fn with_walker_model(self, model: Arc<WalkerModel>) -> Self {
+        Self {
+            walker_model: Some(model),
+            ..self
+        }
     }
 
     /// Takes in `scan`, taken at `pose` (odometry frame): once per step, before
@@ -272,7 +274,7 @@ impl Shield {
         state.movers = (0..state.tracker.tracks().len())
             .filter(|&t| state.tracker.tracks()[t].is_moving(above))
             .collect();
-        state.mover_beams = state.tracked_mover_beams(scan.ranges.len());
+        state.mover_beams = state.tracker.beams_of(&state.movers, scan.ranges.len());
     }
 
     /// With the simulator's pedestrians as movers: how many steps ahead the filter wants to
@@ -286,9 +288,18 @@ impl Shield {
     }
 
     /// The movers' discs after each step of a rollout (index `k` after `k + 1` steps): the
-    /// tracks' and the true velocities held constant, or the simulator's forecast; empty
-    /// when nothing moves.
-    fn movers_ahead(&self, state: &ShieldState) -> Vec<Vec<Disc>> {
+    /// tracks' walks (at constant velocity, or as the walker model predicts from `scan`,
+    /// taken at `pose`), the true velocities held constant, or the simulator's forecast;
+    /// empty when nothing moves.
+    fn movers_ahead(
+        &self,
+        state: &ShieldState,
+        scan: &LaserScan,
+        pose: [f32; 3],
+    ) -> Vec<Vec<Disc>> {
+        if let (MoverSource::Scan, Some(model)) = (self.config.movers, &self.walker_model) {
+            return self.predicted_ahead(state, model, scan, pose);
+        }
         // Each mover as last seen: position, velocity, radius and the seconds since.
         let walkers: Vec<([f32; 2], [f32; 2], f32, f32)> = match self.config.movers {
             MoverSource::Scan => {
@@ -328,6 +339,47 @@ impl Shield {
                     .map(|&(p, v, radius, since)| Disc {
                         center: [p[0] + v[0] * (t + since), p[1] + v[1] * (t + since)],
                         radius,
+                    })
+                    .collect()
+            })
+            .collect()
+    }
+
+    /// The discs of the moving tracks along the walks `model` predicts for them.
+    fn predicted_ahead(
+        &self,
+        state: &ShieldState,
+        model: &WalkerModel,
+        scan: &LaserScan,
+        pose: [f32; 3],
+    ) -> Vec<Vec<Disc>> {
+        if state.movers.is_empty() {
+            return Vec::new();
+        }
+        let tracks = state.tracker.tracks();
+        let walls = wall_points(scan, pose, &state.mover_beams);
+        // Each mover: its position, the predicted points, its radius and the seconds since
+        // it was seen.
+        let walks: Vec<_> = state
+            .movers
+            .iter()
+            .map(|&t| {
+                let track = &tracks[t];
+                let points = model.predict(tracks, t, &walls);
+                (track, points, track.missed as f32 * self.dt)
+            })
+            .collect();
+        (0..self.steps)
+            .map(|k| {
+                let t = (k + 1) as f32 * self.dt;
+                walks
+                    .iter()
+                    .map(|&(track, points, since)| Disc {
+                        center: match &points {
+                            Some(points) => along_prediction(track.position, points, t + since),
+                            None => track.position_after(t + since),
+                        },
+                        radius: track.radius,
                     })
                     .collect()
             })
@@ -379,7 +431,7 @@ impl Shield {
         proposed: [f32; 2],
         target: [f32; 2],
     ) -> [f32; 2] {
-        let movers = self.movers_ahead(state);
+        let movers = self.movers_ahead(state, scan, pose);
         if movers.iter().all(Vec::is_empty) {
             return proposed;
         }
@@ -584,15 +636,6 @@ impl Progress {
     }
 }
 
-/// The return of beam `i` of `scan` in the odometry frame, for a scan taken at `pose` whose
-/// heading has the sine and cosine `heading`.
-fn return_point(scan: &LaserScan, i: usize, pose: [f32; 3], (s, c): (f32, f32)) -> [f32; 2] {
-    let r = scan.ranges[i];
-    let a = scan.angle(i);
-    let (x, y) = (r * a.cos(), r * a.sin());
-    [pose[0] + c * x - s * y, pose[1] + s * x + c * y]
-}
-
 /// The beams of `scan`, taken at `pose`, whose returns lie on one of `discs` (odometry
 /// frame) within the noise of the ranges, each with the index of the first such disc.
 fn beams_on_discs(scan: &LaserScan, pose: [f32; 3], discs: &[Disc]) -> Vec<(usize, usize)> {
@@ -708,6 +751,30 @@ mod tests {
         let got = replaced.expect("the filter steps in before the walker arrives");
         assert!(got[0] < 0.5, "{got:?}");
         assert_eq!(state.replaced(), 1);
+    }
+
+    #[test]
+    fn a_walker_model_that_sees_a_walker_turn_into_the_robots_way_makes_the_filter_step_in() {
+        // A walker 1.6 m to the left of the robot's line, coming head-on at 1 m/s: at
+        // constant velocity it passes clear; a model that has it swerve 1.2 m to its left
+        // (toward the line) has it meet the robot.
+        let pose = [0.0, 0.0, 0.0];
+        let swerving = Arc::new(crate::walker_motion::constant_model(0.0, 1.2));
+        let commands = |shield: &Shield| {
+            let mut state = ShieldState::default();
+            (0..4)
+                .map(|step| {
+                    let scan = scan_of_disc(pose, [3.0 - 0.2 * step as f32, 1.6]);
+                    filter_step(shield, &mut state, &scan, pose, [0.5, 0.0])
+                })
+                .collect::<Vec<_>>()
+        };
+        assert!(commands(&shield(0.0)).iter().all(|c| *c == [0.5, 0.0]));
+        let with_model = commands(&shield(0.0).with_walker_model(swerving));
+        assert!(
+            with_model.iter().any(|c| *c != [0.5, 0.0]),
+            "{with_model:?}"
+        );
     }
 
     #[test]
@@ -877,7 +944,7 @@ mod tests {
             shield.observe(&mut state, &scan, pose);
             let got = shield.command(&mut state, &scan, pose, [0.5, 0.0], target);
             let world = World {
-                movers: shield.movers_ahead(&state),
+                movers: shield.movers_ahead(&state, &scan, pose),
                 statics: shield.static_points(&state, &scan, pose),
             };
             let never = shield.steps + 1;

@@ -222,12 +222,30 @@ impl Suite {
 
     /// Checks and draws the suite written in `text`, read from `file` (named in errors).
     pub fn from_toml(text: &str, file: &Path, config: &EnvConfig) -> Result<Self, SuiteError> {
+        Self::draw(text, file, config, false)
+    }
+
+    /// The suite written in `text` with every layout drawn from the `training` set instead
+    /// (the same families, difficulties, seed indices and crowd): for fitting models
+    /// offline on buildings like the suite's without reading a held-out one; never for an
+    /// evaluation.
+    pub fn training_twin(text: &str, file: &Path, config: &EnvConfig) -> Result<Self, SuiteError> {
+        Self::draw(text, file, config, true)
+    }
+
+    /// [`Self::from_toml`], or [`Self::training_twin`] when `training` holds.
+    fn draw(
+        text: &str,
+        file: &Path,
+        config: &EnvConfig,
+        training: bool,
+    ) -> Result<Self, SuiteError> {
         let err = |entry: Option<usize>, problem: String| SuiteError {
             file: file.to_path_buf(),
             entry,
             problem,
         };
-        let spec: SuiteFile =
+        let mut spec: SuiteFile =
             toml::from_str(text).map_err(|e| err(None, e.to_string().trim().to_string()))?;
         if spec.name.trim().is_empty() {
             return Err(err(None, "field `name` is empty".into()));
@@ -238,6 +256,9 @@ impl Suite {
                 "field `set` is `training`: a suite must draw held-out layouts (`validation` or `test`)"
                     .into(),
             ));
+        }
+        if training {
+            spec.set = LayoutSet::Training;
         }
         let positive = [
             ("goal_radius", spec.goal_radius, MAX_GOAL_RADIUS_M),

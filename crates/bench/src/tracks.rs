@@ -26,6 +26,8 @@ const SMOOTHING: f32 = 0.5;
 const MAX_MISSED: u32 = 5;
 /// Scans a track must have been seen in before its velocity counts.
 const MIN_AGE: u32 = 2;
+/// Earlier positions a track keeps ([`Track::trail`]).
+pub const TRAIL: usize = 5;
 
 /// A blob of one scan: a disc in the odometry frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -51,6 +53,9 @@ pub struct Track {
     pub age: u32,
     /// Scans in a row it has not been seen in.
     pub missed: u32,
+    /// Where it was seen before [`Self::position`], newest first, one entry per scan it was
+    /// seen in (a new track's are all its first position).
+    pub trail: [[f32; 2]; TRAIL],
 }
 
 impl Track {
@@ -93,6 +98,20 @@ impl Tracker {
         &self.blobs
     }
 
+    /// The beams of the newest scan (of `beams` beams) in the blobs of the tracks `of`
+    /// (indices of [`Self::tracks`]).
+    pub fn beams_of(&self, of: &[usize], beams: usize) -> Vec<usize> {
+        self.blobs
+            .iter()
+            .filter(|(_, track)| of.contains(track))
+            .flat_map(move |(blob, _)| {
+                let (first, last) = blob.beams;
+                let count = (last + beams - first) % beams + 1;
+                (0..count).map(move |k| (first + k) % beams)
+            })
+            .collect()
+    }
+
     /// Takes in the scan taken at `pose` (odometry frame), `dt` seconds after the previous.
     pub fn update(&mut self, scan: &LaserScan, pose: [f32; 3], dt: f32) {
         let found = blobs(scan, pose);
@@ -130,6 +149,8 @@ impl Tracker {
                     track.velocity[1] + SMOOTHING * (measured[1] - track.velocity[1]),
                 ]
             };
+            track.trail.rotate_right(1);
+            track.trail[0] = track.position;
             track.position = found[b].centre;
             track.radius = found[b].radius;
             track.age += 1;
@@ -161,6 +182,7 @@ impl Tracker {
                         radius: blob.radius,
                         age: 1,
                         missed: 0,
+                        trail: [blob.centre; TRAIL],
                     });
                     self.tracks.len() - 1
                 }
@@ -168,6 +190,15 @@ impl Tracker {
             self.blobs.push((blob, index));
         }
     }
+}
+
+/// The return of beam `i` of `scan` in the odometry frame, for a scan taken at `pose` whose
+/// heading has the sine and cosine `heading`.
+pub fn return_point(scan: &LaserScan, i: usize, pose: [f32; 3], (s, c): (f32, f32)) -> [f32; 2] {
+    let r = scan.ranges[i];
+    let a = scan.angle(i);
+    let (x, y) = (r * a.cos(), r * a.sin());
+    [pose[0] + c * x - s * y, pose[1] + s * x + c * y]
 }
 
 /// The blobs of the scan taken at `pose`.

@@ -7,7 +7,7 @@
 //! driver, add its variant and its row; [`Driver::factory`] says how its policy is loaded.
 
 use std::path::{Path, PathBuf};
-use std::sync::LazyLock;
+use std::sync::{Arc, LazyLock};
 
 use bench::dwa::{DwaConfig, DwaConfigError};
 use bench::dwa_controller::DwaFactory;
@@ -15,6 +15,7 @@ use bench::learned::{LearnedDriver, LearnedFactory, RotationShim, RotationShimEr
 use bench::recovery::StuckRecovery;
 use bench::runner::ControllerFactory;
 use bench::shield::{Shield, ShieldConfig, ShieldConfigError};
+use bench::walker_motion::WalkerModel;
 use clap::ValueEnum;
 use clap::builder::PossibleValue;
 use hrl::config::Stage;
@@ -530,7 +531,13 @@ impl Method {
         };
         let shield = options
             .shield
-            .map(|config| Shield::for_robot(config, &EnvConfig::default(), card.robot.v_min))
+            .map(|config| {
+                let shield = Shield::for_robot(config, &EnvConfig::default(), card.robot.v_min)?;
+                Ok(match &options.walker_model {
+                    Some(model) => shield.with_walker_model(Arc::clone(model)),
+                    None => shield,
+                })
+            })
             .transpose()
             .map_err(|cause| MethodError::Shield {
                 method: label.clone(),
@@ -599,7 +606,7 @@ impl Default for TurnInPlace {
 
 /// How the methods are set up: how those that follow routes follow them, the skill weights
 /// of the low level alone, and whether the learned ones recover when stuck.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct MethodOptions {
     /// Metres ahead on the route to steer for, in place of each driver's default.
     pub lookahead_m: Option<f32>,
@@ -616,6 +623,9 @@ pub struct MethodOptions {
     /// How the learned methods' commands are checked against where the movers of the scan
     /// are going (`None`: they are not).
     pub shield: Option<ShieldConfig>,
+    /// The safety filter's learned prediction of the walks of the scan's tracks (`None`:
+    /// constant velocity).
+    pub walker_model: Option<Arc<WalkerModel>>,
 }
 
 impl Default for MethodOptions {
@@ -627,6 +637,7 @@ impl Default for MethodOptions {
             low_level_weights: SkillWeights(FIXED_WEIGHTS),
             recovery: None,
             shield: None,
+            walker_model: None,
         }
     }
 }

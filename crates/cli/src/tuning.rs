@@ -4,10 +4,12 @@
 //! config file (`nav-eval --config eval.toml`) and from the flags that override it, and
 //! checked against the methods chosen: a setting that no chosen method uses is an error.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use bench::recovery::StuckRecovery;
 use bench::shield::ShieldConfig;
+use bench::walker_motion::WalkerModel;
 use hrl::weights::SkillWeights;
 use nav_plan::explored::ExplorerConfig;
 use nav_sim::config::EnvConfig;
@@ -37,12 +39,17 @@ pub struct EvalConfigFile {
 }
 
 /// `[shield]` of the evaluation config.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ShieldTable {
     /// `false`: no filter.
     #[serde(default = "yes")]
     pub enabled: bool,
+    /// A model file of the learned walker prediction (`bench::walker_motion`), relative to
+    /// the config file: the tracks' walks are predicted with it instead of at constant
+    /// velocity.
+    #[serde(default)]
+    pub walker_model: Option<PathBuf>,
     /// Its settings.
     #[serde(flatten)]
     pub settings: ShieldConfig,
@@ -222,13 +229,18 @@ impl Tuning {
                 path: shown.clone(),
                 message: e.to_string().trim_end().to_string(),
             })?;
-            tuning.apply_file(&parsed, &shown)?;
+            tuning.apply_file(&parsed, &shown, path.parent().unwrap_or(Path::new("")))?;
         }
         tuning.apply_flags(flags)?;
         Ok(tuning)
     }
 
-    fn apply_file(&mut self, file: &EvalConfigFile, path: &str) -> Result<(), TuningError> {
+    fn apply_file(
+        &mut self,
+        file: &EvalConfigFile,
+        path: &str,
+        folder: &Path,
+    ) -> Result<(), TuningError> {
         let origin = |table: &str| format!("[{table}] in {path}");
         let value = |key: &str, problem: String| TuningError::Value {
             origin: format!("{path}: `{key}`"),
@@ -268,12 +280,19 @@ impl Tuning {
                 SkillWeights::checked(&low.weights).map_err(|p| value("low_level.weights", p))?;
             self.given.push((Setting::LowLevel, origin("low_level")));
         }
-        if let Some(shield) = file.shield {
+        if let Some(shield) = &file.shield {
             shield
                 .settings
                 .validate()
                 .map_err(|e| value("shield", e.to_string()))?;
             self.options.shield = shield.enabled.then_some(shield.settings);
+            self.options.walker_model = match &shield.walker_model {
+                Some(model) if shield.enabled => Some(Arc::new(
+                    WalkerModel::load(&folder.join(model))
+                        .map_err(|e| value("shield.walker_model", e.to_string()))?,
+                )),
+                _ => None,
+            };
             self.given.push((Setting::Shield, origin("shield")));
         }
         Ok(())
@@ -529,6 +548,41 @@ mod tests {
     }
 
     #[test]
+    fn a_walker_model_is_read_from_beside_the_config_and_a_missing_one_is_named() {
+        use bench::walker_motion::{FEATURE_NAMES, HORIZONS_S, OUTPUTS};
+        let model = format!(
+            r#"{{"features": {FEATURE_NAMES:?}, "horizons_s": {HORIZONS_S:?}, "outputs": [{}]}}"#,
+            [r#"{"baseline": 0.0, "trees": []}"#; OUTPUTS].join(", ")
+        );
+        let model_file = format!("walker-model-{}.json", std::process::id());
+        std::fs::write(std::env::temp_dir().join(&model_file), model).unwrap();
+        let path = write(
+            "walker-model",
+            &format!("[shield]\nhorizon_s = 7.0\nwalker_model = \"{model_file}\"\n"),
+        );
+        let tuning = Tuning::resolve(Some(&path), &TuningFlags::default()).unwrap();
+        assert!(tuning.options.walker_model.is_some());
+        assert_eq!(tuning.options.shield.unwrap().horizon_s, 7.0);
+        std::fs::remove_file(std::env::temp_dir().join(&model_file)).unwrap();
+        let err = Tuning::resolve(Some(&path), &TuningFlags::default())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("shield.walker_model") && err.contains(&model_file),
+            "{err}"
+        );
+        // A filter that is off reads no model.
+        let off = write(
+            "walker-model-off",
+            "[shield]\nenabled = false\nwalker_model = \"no-such-model.json\"\n",
+        );
+        let tuning = Tuning::resolve(Some(&off), &TuningFlags::default()).unwrap();
+        assert!(tuning.options.walker_model.is_none() && tuning.options.shield.is_none());
+        std::fs::remove_file(path).unwrap();
+        std::fs::remove_file(off).unwrap();
+    }
+
+    #[test]
     fn flag_values_out_of_bounds_name_the_flag() {
         let cases = [
             (
@@ -588,6 +642,9 @@ mod tests {
         let prior = folder.join("memory-unseen-prior.toml");
         let tuning = Tuning::resolve(Some(&prior), &TuningFlags::default()).unwrap();
         assert!(tuning.options.memory.unseen_prior.is_some());
+        let walker = folder.join("crowd-shield-walker-model.toml");
+        let tuning = Tuning::resolve(Some(&walker), &TuningFlags::default()).unwrap();
+        assert!(tuning.options.walker_model.is_some());
     }
 
     #[test]
