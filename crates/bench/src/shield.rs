@@ -1,18 +1,19 @@
 //! A safety filter between a controller and the robot for crowds that do not step aside:
 //! each command is rolled out at constant speeds over a short horizon against where the
-//! moving things of the scan ([`crate::tracks`]) are going at their velocities. A command
+//! moving things of the scan ([`crate::tracks`]) are going at their velocities (or along
+//! the walks a learned model predicts for them, [`crate::walker_motion`]). A command
 //! that keeps the robot's footprint clear of them by the margin is sent as it is; otherwise
 //! the filter sends, among a grid of commands, the one that keeps clear longest (of the
 //! movers and of every other return of the scan), the nearest to the controller's command
 //! among those. The controller keeps driving wherever no mover comes its way.
+
+use std::sync::Arc;
 
 use nav_sim::config::EnvConfig;
 use nav_sim::footprint::Footprint;
 use nav_sim::lidar::{Disc, LaserScan};
 use nav_sim::robot::unicycle_step;
 use serde::{Deserialize, Serialize};
-
-use std::sync::Arc;
 
 use crate::runner::PedestrianTruth;
 use crate::tracks::{Tracker, distance, return_point};
@@ -358,8 +359,8 @@ impl Shield {
         }
         let tracks = state.tracker.tracks();
         let walls = wall_points(scan, pose, &state.mover_beams);
-        // Each mover: its position, the predicted points, its radius and the seconds since
-        // it was seen.
+        // Each mover: its track, the points predicted for it (`None`: it stands) and the
+        // seconds since it was seen.
         let walks: Vec<_> = state
             .movers
             .iter()
