@@ -65,6 +65,9 @@ pub const FEATURE_NAMES: [&str; FEATURES] = [
     "n3_v_across",
 ];
 
+/// The largest model file read (bytes): checked before anything is read.
+pub const MAX_MODEL_BYTES: u64 = 64 << 20;
+
 /// Tracks slower than this have no heading to predict along (m/s).
 const MIN_SPEED_MPS: f32 = 1e-3;
 
@@ -305,12 +308,26 @@ pub struct WalkerModel {
 }
 
 impl WalkerModel {
-    /// Loads and checks a model file.
+    /// Loads and checks a model file of at most [`MAX_MODEL_BYTES`].
     pub fn load(file: &Path) -> Result<Self, WalkerModelError> {
-        let text = std::fs::read_to_string(file).map_err(|source| WalkerModelError::Read {
+        Self::load_at_most(file, MAX_MODEL_BYTES)
+    }
+
+    /// [`Self::load`] with a bound of `max_bytes`, checked before the file is read.
+    fn load_at_most(file: &Path, max_bytes: u64) -> Result<Self, WalkerModelError> {
+        let read = |source| WalkerModelError::Read {
             file: file.to_path_buf(),
             source,
-        })?;
+        };
+        let bytes = std::fs::metadata(file).map_err(read)?.len();
+        if bytes > max_bytes {
+            return Err(WalkerModelError::Field {
+                file: file.to_path_buf(),
+                field: "(the file)".into(),
+                problem: format!("{bytes} bytes, above the bound of {max_bytes}"),
+            });
+        }
+        let text = std::fs::read_to_string(file).map_err(read)?;
         Self::from_json(&text, file)
     }
 

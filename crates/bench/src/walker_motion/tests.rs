@@ -152,4 +152,13 @@ fn unusable_model_files_name_the_field() {
         missing.to_string().contains("no/such/walker.json"),
         "{missing}"
     );
+    // A file above the bound is refused before it is read.
+    let path = std::env::temp_dir().join(format!("walker-{}.json", std::process::id()));
+    std::fs::write(&path, &good).unwrap();
+    assert!(WalkerModel::load(&path).is_ok());
+    let big = WalkerModel::load_at_most(&path, good.len() as u64 - 1)
+        .unwrap_err()
+        .to_string();
+    assert!(big.contains("above the bound"), "{big}");
+    std::fs::remove_file(path).unwrap();
 }
