@@ -16,7 +16,7 @@ use nav_sim::robot::unicycle_step;
 use serde::{Deserialize, Serialize};
 
 use crate::runner::PedestrianTruth;
-use crate::tracks::{Tracker, distance, return_point};
+use crate::tracks::{Tracker, distance, return_point, returns_without};
 use crate::walker_motion::{WalkerModel, along_prediction, wall_points};
 
 /// Settings of the filter.
@@ -495,18 +495,7 @@ impl Shield {
         let reach = self.footprint.bounding_radius()
             + top_speed * self.steps as f32 * self.dt
             + REACH_SLACK_M;
-        let n = scan.ranges.len();
-        let mut skip = vec![false; n];
-        for &beam in &state.mover_beams {
-            if let Some(s) = skip.get_mut(beam) {
-                *s = true;
-            }
-        }
-        let heading = pose[2].sin_cos();
-        (0..n)
-            .filter(|&i| !skip[i] && scan.ranges[i].is_finite() && scan.ranges[i] < reach)
-            .map(|i| return_point(scan, i, pose, heading))
-            .collect()
+        returns_without(scan, pose, &state.mover_beams, reach)
     }
 
     /// How long the rollout of `command` from `pose` stays clear: steps before the footprint touches a mover or comes within

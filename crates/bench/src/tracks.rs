@@ -201,6 +201,27 @@ pub fn return_point(scan: &LaserScan, i: usize, pose: [f32; 3], (s, c): (f32, f3
     [pose[0] + c * x - s * y, pose[1] + s * x + c * y]
 }
 
+/// The returns of `scan` (taken at `pose`) nearer than `below_m`, in the odometry frame,
+/// leaving out the beams `skipped`.
+pub fn returns_without(
+    scan: &LaserScan,
+    pose: [f32; 3],
+    skipped: &[usize],
+    below_m: f32,
+) -> Vec<[f32; 2]> {
+    let mut skip = vec![false; scan.ranges.len()];
+    for &beam in skipped {
+        if let Some(s) = skip.get_mut(beam) {
+            *s = true;
+        }
+    }
+    let heading = pose[2].sin_cos();
+    (0..scan.ranges.len())
+        .filter(|&i| !skip[i] && scan.ranges[i].is_finite() && scan.ranges[i] < below_m)
+        .map(|i| return_point(scan, i, pose, heading))
+        .collect()
+}
+
 /// The blobs of the scan taken at `pose`.
 pub fn blobs(scan: &LaserScan, pose: [f32; 3]) -> Vec<Blob> {
     let n = scan.ranges.len();

@@ -14,7 +14,7 @@ use serde::Deserialize;
 
 use nav_sim::lidar::LaserScan;
 
-use crate::tracks::{TRAIL, Track, return_point};
+use crate::tracks::{TRAIL, Track, returns_without};
 
 /// Seconds ahead of the outputs.
 pub const HORIZONS_S: [f32; 5] = [1.0, 2.0, 3.0, 5.0, 7.0];
@@ -163,17 +163,7 @@ pub fn features(tracks: &[Track], walker: usize, walls: &[[f32; 2]]) -> Option<[
 /// The returns of `scan` (taken at `pose`) in the odometry frame, leaving out the beams
 /// `movers`: the walls the features see.
 pub fn wall_points(scan: &LaserScan, pose: [f32; 3], movers: &[usize]) -> Vec<[f32; 2]> {
-    let mut skip = vec![false; scan.ranges.len()];
-    for &beam in movers {
-        if let Some(s) = skip.get_mut(beam) {
-            *s = true;
-        }
-    }
-    let heading = pose[2].sin_cos();
-    (0..scan.ranges.len())
-        .filter(|&i| !skip[i] && scan.ranges[i].is_finite() && scan.ranges[i] < scan.range_max)
-        .map(|i| return_point(scan, i, pose, heading))
-        .collect()
+    returns_without(scan, pose, movers, scan.range_max)
 }
 
 /// One regression tree: node 0 is the root; a node with `feature` below 0 is a leaf.
