@@ -7,14 +7,17 @@
 //! goal is more than 1.25 times the memory's plus 2 m, or there is none (a false shortcut of
 //! the free-space assumption), else 0. CSV on stdout.
 //!
-//! `cargo run --release -p bench --example unseen_prior_data -- [SUITE] [MEMORY_CONFIG] [LAYOUTS_PER_SUITE_LAYOUT] [SAMPLE]`
+//! `cargo run --release -p bench --example unseen_prior_data -- [SUITE] [MEMORY_CONFIG] [LAYOUTS_PER_SUITE_LAYOUT] [SAMPLE] [WINDOW_HALF]`
 //!
 //! The suite (default `configs/suites/validation-wide.toml`) gives only the families and
 //! difficulties: each of its layouts stands for that many layouts of the same family and
 //! difficulty drawn from the `training` set (default 1), so no held-out building is read.
 //! The memory settings are the `[memory]` table of an evaluation config (default
 //! `configs/eval/memory-doors.toml`); SAMPLE is the share of reachable unseen cells kept
-//! (default 0.01).
+//! (default 0.01). After the label each row gives the memory's and the true way through the
+//! cell, the memory's shortest way, the cell's distances to the goal and the robot, and, where
+//! WINDOW_HALF is above 0, the memory round the cell (`FeatureGrid::window`, that many
+//! 0.5 m cells each side, turned toward the goal) as one digit per cell.
 
 use bench::suite::Suite;
 use nav_plan::explored::{Explorer, ExplorerConfig};
@@ -54,8 +57,19 @@ const LABEL_RATIO: f32 = 1.25;
 const LABEL_SLACK_M: f32 = 2.0;
 /// Steps the robot may stand blocked before its run ends.
 const BLOCKED_STEPS: usize = 30;
+/// The widest window a row may carry (feature cells each side of the cell).
+const MAX_WINDOW_HALF: usize = 32;
 /// Training-set indices start here, clear of the first indices a training run draws.
 const FIRST_INDEX: u64 = 100_000;
+
+/// Which cells are sampled and what their rows carry.
+#[derive(Clone, Copy)]
+struct Draw {
+    /// The share of the reachable unseen cells kept.
+    sample: f32,
+    /// Feature cells each side of the cell in its row's `window` (none where 0).
+    window_half: usize,
+}
 
 /// The part of an evaluation config that this reads.
 #[derive(Deserialize)]
@@ -78,6 +92,19 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     if !(sample > 0.0 && sample <= 1.0) {
         return Err(format!("argument 4 (SAMPLE) is {sample}: it must be in (0, 1]").into());
     }
+    let window_half: usize = arg(4, "0")
+        .parse()
+        .map_err(|e| format!("argument 5: {e}"))?;
+    if window_half > MAX_WINDOW_HALF {
+        return Err(format!(
+            "argument 5 (WINDOW_HALF) is {window_half}: it must be at most {MAX_WINDOW_HALF}"
+        )
+        .into());
+    }
+    let draw = Draw {
+        sample,
+        window_half,
+    };
     let text = std::fs::read_to_string(&config_file)
         .map_err(|e| format!("{}: {e}", config_file.display()))?;
     let memory = toml::from_str::<EvalConfig>(&text)
@@ -107,12 +134,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 .family
                 .generate(seed, &held_out.difficulty)
                 .map_err(|e| e.to_string())?;
-            Ok(rows_of(&layout, memory, sample, *index))
+            Ok(rows_of(&layout, memory, draw, *index))
         })
         .collect();
     let mut out = format!(
-        "layout,step,{},label,memory_m,true_m\n",
-        FEATURE_NAMES.join(",")
+        "layout,step,{},label,memory_m,true_m,shortest_m,goal_m,robot_m{}\n",
+        FEATURE_NAMES.join(","),
+        if window_half > 0 { ",window" } else { "" }
     );
     for block in blocks {
         match block {
@@ -126,7 +154,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
 }
 
 /// The rows of one run on `layout`.
-fn rows_of(layout: &Layout, memory: ExplorerConfig, sample: f32, index: u64) -> String {
+fn rows_of(layout: &Layout, memory: ExplorerConfig, draw: Draw, index: u64) -> String {
     let map = &layout.map;
     let caster = GridRayCaster::new(&map.grid);
     let dirs = beam_directions(BEAMS);
@@ -176,7 +204,7 @@ fn rows_of(layout: &Layout, memory: ExplorerConfig, sample: f32, index: u64) -> 
                 robot,
                 goal: map.goal,
             };
-            sample_cells(&mut out, &at, memory_map, &truth, &memory, sample, &mut rng);
+            sample_cells(&mut out, &at, memory_map, &truth, &memory, draw, &mut rng);
         }
         let heading = pose[2] + angle;
         let reach = ahead.min(STEP_M);
@@ -248,7 +276,7 @@ fn sample_cells(
     memory_map: &nav_plan::explored::ExploredMap,
     truth: &Truth,
     memory: &ExplorerConfig,
-    sample: f32,
+    draw: Draw,
     rng: &mut ChaCha8Rng,
 ) {
     let cell = memory.planner.cell;
@@ -273,7 +301,7 @@ fn sample_cells(
         let Some(hoped_m) = hoped_to.at(p).map(|to| from_m + to) else {
             continue;
         };
-        if hoped_m > NEAR_ROUTE * shortest || rng.random::<f32>() >= sample {
+        if hoped_m > NEAR_ROUTE * shortest || rng.random::<f32>() >= draw.sample {
             continue;
         }
         let Some(f) = features.at(p, at.robot, at.goal) else {
@@ -286,6 +314,22 @@ fn sample_cells(
             let _ = write!(out, ",{v}");
         }
         let true_text = true_m.map_or("inf".to_string(), |t| t.to_string());
-        let _ = writeln!(out, ",{},{hoped_m},{true_text}", u8::from(label));
+        let _ = write!(
+            out,
+            ",{},{hoped_m},{true_text},{shortest},{},{}",
+            u8::from(label),
+            dist(p, at.goal),
+            dist(p, at.robot),
+        );
+        if draw.window_half > 0 {
+            out.push(',');
+            out.extend(
+                features
+                    .window(p, at.goal, draw.window_half)
+                    .into_iter()
+                    .map(|c| char::from(b'0' + c)),
+            );
+        }
+        out.push('\n');
     }
 }

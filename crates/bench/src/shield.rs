@@ -9,7 +9,10 @@
 
 use std::sync::Arc;
 
+use hrl::train::CommandFilter;
+use nav_plan::planner::point_from_robot;
 use nav_sim::config::EnvConfig;
+use nav_sim::env::Observation;
 use nav_sim::footprint::Footprint;
 use nav_sim::lidar::{Disc, LaserScan};
 use nav_sim::robot::unicycle_step;
@@ -647,6 +650,69 @@ fn beams_on_discs(scan: &LaserScan, pose: [f32; 3], discs: &[Disc]) -> Vec<(usiz
         .collect()
 }
 
+/// The filter in a training run's loop (`nav-train` with `shield`): one state per world,
+/// each world's scan taken in at its odometry pose, the observation's goal (the route's
+/// point where training steers for one) as the target.
+#[derive(Debug, Clone)]
+pub struct ShieldedWorlds {
+    shield: Shield,
+    states: Vec<ShieldState>,
+}
+
+impl ShieldedWorlds {
+    /// `shield` for the worlds of a run; it must predict from the scan's tracks (the
+    /// simulator's pedestrians are not told to it in training).
+    pub fn new(shield: Shield) -> Result<Self, TruthInTraining> {
+        if shield.truth_steps_wanted().is_some() {
+            return Err(TruthInTraining);
+        }
+        Ok(Self {
+            shield,
+            states: Vec::new(),
+        })
+    }
+
+    /// Commands the filter replaced, over every world and episode.
+    pub fn replaced(&self) -> u64 {
+        self.states.iter().map(|s| u64::from(s.replaced())).sum()
+    }
+
+    /// World `world`'s state, made on first use.
+    fn state(states: &mut Vec<ShieldState>, world: usize) -> &mut ShieldState {
+        if world >= states.len() {
+            states.resize_with(world + 1, ShieldState::default);
+        }
+        &mut states[world]
+    }
+}
+
+/// A filter told the simulator's pedestrians (`movers` other than `"scan"`) cannot train: the
+/// training loop does not tell them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error(
+    "shield field `movers` must be \"scan\" in training: the simulator's pedestrians are not told to the filter there"
+)]
+pub struct TruthInTraining;
+
+impl CommandFilter for ShieldedWorlds {
+    fn begin_episode(&mut self, world: usize) {
+        // The count of replaced commands runs on over the episodes.
+        let state = Self::state(&mut self.states, world);
+        let replaced = state.replaced;
+        state.reset();
+        state.replaced = replaced;
+    }
+
+    fn filter(&mut self, world: usize, observation: &Observation, command: [f32; 2]) -> [f32; 2] {
+        let pose = observation.odometry;
+        let target = point_from_robot(pose, (observation.goal[0], observation.goal[1]));
+        let state = Self::state(&mut self.states, world);
+        self.shield.observe(state, &observation.scan, pose);
+        self.shield
+            .command(state, &observation.scan, pose, command, target)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -703,6 +769,44 @@ mod tests {
 
     fn shield(v_min: f32) -> Shield {
         Shield::for_robot(ShieldConfig::default(), &EnvConfig::default(), v_min).unwrap()
+    }
+
+    #[test]
+    fn each_world_of_a_training_run_has_its_own_tracks() {
+        let mut worlds = ShieldedWorlds::new(shield(0.0)).unwrap();
+        let seen = |scan: LaserScan| Observation {
+            scan,
+            velocity: [0.5, 0.0],
+            goal: [10.0, 0.0],
+            odometry: [0.0; 3],
+            history: Vec::new(),
+        };
+        let (mut first_replaced, mut open_replaced) = (None, false);
+        for step in 0..6 {
+            // World 1: a walker crossing from the right 1.2 m ahead; world 0: nothing.
+            let y = -3.0 + 1.2 * 0.2 * step as f32;
+            let crossing = seen(scan_of_disc([0.0; 3], [1.2, y]));
+            let open = seen(LaserScan::empty(512, 10.0));
+            open_replaced |= worlds.filter(0, &open, [0.5, 0.0]) != [0.5, 0.0];
+            let got = worlds.filter(1, &crossing, [0.5, 0.0]);
+            if got != [0.5, 0.0] && first_replaced.is_none() {
+                first_replaced = Some(step);
+            }
+        }
+        assert!(!open_replaced, "nothing moves in world 0");
+        assert!(first_replaced.is_some(), "the walker of world 1 is met");
+        assert!(worlds.replaced() >= 1);
+        // A new episode forgets the tracks, not the count.
+        let replaced = worlds.replaced();
+        worlds.begin_episode(1);
+        assert_eq!(worlds.replaced(), replaced);
+        let config = ShieldConfig {
+            movers: MoverSource::TrueFuture,
+            ..ShieldConfig::default()
+        };
+        let told = Shield::for_robot(config, &EnvConfig::default(), 0.0).unwrap();
+        let err = ShieldedWorlds::new(told).unwrap_err().to_string();
+        assert!(err.contains("movers"), "{err}");
     }
 
     #[test]

@@ -530,15 +530,7 @@ impl Method {
             _ => None,
         };
         let shield = options
-            .shield
-            .map(|config| {
-                let shield = Shield::for_robot(config, &EnvConfig::default(), card.robot.v_min)?;
-                Ok(match &options.walker_model {
-                    Some(model) => shield.with_walker_model(Arc::clone(model)),
-                    None => shield,
-                })
-            })
-            .transpose()
+            .shield_for(&EnvConfig::default(), card.robot.v_min)
             .map_err(|cause| MethodError::Shield {
                 method: label.clone(),
                 cause,
@@ -626,6 +618,26 @@ pub struct MethodOptions {
     /// The safety filter's learned prediction of the walks of the scan's tracks (`None`:
     /// constant velocity).
     pub walker_model: Option<Arc<WalkerModel>>,
+}
+
+impl MethodOptions {
+    /// The safety filter of these options for `robot` (backing up to `v_min`), with the
+    /// walker model where one is given; `None` without `shield`.
+    pub fn shield_for(
+        &self,
+        robot: &EnvConfig,
+        v_min: f32,
+    ) -> Result<Option<Shield>, ShieldConfigError> {
+        self.shield
+            .map(|config| {
+                let shield = Shield::for_robot(config, robot, v_min)?;
+                Ok(match &self.walker_model {
+                    Some(model) => shield.with_walker_model(Arc::clone(model)),
+                    None => shield,
+                })
+            })
+            .transpose()
+    }
 }
 
 impl Default for MethodOptions {

@@ -9,11 +9,12 @@ use anyhow::{Context, Result, bail};
 use bench::learned::RotationShim;
 use bench::protocol::Protocol;
 use bench::runner::EvalConfig;
+use bench::shield::{Shield, ShieldedWorlds};
 use bench::suite::{Suite, evaluate_suite, summarize_suite};
 use clap::Parser;
 use hrl::config::{Stage, TrainConfig, ValidationProtocol};
 use hrl::run::{MetricsRow, RunDir};
-use hrl::train::{Finish, RunClaim, ValidateFn, ValidationScore, train_claimed};
+use hrl::train::{CommandFilter, Finish, RunClaim, ValidateFn, ValidationScore, train_claimed};
 use hrl::weights::SkillWeights;
 use nav_plan::explored::ExplorerConfig;
 use nav_sim::config::EnvConfig;
@@ -21,6 +22,7 @@ use nav_sim::config::EnvConfig;
 use crate::eval::eval_config;
 use crate::methods::{Driver, FIXED_WEIGHTS, Guide, GuideSetup, Method, TurnInPlace, Wrappers};
 use crate::provenance::source_commit;
+use crate::tuning::{Tuning, TuningFlags};
 use indicatif::{ProgressBar, ProgressStyle};
 use sac::DeviceChoice;
 
@@ -123,7 +125,9 @@ pub fn run(args: TrainArgs) -> Result<Finish> {
         })
         .context("cannot install the Ctrl-C handler")?;
     }
-    let mut validator = SuiteValidator::for_config(&config)?;
+    let shield = training_shield(&config)?;
+    let mut validator = SuiteValidator::for_config(&config, shield.as_ref())?;
+    let mut filter = shield.map(ShieldedWorlds::new).transpose()?;
     // Claimed (locked, repaired, checked) before anything is said about the run.
     let claim = RunClaim::new(&run_dir, resume)?;
     let commit = source_commit();
@@ -157,9 +161,24 @@ pub fn run(args: TrainArgs) -> Result<Finish> {
         } else {
             None
         };
-        train_claimed(&config, claim, &commit, &stop, &mut on_row, validate)
+        let filter = filter.as_mut().map(|f| f as &mut dyn CommandFilter);
+        train_claimed(
+            &config,
+            claim,
+            &commit,
+            &stop,
+            &mut on_row,
+            validate,
+            filter,
+        )
     })??;
     display.finish();
+    if let Some(filter) = &filter {
+        eprintln!(
+            "safety filter: replaced {} commands in this invocation",
+            filter.replaced()
+        );
+    }
     plot_learning_curve(&run_dir)?;
     match finish {
         Finish::Completed => eprintln!(
@@ -174,19 +193,41 @@ pub fn run(args: TrainArgs) -> Result<Finish> {
     Ok(finish)
 }
 
+/// The safety filter of the config's `shield` (the `[shield]` table of that evaluation
+/// config) for the trained robot; `None` without `shield`.
+fn training_shield(config: &TrainConfig) -> Result<Option<Shield>> {
+    let Some(path) = &config.shield else {
+        return Ok(None);
+    };
+    let tuning = Tuning::resolve(Some(path), &TuningFlags::default())
+        .with_context(|| format!("the config's `shield` ({})", path.display()))?;
+    let shield = tuning
+        .options
+        .shield_for(&config.env, config.env.robot.v_min)
+        .with_context(|| format!("the `[shield]` table of {}", path.display()))?;
+    match shield {
+        Some(shield) => Ok(Some(shield)),
+        None => bail!(
+            "the config's `shield` ({}): the file has no `[shield]` table, or it is not enabled",
+            path.display()
+        ),
+    }
+}
+
 /// Scores a policy of the run on the config's validation suite: the mapless method of its
 /// stage (along the A* route, or with `validation.memory` along the scan memory's routes,
 /// with the run's lookahead, turning in place as `nav-eval` does by default only with
 /// `validation.turn_in_place`, when the run trains with a route goal), under
 /// `validation.protocol` (the paper's by default), `validation.runs` runs per layout on fixed
 /// episode seeds (the same episodes at every validation and in every run, so that scores
-/// compare).
+/// compare); with the run's safety filter, where it trains with one.
 struct SuiteValidator {
     suite: Suite,
     driver: Driver,
     low_level: PathBuf,
     lookahead_m: Option<f32>,
     shim: Option<RotationShim>,
+    shield: Option<Shield>,
     memory: Option<ExplorerConfig>,
     eval: EvalConfig,
 }
@@ -196,7 +237,7 @@ const VALIDATION_SEED: u64 = 0;
 
 impl SuiteValidator {
     /// The validator of `config`, if it validates.
-    fn for_config(config: &TrainConfig) -> Result<Option<Self>> {
+    fn for_config(config: &TrainConfig, shield: Option<&Shield>) -> Result<Option<Self>> {
         if config.validation.every == 0 {
             return Ok(None);
         }
@@ -224,6 +265,7 @@ impl SuiteValidator {
         Ok(Some(Self {
             suite,
             shim,
+            shield: shield.cloned(),
             memory: config.validation.memory,
             driver: Driver::of_stage(config.stage),
             low_level: config.high_level.low_level_policy.clone(),
@@ -258,6 +300,7 @@ impl SuiteValidator {
                 SkillWeights(FIXED_WEIGHTS),
                 Wrappers {
                     shim: self.shim,
+                    shield: self.shield.clone(),
                     ..Wrappers::default()
                 },
             )

@@ -334,6 +334,55 @@ fn validation_scores_the_policy_on_a_suite_and_keeps_the_best_one() {
 }
 
 #[test]
+fn the_safety_filter_in_the_loop_is_read_from_an_evaluation_config_and_checked() {
+    let dir = scratch("shield");
+    let smoke_text = std::fs::read_to_string(smoke()).unwrap();
+    let config = dir.join("shielded.toml");
+    let shield = root().join("configs/eval/crowd-shield.toml");
+    std::fs::write(
+        &config,
+        format!("shield = {:?}\n{smoke_text}", shield.display().to_string()),
+    )
+    .unwrap();
+    let out = dir.join("run");
+    let args = |config: &Path, out: &Path| {
+        vec![
+            "--config".to_string(),
+            config.display().to_string(),
+            "--out".to_string(),
+            out.display().to_string(),
+        ]
+    };
+    let o = nav_train().args(args(&config, &out)).output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("safety filter: replaced"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(out.join("low_level.policy").is_file());
+    // A filter with a bad value is named by file and key before any training.
+    std::fs::write(dir.join("bad.toml"), "[shield]\nhorizon_s = -1.0\n").unwrap();
+    std::fs::write(&config, format!("shield = \"bad.toml\"\n{smoke_text}")).unwrap();
+    let other = dir.join("other");
+    let o = nav_train().args(args(&config, &other)).output().unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        stderr(&o).contains("bad.toml") && stderr(&o).contains("horizon_s"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!other.exists());
+    // So is a file without a [shield] table.
+    std::fs::write(dir.join("bad.toml"), "[route]\nlookahead_m = 2.0\n").unwrap();
+    let o = nav_train().args(args(&config, &other)).output().unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("no `[shield]` table"), "{}", stderr(&o));
+    assert!(!other.exists());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
 fn a_second_training_into_a_running_folder_is_refused_naming_the_first() {
     let dir = scratch("locked");
     let out = dir.join("run");

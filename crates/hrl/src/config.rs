@@ -223,6 +223,12 @@ pub struct TrainConfig {
     /// Periodic validation of the policy being trained (off by default).
     #[serde(default)]
     pub validation: ValidationConfig,
+    /// An evaluation config (`nav-eval --config`) whose `[shield]` table filters every
+    /// command the robot gets, in training and in the validation runs: the safety filter in
+    /// the loop, part of the environment the trained level acts in (relative paths are taken
+    /// from the config file's folder). Left out: no filter, as the paper trains.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shield: Option<PathBuf>,
 }
 
 /// Periodic evaluation of the policy being trained on a benchmark suite of layouts it is
@@ -311,6 +317,11 @@ impl TrainConfig {
         }
         if config.validation.every > 0 && config.validation.suite.is_relative() {
             config.validation.suite = base.join(&config.validation.suite);
+        }
+        if let Some(shield) = &mut config.shield
+            && shield.is_relative()
+        {
+            *shield = base.join(&*shield);
         }
         config.validate().map_err(|e| HrlError::ConfigFile {
             file: path.to_path_buf(),

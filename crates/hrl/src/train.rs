@@ -8,6 +8,9 @@
 //! 2. the actions become robot commands: as they are for the low level and the flat
 //!    baselines (LONG, GRING, [`crate::baseline`]); for a high level,
 //!    they are skill weights handed, with each world's observation, to the frozen low level;
+//!    with a [`CommandFilter`] (`shield` of the config), each world's command then passes it,
+//!    part of the environment the trained level acts in (the stored action stays the trained
+//!    level's own);
 //! 3. the vectorised simulator steps all worlds (auto-resetting finished episodes);
 //! 4. each world adds the step's reward (Eq. 4 for the low level, Eq. 5 for a high level,
 //!    its own paper's for a flat baseline, which also stacks the new scan) to
@@ -61,6 +64,15 @@ pub enum Finish {
     Completed,
     /// The stop flag was raised; a checkpoint is written and the run can be resumed.
     Interrupted,
+}
+
+/// What every command of the robot passes on its way to the worlds when the config names a
+/// `shield`: the safety filter in the loop. Called once per step and world, in step order.
+pub trait CommandFilter {
+    /// World `world` starts an episode: forget the one before.
+    fn begin_episode(&mut self, world: usize);
+    /// The command world `world` gets for `command`, the trained level's, on `observation`.
+    fn filter(&mut self, world: usize, observation: &Observation, command: [f32; 2]) -> [f32; 2];
 }
 
 /// What the caller learns after every log interval.
@@ -386,15 +398,16 @@ pub fn train(
 ) -> Result<Finish, HrlError> {
     config.validate()?;
     let claim = RunClaim::new(run, resume)?;
-    train_claimed(config, claim, commit, stop, progress, validate)
+    train_claimed(config, claim, commit, stop, progress, validate, None)
 }
 
 /// Trains `config.stage` into the claimed run folder. With a resume claim, continues the
 /// run's last checkpoint (its config is the run's, not `config`, except for `steps`).
 /// `commit` is recorded in the run's metadata; `stop` is polled every loop step; `progress`
 /// hears every log row and the step budget; `validate` scores a policy on the validation
-/// suite (needed when `config.validation.every` is above 0). A fresh run that fails before
-/// its first checkpoint removes the folder it created.
+/// suite (needed when `config.validation.every` is above 0); `filter` is the config's
+/// `shield` (needed when it names one). A fresh run that fails before its first checkpoint
+/// removes the folder it created.
 pub fn train_claimed(
     config: &TrainConfig,
     claim: RunClaim<'_>,
@@ -402,6 +415,7 @@ pub fn train_claimed(
     stop: &AtomicBool,
     progress: &mut ProgressFn<'_>,
     mut validate: Option<&mut ValidateFn<'_>>,
+    filter: Option<&mut dyn CommandFilter>,
 ) -> Result<Finish, HrlError> {
     let (run, resume, created) = (claim.run, claim.resume, claim.created);
     let result = (|| {
@@ -412,7 +426,15 @@ pub fn train_claimed(
                 problem: "validation needs an evaluator of the suite (nav-train has one)".into(),
             });
         }
-        let mut training = TrainingLoop::start(config, run, resume, commit)?;
+        if config.shield.is_some() != filter.is_some() {
+            return Err(HrlError::Config {
+                field: "shield".into(),
+                problem: "the safety filter in the loop needs the filter the config names, and \
+                          only that (nav-train builds it)"
+                    .into(),
+            });
+        }
+        let mut training = TrainingLoop::start(config, run, resume, commit, filter)?;
         if let Some(validate) = validate.as_deref_mut() {
             // Due here only for a fresh run with `validation.at_start`.
             training.validate_if_due(validate, false)?;
@@ -432,7 +454,7 @@ pub fn train_claimed(
             }
             training.checkpoint_if_due()?;
         }
-        if let Some(validate) = validate.as_deref_mut() {
+        if let Some(validate) = validate {
             training.validate_if_due(validate, true)?;
         }
         training.finish()?;
@@ -449,7 +471,7 @@ pub fn train_claimed(
 pub const RUN_LOCK_FILE: &str = ".lock";
 
 /// Everything one training run holds between loop steps.
-struct TrainingLoop<'a> {
+struct TrainingLoop<'a, 'f> {
     config: &'a TrainConfig,
     run: &'a RunDir,
     level: TrainedLevel,
@@ -468,6 +490,8 @@ struct TrainingLoop<'a> {
     obs_dim: usize,
     act_dim: usize,
     last_stats: Option<UpdateStats>,
+    /// The filter every command passes (the config's `shield`).
+    filter: Option<&'f mut dyn CommandFilter>,
     /// Scratch buffers for encoded observations.
     encoded: Vec<f32>,
     next_obs: Vec<f32>,
@@ -481,13 +505,14 @@ struct TrainingLoop<'a> {
     next_validation: u64,
 }
 
-impl<'a> TrainingLoop<'a> {
+impl<'a, 'f> TrainingLoop<'a, 'f> {
     /// A fresh run, or the run's last checkpoint with `resume`; the worlds reset.
     fn start(
         config: &'a TrainConfig,
         run: &'a RunDir,
         resume: bool,
         commit: &str,
+        filter: Option<&'f mut dyn CommandFilter>,
     ) -> Result<Self, HrlError> {
         let device = config.device.device()?;
         let n = config.envs;
@@ -532,6 +557,7 @@ impl<'a> TrainingLoop<'a> {
             obs_dim,
             act_dim,
             last_stats: None,
+            filter,
             encoded: Vec::new(),
             next_obs: Vec::new(),
             started: Instant::now(),
@@ -559,6 +585,9 @@ impl<'a> TrainingLoop<'a> {
     fn begin_episode(&mut self, w: usize) -> Result<(), HrlError> {
         let episode = self.state.world_episodes[w];
         self.level.begin_episode(w, self.config.seed, episode);
+        if let Some(filter) = self.filter.as_deref_mut() {
+            filter.begin_episode(w);
+        }
         self.level.observe(w, &self.observations[w], true)
     }
 
@@ -596,9 +625,15 @@ impl<'a> TrainingLoop<'a> {
         Ok(())
     }
 
-    /// 2. The open decisions become robot commands; 3. every world takes one step.
+    /// 2. The open decisions become robot commands (through the filter, if any); 3. every
+    ///    world takes one step.
     fn step_worlds(&mut self) -> Result<Vec<VecStep>, HrlError> {
-        let commands = self.level.commands(&self.observations, &self.decisions)?;
+        let mut commands = self.level.commands(&self.observations, &self.decisions)?;
+        if let Some(filter) = self.filter.as_deref_mut() {
+            for (w, command) in commands.iter_mut().enumerate() {
+                *command = filter.filter(w, &self.observations[w], *command);
+            }
+        }
         Ok(self.envs.step(&commands)?)
     }
 
@@ -999,7 +1034,7 @@ mod tests {
     }
 
     /// Every reward in the loop's replay buffer (sampled with replacement, many times over).
-    fn stored_rewards(training: &TrainingLoop<'_>) -> Vec<f32> {
+    fn stored_rewards(training: &TrainingLoop<'_, '_>) -> Vec<f32> {
         let mut rng = ChaCha8Rng::seed_from_u64(7);
         let mut batch = sac::Batch::default();
         let draws = training.buffer.len() * 20;
@@ -1030,7 +1065,7 @@ mod tests {
         config.high_level.hindsight_goals = hindsight;
         config.high_level.crash_cost = crash_cost;
         let run = RunDir::new(&dir);
-        let mut training = TrainingLoop::start(&config, &run, false, "test").unwrap();
+        let mut training = TrainingLoop::start(&config, &run, false, "test", None).unwrap();
         // Long enough for a crash at every setting (the smoke low level barely drives).
         for _ in 0..if crash_cost > 0.0 { 600 } else { 60 } {
             training.decide().unwrap();
@@ -1040,6 +1075,71 @@ mod tests {
         let rewards = stored_rewards(&training);
         std::fs::remove_dir_all(&dir).unwrap();
         rewards
+    }
+
+    /// A filter that stops every robot and counts what it is told.
+    #[derive(Default)]
+    struct Halt {
+        begun: Vec<usize>,
+        filtered: usize,
+    }
+
+    impl CommandFilter for Halt {
+        fn begin_episode(&mut self, world: usize) {
+            self.begun.push(world);
+        }
+        fn filter(&mut self, _world: usize, _seen: &Observation, _command: [f32; 2]) -> [f32; 2] {
+            self.filtered += 1;
+            [0.0, 0.0]
+        }
+    }
+
+    #[test]
+    fn the_filter_in_the_loop_drives_every_command_and_must_be_the_configs() {
+        let dir = std::env::temp_dir().join(format!("hrl-filter-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let mut config = smoke_config();
+        config.shield = Some("filter.toml".into());
+        let run = RunDir::new(&dir);
+        let mut halt = Halt::default();
+        let mut training =
+            TrainingLoop::start(&config, &run, false, "test", Some(&mut halt)).unwrap();
+        for _ in 0..10 {
+            training.decide().unwrap();
+            let results = training.step_worlds().unwrap();
+            training.record(results).unwrap();
+        }
+        for seen in &training.observations {
+            assert_eq!(
+                seen.velocity,
+                [0.0, 0.0],
+                "the robot drove the filter's stop"
+            );
+        }
+        drop(training);
+        assert_eq!(halt.filtered, 10 * config.envs);
+        let worlds: Vec<usize> = (0..config.envs).collect();
+        assert_eq!(halt.begun[..config.envs], worlds[..]);
+        std::fs::remove_dir_all(&dir).unwrap();
+        // A config that names a filter trains only with one, and one only with the config's.
+        let stop = AtomicBool::new(false);
+        let err = train(&config, &run, false, "test", &stop, &mut |_, _| {}, None).unwrap_err();
+        assert!(err.to_string().contains("shield"), "{err}");
+        config.shield = None;
+        let claim = RunClaim::new(&run, false).unwrap();
+        let mut halt = Halt::default();
+        let err = train_claimed(
+            &config,
+            claim,
+            "test",
+            &stop,
+            &mut |_, _| {},
+            None,
+            Some(&mut halt),
+        )
+        .unwrap_err();
+        assert!(err.to_string().contains("shield"), "{err}");
+        let _ = std::fs::remove_dir_all(&dir);
     }
 
     #[test]

@@ -148,6 +148,8 @@ pub struct FeatureGrid {
     origin: [f32; 2],
     /// The eight rays per cell; `None` where a scan has seen the cell.
     rays: Vec<Option<[Ray; 8]>>,
+    /// What the memory holds per feature cell.
+    known: Vec<Known>,
 }
 
 impl FeatureGrid {
@@ -180,7 +182,44 @@ impl FeatureGrid {
             height,
             origin,
             rays,
+            known,
         }
+    }
+
+    /// What the memory holds in the square of `2 half + 1` feature cells a side round the
+    /// cell at `p`, row by row, turned by quarter turns so that `goal` lies within 45 degrees
+    /// of the first axis: 0 unseen, 1 free, 2 wall, 3 outside the memory (for offline fits of
+    /// a wider view than the rays).
+    pub fn window(&self, p: [f32; 2], goal: [f32; 2], half: usize) -> Vec<u8> {
+        let half = half as i64;
+        let fx = ((p[0] - self.origin[0]) / FEATURE_CELL_M).floor() as i64;
+        let fy = ((p[1] - self.origin[1]) / FEATURE_CELL_M).floor() as i64;
+        let bearing = (goal[1] - p[1]).atan2(goal[0] - p[0]);
+        let quarter = ((bearing / std::f32::consts::FRAC_PI_2).round() as i64).rem_euclid(4);
+        let mut out = Vec::with_capacity(((2 * half + 1) * (2 * half + 1)) as usize);
+        for v in -half..=half {
+            for u in -half..=half {
+                // (u, v) in the goal's frame, turned back to the memory's.
+                let (dx, dy) = match quarter {
+                    0 => (u, v),
+                    1 => (-v, u),
+                    2 => (-u, -v),
+                    _ => (v, -u),
+                };
+                let (x, y) = (fx + dx, fy + dy);
+                let inside = x >= 0 && y >= 0 && x < self.width as i64 && y < self.height as i64;
+                out.push(if inside {
+                    match self.known[y as usize * self.width + x as usize] {
+                        Known::Unseen => 0,
+                        Known::Free => 1,
+                        Known::Wall => 2,
+                    }
+                } else {
+                    3
+                });
+            }
+        }
+        out
     }
 
     /// The features of the unseen cell at `p` on a route of a robot at `robot` to `goal`;
@@ -405,6 +444,31 @@ mod tests {
         let c = f[4 * 9 + 3].expect("unseen");
         assert_eq!((c[1], c[2]), (1.0 / 8.0, 1.0 / 8.0));
         assert_eq!(c[7..], [0.0, 0.0, 1.0, 1.0, 1.0, 0.0]);
+    }
+
+    #[test]
+    fn the_window_turns_with_the_goal_and_marks_the_outside() {
+        // 5 x 5 feature cells, a wall east of the centre (2, 2), free floor north of it.
+        let mut known = vec![Known::Unseen; 25];
+        known[2 * 5 + 3] = Known::Wall;
+        known[3 * 5 + 2] = Known::Free;
+        let grid = FeatureGrid {
+            width: 5,
+            height: 5,
+            origin: [0.0, 0.0],
+            rays: rays_of(&known, 5, 5),
+            known,
+        };
+        let centre = [2.5 * FEATURE_CELL_M, 2.5 * FEATURE_CELL_M];
+        // Goal east: the window is the memory as it lies; ahead (index 5) is the wall.
+        let east = grid.window(centre, [100.0, centre[1]], 1);
+        assert_eq!(east, vec![0, 0, 0, 0, 0, 2, 0, 1, 0]);
+        // Goal north: the free cell is ahead, the wall to the right (v = -1).
+        let north = grid.window(centre, [centre[0], 100.0], 1);
+        assert_eq!(north, vec![0, 2, 0, 0, 0, 1, 0, 0, 0]);
+        // At a corner, the cells beyond the memory are 3.
+        let corner = grid.window([0.1, 0.1], [100.0, 0.1], 1);
+        assert_eq!(corner, vec![3, 3, 3, 3, 0, 0, 3, 0, 0]);
     }
 
     #[test]
