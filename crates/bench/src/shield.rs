@@ -16,6 +16,7 @@ use nav_sim::env::Observation;
 use nav_sim::footprint::Footprint;
 use nav_sim::lidar::{Disc, LaserScan};
 use nav_sim::robot::unicycle_step;
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::runner::PedestrianTruth;
@@ -652,11 +653,13 @@ fn beams_on_discs(scan: &LaserScan, pose: [f32; 3], discs: &[Disc]) -> Vec<(usiz
 
 /// The filter in a training run's loop (`nav-train` with `shield`): one state per world,
 /// each world's scan taken in at its odometry pose, the observation's goal (the route's
-/// point where training steers for one) as the target.
+/// point where training steers for one) as the target; the worlds filtered in parallel.
 #[derive(Debug, Clone)]
 pub struct ShieldedWorlds {
     shield: Shield,
     states: Vec<ShieldState>,
+    /// Commands replaced in the episodes already over.
+    replaced_before: u64,
 }
 
 impl ShieldedWorlds {
@@ -669,20 +672,21 @@ impl ShieldedWorlds {
         Ok(Self {
             shield,
             states: Vec::new(),
+            replaced_before: 0,
         })
     }
 
     /// Commands the filter replaced, over every world and episode.
     pub fn replaced(&self) -> u64 {
-        self.states.iter().map(|s| u64::from(s.replaced())).sum()
+        let open: u64 = self.states.iter().map(|s| u64::from(s.replaced())).sum();
+        self.replaced_before + open
     }
 
-    /// World `world`'s state, made on first use.
-    fn state(states: &mut Vec<ShieldState>, world: usize) -> &mut ShieldState {
-        if world >= states.len() {
-            states.resize_with(world + 1, ShieldState::default);
+    /// A state for each of the first `worlds` worlds, made on first use.
+    fn grow(&mut self, worlds: usize) {
+        if worlds > self.states.len() {
+            self.states.resize_with(worlds, ShieldState::default);
         }
-        &mut states[world]
     }
 }
 
@@ -696,20 +700,24 @@ pub struct TruthInTraining;
 
 impl CommandFilter for ShieldedWorlds {
     fn begin_episode(&mut self, world: usize) {
-        // The count of replaced commands runs on over the episodes.
-        let state = Self::state(&mut self.states, world);
-        let replaced = state.replaced;
-        state.reset();
-        state.replaced = replaced;
+        self.grow(world + 1);
+        self.replaced_before += u64::from(self.states[world].replaced());
+        self.states[world].reset();
     }
 
-    fn filter(&mut self, world: usize, observation: &Observation, command: [f32; 2]) -> [f32; 2] {
-        let pose = observation.odometry;
-        let target = point_from_robot(pose, (observation.goal[0], observation.goal[1]));
-        let state = Self::state(&mut self.states, world);
-        self.shield.observe(state, &observation.scan, pose);
-        self.shield
-            .command(state, &observation.scan, pose, command, target)
+    fn filter(&mut self, observations: &[Observation], commands: &mut [[f32; 2]]) {
+        self.grow(observations.len());
+        let shield = &self.shield;
+        self.states
+            .par_iter_mut()
+            .zip(observations.par_iter())
+            .zip(commands.par_iter_mut())
+            .for_each(|((state, seen), command)| {
+                let pose = seen.odometry;
+                let target = point_from_robot(pose, (seen.goal[0], seen.goal[1]));
+                shield.observe(state, &seen.scan, pose);
+                *command = shield.command(state, &seen.scan, pose, *command, target);
+            });
     }
 }
 
@@ -787,9 +795,10 @@ mod tests {
             let y = -3.0 + 1.2 * 0.2 * step as f32;
             let crossing = seen(scan_of_disc([0.0; 3], [1.2, y]));
             let open = seen(LaserScan::empty(512, 10.0));
-            open_replaced |= worlds.filter(0, &open, [0.5, 0.0]) != [0.5, 0.0];
-            let got = worlds.filter(1, &crossing, [0.5, 0.0]);
-            if got != [0.5, 0.0] && first_replaced.is_none() {
+            let mut commands = [[0.5, 0.0]; 2];
+            worlds.filter(&[open, crossing], &mut commands);
+            open_replaced |= commands[0] != [0.5, 0.0];
+            if commands[1] != [0.5, 0.0] && first_replaced.is_none() {
                 first_replaced = Some(step);
             }
         }

@@ -67,12 +67,13 @@ pub enum Finish {
 }
 
 /// What every command of the robot passes on its way to the worlds when the config names a
-/// `shield`: the safety filter in the loop. Called once per step and world, in step order.
+/// `shield`: the safety filter in the loop. Called once per step for all worlds, in step order.
 pub trait CommandFilter {
     /// World `world` starts an episode: forget the one before.
     fn begin_episode(&mut self, world: usize);
-    /// The command world `world` gets for `command`, the trained level's, on `observation`.
-    fn filter(&mut self, world: usize, observation: &Observation, command: [f32; 2]) -> [f32; 2];
+    /// Replaces each world's command in `commands` (the trained level's, world `w` at index
+    /// `w`) by the one it gets, on its observation in `observations`.
+    fn filter(&mut self, observations: &[Observation], commands: &mut [[f32; 2]]);
 }
 
 /// What the caller learns after every log interval.
@@ -630,9 +631,7 @@ impl<'a, 'f> TrainingLoop<'a, 'f> {
     fn step_worlds(&mut self) -> Result<Vec<VecStep>, HrlError> {
         let mut commands = self.level.commands(&self.observations, &self.decisions)?;
         if let Some(filter) = self.filter.as_deref_mut() {
-            for (w, command) in commands.iter_mut().enumerate() {
-                *command = filter.filter(w, &self.observations[w], *command);
-            }
+            filter.filter(&self.observations, &mut commands);
         }
         Ok(self.envs.step(&commands)?)
     }
@@ -1088,9 +1087,9 @@ mod tests {
         fn begin_episode(&mut self, world: usize) {
             self.begun.push(world);
         }
-        fn filter(&mut self, _world: usize, _seen: &Observation, _command: [f32; 2]) -> [f32; 2] {
-            self.filtered += 1;
-            [0.0, 0.0]
+        fn filter(&mut self, _seen: &[Observation], commands: &mut [[f32; 2]]) {
+            self.filtered += commands.len();
+            commands.fill([0.0, 0.0]);
         }
     }
 
