@@ -114,6 +114,8 @@ pub const MAX_THREADS: usize = 64;
 
 /// Largest `high_level.crash_cost`.
 const MAX_CRASH_COST: f32 = 1000.0;
+/// Largest `shield_cost` (ten crashes per replaced command).
+const MAX_SHIELD_COST: f32 = 10.0;
 
 /// Settings of the high-level stages.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -229,6 +231,16 @@ pub struct TrainConfig {
     /// from the config file's folder). Left out: no filter, as the paper trains.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub shield: Option<PathBuf>,
+    /// What a command the `shield` replaced costs the low level, as a share of its crash
+    /// penalty (`w_c` times the reward scale): the policy hears that the filter had to step
+    /// in. 0 (the default): nothing, the filter is silent.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub shield_cost: f32,
+}
+
+/// Serde's test for a default of 0 left out of a written config.
+fn is_zero(x: &f32) -> bool {
+    *x == 0.0
 }
 
 /// Periodic evaluation of the policy being trained on a benchmark suite of layouts it is
@@ -399,6 +411,18 @@ impl TrainConfig {
             return bad(
                 "high_level.crash_cost",
                 "must be a finite number in [0, 1000] (reward off a step with a crash)",
+            );
+        }
+        if !(self.shield_cost.is_finite() && (0.0..=MAX_SHIELD_COST).contains(&self.shield_cost)) {
+            return bad(
+                "shield_cost",
+                "must be a finite number in [0, 10] (a share of the crash penalty)",
+            );
+        }
+        if self.shield_cost > 0.0 && (self.shield.is_none() || self.stage != Stage::LowLevel) {
+            return bad(
+                "shield_cost",
+                "needs a shield and the low_level stage (the cost is a share of w_c's crash penalty)",
             );
         }
         if let Some(prior) = &self.high_level.prior_weights

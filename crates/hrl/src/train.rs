@@ -493,6 +493,8 @@ struct TrainingLoop<'a, 'f> {
     last_stats: Option<UpdateStats>,
     /// The filter every command passes (the config's `shield`).
     filter: Option<&'f mut dyn CommandFilter>,
+    /// Whether the filter replaced each world's command of the step being taken.
+    replaced: Vec<bool>,
     /// Scratch buffers for encoded observations.
     encoded: Vec<f32>,
     next_obs: Vec<f32>,
@@ -559,6 +561,7 @@ impl<'a, 'f> TrainingLoop<'a, 'f> {
             act_dim,
             last_stats: None,
             filter,
+            replaced: vec![false; n],
             encoded: Vec::new(),
             next_obs: Vec::new(),
             started: Instant::now(),
@@ -631,7 +634,11 @@ impl<'a, 'f> TrainingLoop<'a, 'f> {
     fn step_worlds(&mut self) -> Result<Vec<VecStep>, HrlError> {
         let mut commands = self.level.commands(&self.observations, &self.decisions)?;
         if let Some(filter) = self.filter.as_deref_mut() {
+            let proposed = commands.clone();
             filter.filter(&self.observations, &mut commands);
+            for (replaced, (p, c)) in self.replaced.iter_mut().zip(proposed.iter().zip(&commands)) {
+                *replaced = p != c;
+            }
         }
         Ok(self.envs.step(&commands)?)
     }
@@ -651,7 +658,7 @@ impl<'a, 'f> TrainingLoop<'a, 'f> {
     fn record_world(&mut self, w: usize, result: VecStep) -> Result<(), HrlError> {
         let step = &result.step;
         self.level.observe(w, &step.observation, false)?;
-        let r = self.level.reward(w, step);
+        let r = self.level.reward(w, step) - self.shield_cost(w);
         let tally = &mut self.tallies[w];
         tally.ret += r;
         tally.length += 1;
@@ -673,6 +680,17 @@ impl<'a, 'f> TrainingLoop<'a, 'f> {
             self.observations[w] = result.step.observation;
         }
         Ok(())
+    }
+
+    /// What the filter's replacing world `w`'s command cost the low level this step
+    /// (`shield_cost` times its crash penalty `w_c * scale`).
+    fn shield_cost(&self, w: usize) -> f32 {
+        match &self.level {
+            TrainedLevel::Low { weights, .. } if self.replaced[w] => {
+                self.config.shield_cost * weights[w].0[0] * self.config.env.reward.scale
+            }
+            _ => 0.0,
+        }
     }
 
     /// World `w`'s decision closed on `result`: one transition, kept for hindsight too.
@@ -1139,6 +1157,78 @@ mod tests {
         .unwrap_err();
         assert!(err.to_string().contains("shield"), "{err}");
         let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    /// The stored rewards of ten steps of the smoke low level behind [`Halt`], with
+    /// `shield_cost`.
+    fn halted_rewards(shield_cost: f32) -> Vec<f32> {
+        let dir = std::env::temp_dir().join(format!(
+            "hrl-shield-cost-{shield_cost}-{}",
+            std::process::id()
+        ));
+        let _ = std::fs::remove_dir_all(&dir);
+        let mut config = smoke_config();
+        config.shield = Some("filter.toml".into());
+        config.shield_cost = shield_cost;
+        config.validate().unwrap();
+        let run = RunDir::new(&dir);
+        let mut halt = Halt::default();
+        let mut training =
+            TrainingLoop::start(&config, &run, false, "test", Some(&mut halt)).unwrap();
+        for _ in 0..10 {
+            training.decide().unwrap();
+            let results = training.step_worlds().unwrap();
+            training.record(results).unwrap();
+        }
+        let rewards = stored_rewards(&training);
+        drop(training);
+        std::fs::remove_dir_all(&dir).unwrap();
+        rewards
+    }
+
+    #[test]
+    fn a_replaced_command_costs_a_share_of_the_crash_penalty() {
+        let (free, costly) = (halted_rewards(0.0), halted_rewards(1.0));
+        assert_eq!(free.len(), costly.len());
+        let scale = smoke_config().env.reward.scale;
+        let cost: Vec<f32> = free.iter().zip(&costly).map(|(f, c)| f - c).collect();
+        // Each replaced command costs w_c * scale, w_c in [0, WEIGHT_MAX]; the random first
+        // actions are never exactly the filter's stop.
+        let most = crate::weights::WEIGHT_MAX * scale + 1e-4;
+        assert!(cost.iter().all(|&c| (0.0..=most).contains(&c)), "{cost:?}");
+        assert!(
+            cost.iter().any(|&c| c > 1e-3),
+            "no replaced command cost anything"
+        );
+        // The cost needs a filter and a low level.
+        let mut config = smoke_config();
+        config.shield_cost = 0.5;
+        assert!(
+            config
+                .validate()
+                .unwrap_err()
+                .to_string()
+                .contains("shield_cost")
+        );
+        config.shield = Some("filter.toml".into());
+        config.validate().unwrap();
+        config.stage = Stage::EcHrl;
+        assert!(
+            config
+                .validate()
+                .unwrap_err()
+                .to_string()
+                .contains("shield_cost")
+        );
+        config.stage = Stage::LowLevel;
+        config.shield_cost = f32::NAN;
+        assert!(
+            config
+                .validate()
+                .unwrap_err()
+                .to_string()
+                .contains("shield_cost")
+        );
     }
 
     #[test]
