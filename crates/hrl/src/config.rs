@@ -236,6 +236,30 @@ pub struct TrainConfig {
     /// in. 0 (the default): nothing, the filter is silent.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub shield_cost: f32,
+    /// Which command the replay buffer keeps as the low level's action where the `shield`
+    /// replaced it: the policy's own (the default; the filter is part of the environment) or
+    /// the filter's (the transition that happened, so that the policy learns the filter's
+    /// way out).
+    #[serde(default, skip_serializing_if = "ShieldAction::is_policy")]
+    pub shield_action: ShieldAction,
+}
+
+/// The action a transition stores where the safety filter in the loop replaced the command.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ShieldAction {
+    /// The command the trained level gave.
+    #[default]
+    Policy,
+    /// The command the filter sent to the robot instead.
+    Filter,
+}
+
+impl ShieldAction {
+    /// Whether this is the default, [`ShieldAction::Policy`].
+    fn is_policy(&self) -> bool {
+        *self == Self::Policy
+    }
 }
 
 /// Serde's test for a default of 0 left out of a written config.
@@ -423,6 +447,14 @@ impl TrainConfig {
             return bad(
                 "shield_cost",
                 "needs a shield and the low_level stage (the cost is a share of w_c's crash penalty)",
+            );
+        }
+        if self.shield_action == ShieldAction::Filter
+            && (self.shield.is_none() || self.stage != Stage::LowLevel)
+        {
+            return bad(
+                "shield_action",
+                "\"filter\" needs a shield and the low_level stage (whose actions are commands)",
             );
         }
         if let Some(prior) = &self.high_level.prior_weights

@@ -42,7 +42,7 @@ use sac::{Mode, ReplayBuffer, Sac, UpdateStats};
 use serde::{Deserialize, Serialize};
 
 use crate::baseline::{BaselineEncoder, ScanHistory};
-use crate::config::{StageKind, TrainConfig};
+use crate::config::{ShieldAction, StageKind, TrainConfig};
 use crate::controller::LowLevelController;
 use crate::error::HrlError;
 use crate::hindsight::{ClosedDecision, relabel_episode};
@@ -639,6 +639,15 @@ impl<'a, 'f> TrainingLoop<'a, 'f> {
             for (replaced, (p, c)) in self.replaced.iter_mut().zip(proposed.iter().zip(&commands)) {
                 *replaced = p != c;
             }
+            if self.config.shield_action == ShieldAction::Filter
+                && matches!(self.level, TrainedLevel::Low { .. })
+            {
+                for (decision, command) in self.decisions.iter_mut().zip(&commands) {
+                    if let Some(d) = decision {
+                        d.action.copy_from_slice(command);
+                    }
+                }
+            }
         }
         Ok(self.envs.step(&commands)?)
     }
@@ -1159,17 +1168,19 @@ mod tests {
         let _ = std::fs::remove_dir_all(&dir);
     }
 
-    /// The stored rewards of ten steps of the smoke low level behind [`Halt`], with
-    /// `shield_cost`.
-    fn halted_rewards(shield_cost: f32) -> Vec<f32> {
-        let dir = std::env::temp_dir().join(format!(
-            "hrl-shield-cost-{shield_cost}-{}",
-            std::process::id()
-        ));
+    /// Ten steps of the smoke low level behind [`Halt`] with `shield_cost` and
+    /// `shield_action`: the stored transitions' rewards and actions (sampled as
+    /// [`stored_rewards`] samples them).
+    fn halted_transitions(shield_cost: f32, shield_action: ShieldAction) -> sac::Batch {
+        // Tests run at once: each call its own folder.
+        static CALLS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+        let call = CALLS.fetch_add(1, Ordering::Relaxed);
+        let dir = std::env::temp_dir().join(format!("hrl-shield-{call}-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         let mut config = smoke_config();
         config.shield = Some("filter.toml".into());
         config.shield_cost = shield_cost;
+        config.shield_action = shield_action;
         config.validate().unwrap();
         let run = RunDir::new(&dir);
         let mut halt = Halt::default();
@@ -1180,15 +1191,29 @@ mod tests {
             let results = training.step_worlds().unwrap();
             training.record(results).unwrap();
         }
-        let rewards = stored_rewards(&training);
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        let mut batch = sac::Batch::default();
+        let draws = training.buffer.len() * 20;
+        training
+            .buffer
+            .sample_into(&mut rng, draws, &mut batch)
+            .unwrap();
         drop(training);
         std::fs::remove_dir_all(&dir).unwrap();
-        rewards
+        batch
+    }
+
+    /// Whether `config` is refused with an error naming `field`.
+    fn refuses(config: &TrainConfig, field: &str) -> bool {
+        config
+            .validate()
+            .is_err_and(|e| e.to_string().contains(field))
     }
 
     #[test]
     fn a_replaced_command_costs_a_share_of_the_crash_penalty() {
-        let (free, costly) = (halted_rewards(0.0), halted_rewards(1.0));
+        let free = halted_transitions(0.0, ShieldAction::Policy).reward;
+        let costly = halted_transitions(1.0, ShieldAction::Policy).reward;
         assert_eq!(free.len(), costly.len());
         let scale = smoke_config().env.reward.scale;
         let cost: Vec<f32> = free.iter().zip(&costly).map(|(f, c)| f - c).collect();
@@ -1203,32 +1228,35 @@ mod tests {
         // The cost needs a filter and a low level.
         let mut config = smoke_config();
         config.shield_cost = 0.5;
-        assert!(
-            config
-                .validate()
-                .unwrap_err()
-                .to_string()
-                .contains("shield_cost")
-        );
+        assert!(refuses(&config, "shield_cost"));
         config.shield = Some("filter.toml".into());
         config.validate().unwrap();
         config.stage = Stage::EcHrl;
-        assert!(
-            config
-                .validate()
-                .unwrap_err()
-                .to_string()
-                .contains("shield_cost")
-        );
+        assert!(refuses(&config, "shield_cost"));
         config.stage = Stage::LowLevel;
         config.shield_cost = f32::NAN;
+        assert!(refuses(&config, "shield_cost"));
+    }
+
+    #[test]
+    fn the_stored_action_is_the_policys_or_the_filters_as_the_config_says() {
+        let own = halted_transitions(0.0, ShieldAction::Policy).act;
+        let filtered = halted_transitions(0.0, ShieldAction::Filter).act;
         assert!(
-            config
-                .validate()
-                .unwrap_err()
-                .to_string()
-                .contains("shield_cost")
+            own.iter().any(|&a| a != 0.0),
+            "the policy's random actions are stored"
         );
+        assert!(
+            filtered.iter().all(|&a| a == 0.0),
+            "the filter's stops are stored"
+        );
+        let mut config = smoke_config();
+        config.shield_action = ShieldAction::Filter;
+        assert!(refuses(&config, "shield_action"));
+        config.shield = Some("filter.toml".into());
+        config.validate().unwrap();
+        config.stage = Stage::EcHrl;
+        assert!(refuses(&config, "shield_action"));
     }
 
     #[test]
