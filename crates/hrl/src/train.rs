@@ -1059,8 +1059,9 @@ mod tests {
         TrainConfig::from_file(&path).expect("configs/smoke.toml is valid")
     }
 
-    /// Every reward in the loop's replay buffer (sampled with replacement, many times over).
-    fn stored_rewards(training: &TrainingLoop<'_, '_>) -> Vec<f32> {
+    /// Every transition in the loop's replay buffer (sampled with replacement, many times
+    /// over, by a fixed seed).
+    fn stored_transitions(training: &TrainingLoop<'_, '_>) -> sac::Batch {
         let mut rng = ChaCha8Rng::seed_from_u64(7);
         let mut batch = sac::Batch::default();
         let draws = training.buffer.len() * 20;
@@ -1068,7 +1069,16 @@ mod tests {
             .buffer
             .sample_into(&mut rng, draws, &mut batch)
             .unwrap();
-        batch.reward
+        batch
+    }
+
+    /// `steps` steps of the loop, as `run` takes them.
+    fn take_steps(training: &mut TrainingLoop<'_, '_>, steps: usize) {
+        for _ in 0..steps {
+            training.decide().unwrap();
+            let results = training.step_worlds().unwrap();
+            training.record(results).unwrap();
+        }
     }
 
     /// A high level over a smoke low level, stepped `steps` times with decisions held for
@@ -1093,12 +1103,8 @@ mod tests {
         let run = RunDir::new(&dir);
         let mut training = TrainingLoop::start(&config, &run, false, "test", None).unwrap();
         // Long enough for a crash at every setting (the smoke low level barely drives).
-        for _ in 0..if crash_cost > 0.0 { 600 } else { 60 } {
-            training.decide().unwrap();
-            let results = training.step_worlds().unwrap();
-            training.record(results).unwrap();
-        }
-        let rewards = stored_rewards(&training);
+        take_steps(&mut training, if crash_cost > 0.0 { 600 } else { 60 });
+        let rewards = stored_transitions(&training).reward;
         std::fs::remove_dir_all(&dir).unwrap();
         rewards
     }
@@ -1130,11 +1136,7 @@ mod tests {
         let mut halt = Halt::default();
         let mut training =
             TrainingLoop::start(&config, &run, false, "test", Some(&mut halt)).unwrap();
-        for _ in 0..10 {
-            training.decide().unwrap();
-            let results = training.step_worlds().unwrap();
-            training.record(results).unwrap();
-        }
+        take_steps(&mut training, 10);
         for seen in &training.observations {
             assert_eq!(
                 seen.velocity,
@@ -1169,8 +1171,7 @@ mod tests {
     }
 
     /// Ten steps of the smoke low level behind [`Halt`] with `shield_cost` and
-    /// `shield_action`: the stored transitions' rewards and actions (sampled as
-    /// [`stored_rewards`] samples them).
+    /// `shield_action`: the stored transitions.
     fn halted_transitions(shield_cost: f32, shield_action: ShieldAction) -> sac::Batch {
         // Tests run at once: each call its own folder.
         static CALLS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
@@ -1186,18 +1187,8 @@ mod tests {
         let mut halt = Halt::default();
         let mut training =
             TrainingLoop::start(&config, &run, false, "test", Some(&mut halt)).unwrap();
-        for _ in 0..10 {
-            training.decide().unwrap();
-            let results = training.step_worlds().unwrap();
-            training.record(results).unwrap();
-        }
-        let mut rng = ChaCha8Rng::seed_from_u64(7);
-        let mut batch = sac::Batch::default();
-        let draws = training.buffer.len() * 20;
-        training
-            .buffer
-            .sample_into(&mut rng, draws, &mut batch)
-            .unwrap();
+        take_steps(&mut training, 10);
+        let batch = stored_transitions(&training);
         drop(training);
         std::fs::remove_dir_all(&dir).unwrap();
         batch
