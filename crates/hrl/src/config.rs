@@ -237,9 +237,9 @@ pub struct TrainConfig {
     #[serde(default, skip_serializing_if = "is_zero")]
     pub shield_cost: f32,
     /// Which command the replay buffer keeps as the low level's action where the `shield`
-    /// replaced it: the policy's own (the default; the filter is part of the environment) or
+    /// replaced it: the policy's own (the default; the filter is part of the environment),
     /// the filter's (the transition that happened, so that the policy learns the filter's
-    /// way out).
+    /// way out) or both, as two transitions (the filter's without `shield_cost`).
     #[serde(default, skip_serializing_if = "ShieldAction::is_policy")]
     pub shield_action: ShieldAction,
 }
@@ -253,6 +253,9 @@ pub enum ShieldAction {
     Policy,
     /// The command the filter sent to the robot instead.
     Filter,
+    /// Both: the policy's command with `shield_cost`, and the filter's without it (in the
+    /// filtered environment either leads to the same next state).
+    Both,
 }
 
 impl ShieldAction {
@@ -449,12 +452,12 @@ impl TrainConfig {
                 "needs a shield and the low_level stage (the cost is a share of w_c's crash penalty)",
             );
         }
-        if self.shield_action == ShieldAction::Filter
+        if self.shield_action != ShieldAction::Policy
             && (self.shield.is_none() || self.stage != Stage::LowLevel)
         {
             return bad(
                 "shield_action",
-                "\"filter\" needs a shield and the low_level stage (whose actions are commands)",
+                "\"filter\" and \"both\" need a shield and the low_level stage (whose actions are commands)",
             );
         }
         if let Some(prior) = &self.high_level.prior_weights

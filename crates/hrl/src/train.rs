@@ -331,6 +331,9 @@ struct Decision {
     crashes: u32,
     /// Robot pose when the decision was made.
     pose: [f32; 3],
+    /// With `shield_action = "both"`: the filter's command where it replaced the action, and
+    /// what that cost (`shield_cost`), for a second transition without the cost.
+    filtered: Option<(Vec<f32>, f32)>,
 }
 
 /// Per-world episode bookkeeping.
@@ -624,6 +627,7 @@ impl<'a, 'f> TrainingLoop<'a, 'f> {
                 steps: 0,
                 crashes: 0,
                 pose: self.envs.robot_pose(w).unwrap_or_default(),
+                filtered: None,
             });
         }
         Ok(())
@@ -639,12 +643,15 @@ impl<'a, 'f> TrainingLoop<'a, 'f> {
             for (replaced, (p, c)) in self.replaced.iter_mut().zip(proposed.iter().zip(&commands)) {
                 *replaced = p != c;
             }
-            if self.config.shield_action == ShieldAction::Filter
-                && matches!(self.level, TrainedLevel::Low { .. })
-            {
-                for (decision, command) in self.decisions.iter_mut().zip(&commands) {
-                    if let Some(d) = decision {
-                        d.action.copy_from_slice(command);
+            if matches!(self.level, TrainedLevel::Low { .. }) {
+                let replaced = self.replaced.iter().zip(&commands);
+                for (decision, (&replaced, command)) in self.decisions.iter_mut().zip(replaced) {
+                    match (decision, self.config.shield_action) {
+                        (Some(d), ShieldAction::Filter) => d.action.copy_from_slice(command),
+                        (Some(d), ShieldAction::Both) if replaced => {
+                            d.filtered = Some((command.to_vec(), 0.0));
+                        }
+                        _ => {}
                     }
                 }
             }
@@ -667,7 +674,8 @@ impl<'a, 'f> TrainingLoop<'a, 'f> {
     fn record_world(&mut self, w: usize, result: VecStep) -> Result<(), HrlError> {
         let step = &result.step;
         self.level.observe(w, &step.observation, false)?;
-        let r = self.level.reward(w, step) - self.shield_cost(w);
+        let cost = self.shield_cost(w);
+        let r = self.level.reward(w, step) - cost;
         let tally = &mut self.tallies[w];
         tally.ret += r;
         tally.length += 1;
@@ -677,6 +685,9 @@ impl<'a, 'f> TrainingLoop<'a, 'f> {
             .as_mut()
             .ok_or_else(|| HrlError::Input("a world stepped without an open decision".into()))?;
         decision.reward += r;
+        if let Some((_, filtered_cost)) = &mut decision.filtered {
+            *filtered_cost += cost;
+        }
         decision.steps_left -= 1;
         decision.steps += 1;
         decision.crashes += u32::from(step.info.crashed);
@@ -713,6 +724,15 @@ impl<'a, 'f> TrainingLoop<'a, 'f> {
         };
         self.buffer
             .push(&d.obs, &d.action, d.reward, &self.next_obs, step.terminated)?;
+        if let Some((command, cost)) = &d.filtered {
+            self.buffer.push(
+                &d.obs,
+                command,
+                d.reward + cost,
+                &self.next_obs,
+                step.terminated,
+            )?;
+        }
         if let (TrainedLevel::High { episodes, .. }, true) =
             (&mut self.level, self.config.high_level.hindsight_goals > 0)
         {
@@ -1241,6 +1261,19 @@ mod tests {
             filtered.iter().all(|&a| a == 0.0),
             "the filter's stops are stored"
         );
+        // Both: each replaced step stores the policy's command with the cost and the filter's
+        // stop without it.
+        let free = halted_transitions(0.0, ShieldAction::Policy);
+        let both = halted_transitions(1.0, ShieldAction::Both);
+        assert_eq!(both.len, 2 * free.len, "every random action was replaced");
+        let stops: Vec<f32> = (0..both.len)
+            .filter(|&i| both.act[2 * i..2 * i + 2] == [0.0, 0.0])
+            .map(|i| both.reward[i])
+            .collect();
+        assert!(!stops.is_empty() && stops.len() < both.len);
+        for r in stops {
+            assert!(free.reward.iter().any(|f| (f - r).abs() < 1e-5), "{r} paid the cost");
+        }
         let mut config = smoke_config();
         config.shield_action = ShieldAction::Filter;
         assert!(refuses(&config, "shield_action"));
