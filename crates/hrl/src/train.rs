@@ -1272,7 +1272,10 @@ mod tests {
             .collect();
         assert!(!stops.is_empty() && stops.len() < both.len);
         for r in stops {
-            assert!(free.reward.iter().any(|f| (f - r).abs() < 1e-5), "{r} paid the cost");
+            assert!(
+                free.reward.iter().any(|f| (f - r).abs() < 1e-5),
+                "{r} paid the cost"
+            );
         }
         let mut config = smoke_config();
         config.shield_action = ShieldAction::Filter;
