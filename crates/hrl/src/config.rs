@@ -446,15 +446,14 @@ impl TrainConfig {
                 "must be a finite number in [0, 10] (a share of the crash penalty)",
             );
         }
-        if self.shield_cost > 0.0 && (self.shield.is_none() || self.stage != Stage::LowLevel) {
+        let filtered_low_level = self.shield.is_some() && self.stage == Stage::LowLevel;
+        if self.shield_cost > 0.0 && !filtered_low_level {
             return bad(
                 "shield_cost",
                 "needs a shield and the low_level stage (the cost is a share of w_c's crash penalty)",
             );
         }
-        if self.shield_action != ShieldAction::Policy
-            && (self.shield.is_none() || self.stage != Stage::LowLevel)
-        {
+        if self.shield_action != ShieldAction::Policy && !filtered_low_level {
             return bad(
                 "shield_action",
                 "\"filter\" and \"both\" need a shield and the low_level stage (whose actions are commands)",

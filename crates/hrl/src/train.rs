@@ -640,23 +640,30 @@ impl<'a, 'f> TrainingLoop<'a, 'f> {
         if let Some(filter) = self.filter.as_deref_mut() {
             let proposed = commands.clone();
             filter.filter(&self.observations, &mut commands);
-            for (replaced, (p, c)) in self.replaced.iter_mut().zip(proposed.iter().zip(&commands)) {
-                *replaced = p != c;
-            }
-            if matches!(self.level, TrainedLevel::Low { .. }) {
-                let replaced = self.replaced.iter().zip(&commands);
-                for (decision, (&replaced, command)) in self.decisions.iter_mut().zip(replaced) {
-                    match (decision, self.config.shield_action) {
-                        (Some(d), ShieldAction::Filter) => d.action.copy_from_slice(command),
-                        (Some(d), ShieldAction::Both) if replaced => {
-                            d.filtered = Some((command.to_vec(), 0.0));
-                        }
-                        _ => {}
-                    }
-                }
-            }
+            self.note_filtered(&proposed, &commands);
         }
         Ok(self.envs.step(&commands)?)
+    }
+
+    /// Which commands the filter replaced, and, as `shield_action` says, the filter's
+    /// commands in the low level's decisions.
+    fn note_filtered(&mut self, proposed: &[[f32; 2]], sent: &[[f32; 2]]) {
+        for (replaced, (p, c)) in self.replaced.iter_mut().zip(proposed.iter().zip(sent)) {
+            *replaced = p != c;
+        }
+        if !matches!(self.level, TrainedLevel::Low { .. }) {
+            return;
+        }
+        let replaced = self.replaced.iter().zip(sent);
+        for (decision, (&replaced, command)) in self.decisions.iter_mut().zip(replaced) {
+            match (decision, self.config.shield_action) {
+                (Some(d), ShieldAction::Filter) => d.action.copy_from_slice(command),
+                (Some(d), ShieldAction::Both) if replaced => {
+                    d.filtered = Some((command.to_vec(), 0.0));
+                }
+                _ => {}
+            }
+        }
     }
 
     /// 4. Rewards, closed decisions into the buffer, finished episodes.
